@@ -27,8 +27,15 @@ def _add_analyse_parser(subparsers) -> None:
     neuron.set_defaults(func=run_analyse_neuron)
 
 
+class _Parser(argparse.ArgumentParser):
+    """Reports a usage error as one line (and exit code 2), like every other bad input."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def make_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="drake-hds",
         description="Robot skills from movement primitives and hierarchical dynamical systems.",
     )
