@@ -1,0 +1,378 @@
+"""Typed configurations of the movement primitives (paper Section II).
+
+Every MP takes its parameters from one of these dataclasses: goal, gains, normalisation ranges,
+prediction and responsibility model. The fields are plain (floats, strings, lists), so that a
+skill spec can list MPs in YAML and load them with ``pydrake.common.yaml.yaml_load_typed``;
+the responsibility model is a tagged union (``responsibility: !SigmoidResponsibility {...}``).
+
+Each config has a ``validate()`` method that raises one :class:`ValueError` naming the key and
+what was expected; the primitives call it in their constructor and never modify the config.
+"""
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+# --------------------------------------------------------------------------------------------
+# Validation helpers. Each raises ValueError("<where>.<key>: expected ..., got ...").
+
+
+def _fail(where: str, key: str, expected: str, got) -> None:
+    raise ValueError(f"{where}.{key}: expected {expected}, got {got!r}")
+
+
+def _check_positive(where: str, key: str, value) -> None:
+    if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        _fail(where, key, "a finite number > 0", value)
+
+
+def _check_unit_interval(where: str, key: str, value) -> None:
+    if not isinstance(value, (int, float)) or not (0.0 <= value <= 1.0):
+        _fail(where, key, "a number in [0, 1]", value)
+
+
+def _check_vector(where: str, key: str, value, size: int | None = None) -> None:
+    ok = isinstance(value, Sequence) and not isinstance(value, str) and len(value) > 0
+    ok = ok and all(isinstance(v, (int, float)) and math.isfinite(v) for v in value)
+    if not ok:
+        _fail(where, key, "a non-empty list of finite numbers", value)
+    if size is not None and len(value) != size:
+        _fail(where, key, f"a list of {size} numbers", value)
+
+
+def _check_matrix(where: str, key: str, value, cols: int | None = None) -> None:
+    if not isinstance(value, Sequence) or isinstance(value, str) or len(value) == 0:
+        _fail(where, key, "a non-empty list of lists of numbers", value)
+    for i, row in enumerate(value):
+        _check_vector(where, f"{key}[{i}]", row, cols if cols is not None else len(value[0]))
+
+
+# --------------------------------------------------------------------------------------------
+# Prediction and prediction error.
+
+
+@dataclass
+class PredictionConfig:
+    """The MP's prediction y_hat and prediction error p.
+
+    Continuous-time form of the paper's y_hat = y + dt * ydot (see
+    :class:`~drake_hds.primitives.movement_primitive.MovementPrimitive`)::
+
+        d(y_hat)/dt = a * ydot_des + (1 - a) * ydot + (y - y_hat) / time_constant
+        p           = min(1, |y - y_hat| / error_scale)
+
+    Attributes:
+        time_constant: T_p [s], the look-ahead of the prediction; plays the role of the paper's
+            control step dt (the steady prediction error is T_p times the velocity mismatch,
+            and a jump of y decays with time constant T_p).
+        error_scale: |y - y_hat| (units of y) at which p reaches 1.
+    """
+
+    time_constant: float = 0.05
+    error_scale: float = 0.02
+
+    def validate(self, where: str = "prediction") -> None:
+        _check_positive(where, "time_constant", self.time_constant)
+        _check_positive(where, "error_scale", self.error_scale)
+
+
+# --------------------------------------------------------------------------------------------
+# Responsibility models: smooth functions of a situation vector s, with values in [0, 1].
+
+
+@dataclass
+class ConstantResponsibility:
+    """r = value: the MP is responsible regardless of the situation."""
+
+    value: float = 1.0
+
+    def validate(self, where: str = "responsibility") -> None:
+        _check_unit_interval(where, "value", self.value)
+
+    def situation_size(self) -> int:
+        return 0
+
+
+@dataclass
+class GaussianMixtureResponsibility:
+    """r = min(1, sum_k weights[k] * exp(-1/2 sum_d ((s_d - centers[k][d]) / widths[k][d])^2)).
+
+    An unnormalised Gaussian mixture over the situation vector s, for example the object
+    position in the robot base frame: the paper approximates the arm's workspace by a GMM, so
+    that the MP is responsible only while the object is within reach.
+
+    Attributes:
+        source: "situation" (the ``situation`` input port) or "task_state" (the MP's own y).
+        centers: K lists of the situation's dimension.
+        widths: K lists of standard deviations (same shape as centers, each > 0).
+        weights: K peak values in (0, 1]; empty means 1 for each component.
+    """
+
+    source: str = "situation"
+    centers: list[list[float]] = field(default_factory=list)
+    widths: list[list[float]] = field(default_factory=list)
+    weights: list[float] = field(default_factory=list)
+
+    def validate(self, where: str = "responsibility") -> None:
+        _check_source(where, self.source)
+        _check_matrix(where, "centers", self.centers)
+        dim = len(self.centers[0])
+        _check_matrix(where, "widths", self.widths, cols=dim)
+        if len(self.widths) != len(self.centers):
+            _fail(where, "widths", f"{len(self.centers)} rows (one per center)", self.widths)
+        for k, row in enumerate(self.widths):
+            for d, w in enumerate(row):
+                _check_positive(where, f"widths[{k}][{d}]", w)
+        if self.weights:
+            _check_vector(where, "weights", self.weights, len(self.centers))
+            for k, w in enumerate(self.weights):
+                if not 0.0 < w <= 1.0:
+                    _fail(where, f"weights[{k}]", "a number in (0, 1]", w)
+
+    def situation_size(self) -> int:
+        return len(self.centers[0])
+
+
+@dataclass
+class SigmoidResponsibility:
+    """r = 1 / (1 + exp(-steepness * (direction . s - threshold))).
+
+    A smooth switch on one linear feature of the situation, for example the vertical component
+    of the object's up axis (upright: near 1, lying flat: near 0) or the object's height.
+
+    Attributes:
+        source: "situation" (the ``situation`` input port) or "task_state" (the MP's own y).
+        direction: the feature's weights, of the situation's dimension.
+        threshold: the feature value at which r = 1/2.
+        steepness: slope factor (units of 1/feature); negative values invert the switch.
+    """
+
+    source: str = "situation"
+    direction: list[float] = field(default_factory=list)
+    threshold: float = 0.0
+    steepness: float = 10.0
+
+    def validate(self, where: str = "responsibility") -> None:
+        _check_source(where, self.source)
+        _check_vector(where, "direction", self.direction)
+        if not isinstance(self.threshold, (int, float)) or not math.isfinite(self.threshold):
+            _fail(where, "threshold", "a finite number", self.threshold)
+        if (
+            not isinstance(self.steepness, (int, float))
+            or not math.isfinite(self.steepness)
+            or self.steepness == 0
+        ):
+            _fail(where, "steepness", "a finite non-zero number", self.steepness)
+
+    def situation_size(self) -> int:
+        return len(self.direction)
+
+
+ResponsibilityConfig = (
+    ConstantResponsibility | GaussianMixtureResponsibility | SigmoidResponsibility
+)
+
+
+def _check_source(where: str, source) -> None:
+    if source not in ("situation", "task_state"):
+        _fail(where, "source", "'situation' or 'task_state'", source)
+
+
+def _check_responsibility(where: str, responsibility) -> None:
+    if not isinstance(
+        responsibility,
+        (ConstantResponsibility, GaussianMixtureResponsibility, SigmoidResponsibility),
+    ):
+        _fail(
+            where,
+            "responsibility",
+            "ConstantResponsibility, GaussianMixtureResponsibility or SigmoidResponsibility",
+            responsibility,
+        )
+    responsibility.validate(f"{where}.responsibility")
+
+
+def _check_common(where: str, config, num_y: int) -> None:
+    if not isinstance(config.name, str) or not config.name:
+        _fail(where, "name", "a non-empty string", config.name)
+    _check_positive(where, "goal_range", config.goal_range)
+    if not isinstance(config.prediction, PredictionConfig):
+        _fail(where, "prediction", "a PredictionConfig", config.prediction)
+    config.prediction.validate(f"{where}.prediction")
+    _check_responsibility(where, config.responsibility)
+    r = config.responsibility
+    if getattr(r, "source", None) == "task_state" and r.situation_size() != num_y:
+        _fail(
+            f"{where}.responsibility",
+            "source",
+            f"a model of dimension {num_y} (the size of y) when source is 'task_state'",
+            r.situation_size(),
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# Primitive kinds.
+
+
+@dataclass
+class LinearAttractorConfig:
+    """Linear attractor with velocity saturation (the MPs of the paper's experiments).
+
+    ydot_des = K (y* - y) * min(1, v_max / |K (y* - y)|),  g = min(1, |y* - y| / goal_range).
+
+    Attributes:
+        name: the system's name.
+        goal: y*, the attractor's goal (units of y).
+        gain: K [1/s].
+        max_speed: v_max, bound on |ydot_des| (units of y per second).
+        goal_range: |y* - y| at which g = 1 (for a reaching MP: the reaching range).
+        prediction: the prediction y_hat and prediction error p.
+        responsibility: the responsibility model.
+    """
+
+    name: str = "linear_attractor"
+    goal: list[float] = field(default_factory=list)
+    gain: float = 2.0
+    max_speed: float = 0.3
+    goal_range: float = 1.0
+    prediction: PredictionConfig = field(default_factory=PredictionConfig)
+    responsibility: ResponsibilityConfig = field(default_factory=ConstantResponsibility)
+
+    def validate(self, where: str = "LinearAttractorConfig") -> None:
+        _check_vector(where, "goal", self.goal)
+        _check_positive(where, "gain", self.gain)
+        _check_positive(where, "max_speed", self.max_speed)
+        _check_common(where, self, len(self.goal))
+
+
+@dataclass
+class DmpConfig:
+    """Discrete dynamic movement primitive (Ijspeert et al. 2013), per dimension of y::
+
+        tau dz/dt = a [alpha_z (beta_z (y* - y) - z) + f(x)]      transformation system
+        tau dx/dt = -a alpha_x x                                  canonical system
+        ydot_des  = z / tau
+        f(x)      = sum_i psi_i(x) w_i / sum_i psi_i(x) * x * (y* - y0) / (demo_goal - demo_start)
+
+    with basis functions psi_i(x) = exp(-h_i (x - c_i)^2), centres c_i = exp(-alpha_x i/(N-1))
+    and widths set from the centre spacing. Build one from a demonstration with
+    :func:`drake_hds.primitives.dmp.fit_dmp`.
+
+    Attributes:
+        name: the system's name.
+        goal: y*, the goal (units of y).
+        duration: tau [s], the movement duration.
+        alpha_z, beta_z: transformation-system gains (critically damped for beta_z = alpha_z/4).
+        alpha_x: canonical-system decay; x(tau) = exp(-alpha_x) at the end of the movement.
+        weights: one list of N basis weights per dimension of y.
+        demo_start, demo_goal: the demonstration's start and goal, for the amplitude scaling;
+            a dimension whose demonstration amplitude is below 1e-9 is not scaled.
+        goal_range: |y* - y| at which the distance part of g is 1.
+        prediction, responsibility: as for every MP.
+    """
+
+    name: str = "dmp"
+    goal: list[float] = field(default_factory=list)
+    duration: float = 1.0
+    alpha_z: float = 25.0
+    beta_z: float = 6.25
+    alpha_x: float = 4.0
+    weights: list[list[float]] = field(default_factory=list)
+    demo_start: list[float] = field(default_factory=list)
+    demo_goal: list[float] = field(default_factory=list)
+    goal_range: float = 1.0
+    prediction: PredictionConfig = field(default_factory=PredictionConfig)
+    responsibility: ResponsibilityConfig = field(default_factory=ConstantResponsibility)
+
+    def validate(self, where: str = "DmpConfig") -> None:
+        _check_vector(where, "goal", self.goal)
+        n = len(self.goal)
+        for key in ("duration", "alpha_z", "beta_z", "alpha_x"):
+            _check_positive(where, key, getattr(self, key))
+        _check_matrix(where, "weights", self.weights)
+        if len(self.weights) != n:
+            _fail(where, "weights", f"{n} rows (one per dimension of goal)", self.weights)
+        _check_vector(where, "demo_start", self.demo_start, n)
+        _check_vector(where, "demo_goal", self.demo_goal, n)
+        _check_common(where, self, n)
+
+
+@dataclass
+class FingersConfig:
+    """Fingers Open / Fingers Close: a saturated linear attractor on finger joint angles.
+
+    Fingers Open has the plain attractor goal distance. Fingers Close aims at ``goal`` (a
+    posture closed beyond the object, so that contact builds up force) and its goal distance
+    includes the measured grasping force F::
+
+        g_q = min(1, |y* - y| / goal_range)
+        g_F = max(0, 1 - F / grasp_force)
+        g   = g_F * (1 - position_weight * (1 - g_q))      (Fingers Close)
+
+    so g reaches 0 only with the grasping force, and falls with the finger closure before
+    contact. Its prediction error adds a force term: the MP expects the force to be kept once
+    it is built up; a drop of the force below the low-pass filtered force F_hat
+    (dF_hat/dt = (F - F_hat) / force_time_constant) is an error::
+
+        p = min(1, max(p_y, (F_hat - F) / (force_error_fraction * grasp_force)))
+
+    Attributes:
+        name: the system's name.
+        goal: y*, the finger joint angles to move to [rad].
+        gain: K [1/s]; max_speed: v_max [rad/s].
+        goal_range: |y* - y| at which g_q = 1 [rad] (the opening range of the hand).
+        grasp_force: F at which the Close MP's goal is reached [N] (Close only).
+        position_weight: share of g that the finger closure removes before contact, in [0, 1).
+        force_time_constant: T_F [s] of the expected force F_hat (Close only).
+        force_error_fraction: force drop, as a fraction of grasp_force, at which p = 1.
+        prediction, responsibility: as for every MP.
+    """
+
+    name: str = "fingers"
+    goal: list[float] = field(default_factory=list)
+    gain: float = 4.0
+    max_speed: float = 1.5
+    goal_range: float = 2.0
+    grasp_force: float = 10.0
+    position_weight: float = 0.5
+    force_time_constant: float = 0.2
+    force_error_fraction: float = 0.5
+    prediction: PredictionConfig = field(
+        default_factory=lambda: PredictionConfig(time_constant=0.05, error_scale=0.1)
+    )
+    responsibility: ResponsibilityConfig = field(default_factory=ConstantResponsibility)
+
+    def validate(self, where: str = "FingersConfig") -> None:
+        _check_vector(where, "goal", self.goal)
+        for key in ("gain", "max_speed", "grasp_force", "force_time_constant"):
+            _check_positive(where, key, getattr(self, key))
+        if not isinstance(self.position_weight, (int, float)) or not (
+            0.0 <= self.position_weight < 1.0
+        ):
+            _fail(where, "position_weight", "a number in [0, 1)", self.position_weight)
+        _check_positive(where, "force_error_fraction", self.force_error_fraction)
+        _check_common(where, self, len(self.goal))
+
+    def as_attractor(self) -> LinearAttractorConfig:
+        """The attractor part of this config."""
+        return LinearAttractorConfig(
+            name=self.name,
+            goal=list(self.goal),
+            gain=self.gain,
+            max_speed=self.max_speed,
+            goal_range=self.goal_range,
+            prediction=self.prediction,
+            responsibility=self.responsibility,
+        )
+
+
+__all__ = [
+    "ConstantResponsibility",
+    "DmpConfig",
+    "FingersConfig",
+    "GaussianMixtureResponsibility",
+    "LinearAttractorConfig",
+    "PredictionConfig",
+    "ResponsibilityConfig",
+    "SigmoidResponsibility",
+]
