@@ -1,0 +1,371 @@
+"""Task coordinates y = s(x) on which movement primitives live (paper Section II).
+
+A task coordinate selects the part y of the full state that an MP acts on, for instance the
+hand position in the object's frame ("XYZ Hand-Object" of paper Fig. 3). Each one provides,
+for a MultibodyPlant and a context of that plant,
+
+- ``y`` (``num_y``): the coordinate itself,
+- ``J`` (``num_ydot`` x ``plant.num_velocities()``): the task Jacobian, ydot = J v,
+- ``Jdot v`` (``num_ydot``): the bias acceleration, ydotdot = J vdot + Jdot v,
+
+which is what the task-space inverse dynamics (paper Eq. 2) needs. The classes hold no state
+and no Context of their own; they are evaluated on the plant and a context the caller owns.
+:class:`TaskCoordinateSystem` wraps one of them as a LeafSystem with outputs ``y`` and ``ydot``.
+
+Jacobians are taken with respect to the plant's generalized velocities v (not qdot), over all
+velocities of the plant, including those of free objects: a coordinate relative to the book
+moves when the book moves.
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RotationMatrix
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame, JacobianWrtVariable, Joint, RigidBody
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
+
+from drake_hds.errors import SimulationDivergedError
+
+_kV = JacobianWrtVariable.kV
+
+
+def _check_name(where: str, name) -> str:
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"{where}.name: expected a non-empty string, got {name!r}")
+    return name
+
+
+def _check_frame(where: str, key: str, plant: MultibodyPlant, frame) -> Frame:
+    if not isinstance(frame, Frame):
+        raise ValueError(f"{where}.{key}: expected a pydrake Frame, got {frame!r}")
+    if frame.GetParentPlant() is not plant:
+        raise ValueError(f"{where}.{key}: frame '{frame.name()}' does not belong to the plant")
+    return frame
+
+
+def _check_plant(where: str, plant) -> MultibodyPlant:
+    if not isinstance(plant, MultibodyPlant):
+        raise ValueError(f"{where}.plant: expected a MultibodyPlant, got {plant!r}")
+    if not plant.is_finalized():
+        raise ValueError(f"{where}.plant: expected a finalized MultibodyPlant")
+    return plant
+
+
+class TaskCoordinate(abc.ABC):
+    """A task coordinate y with its Jacobian J (ydot = J v) and bias Jdot v.
+
+    Attributes:
+        name: a unique name (the controller and the MPs address the task by it).
+        num_y: size of y.
+        num_ydot: size of the task velocity ydot (equal to num_y, except for orientations).
+    """
+
+    name: str
+    num_y: int
+    num_ydot: int
+
+    @abc.abstractmethod
+    def CalcY(self, plant: MultibodyPlant, plant_context: Context) -> np.ndarray:
+        """Returns y, shape (num_y,)."""
+
+    @abc.abstractmethod
+    def CalcJacobian(self, plant: MultibodyPlant, plant_context: Context) -> np.ndarray:
+        """Returns J, shape (num_ydot, plant.num_velocities()), with ydot = J v."""
+
+    @abc.abstractmethod
+    def CalcBias(self, plant: MultibodyPlant, plant_context: Context) -> np.ndarray:
+        """Returns Jdot v, shape (num_ydot,): the task acceleration when vdot = 0."""
+
+    def CalcYdot(self, plant: MultibodyPlant, plant_context: Context) -> np.ndarray:
+        """Returns ydot = J v, shape (num_ydot,)."""
+        return self.CalcJacobian(plant, plant_context) @ plant.GetVelocities(plant_context)
+
+
+class RelativePosition(TaskCoordinate):
+    """Position of a point Q of frame B measured and expressed in frame A: y = p_AQ_A (3,).
+
+    With A the object's (book's) body frame and B the hand frame this is the paper's
+    "XYZ Hand-Object" coordinate p_OH_O. ydot = v_AQ_A is Q's velocity in A (the time
+    derivative of the components of p_AQ in A), so num_ydot = num_y = 3. Units: m, m/s.
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        *,
+        name: str,
+        frame_A: Frame,
+        frame_B: Frame,
+        p_BQ_B: Sequence[float] = (0.0, 0.0, 0.0),
+    ):
+        where = "RelativePosition"
+        self.name = _check_name(where, name)
+        self._plant = _check_plant(where, plant)
+        self._frame_A = _check_frame(where, "frame_A", plant, frame_A)
+        self._frame_B = _check_frame(where, "frame_B", plant, frame_B)
+        p = np.asarray(p_BQ_B, dtype=float).reshape(-1)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise ValueError(f"{where}.p_BQ_B: expected 3 finite numbers, got {p_BQ_B!r}")
+        self._p_BQ_B = p.reshape(3, 1)
+        self.num_y = 3
+        self.num_ydot = 3
+
+    def CalcY(self, plant, plant_context):
+        return plant.CalcPointsPositions(
+            plant_context, self._frame_B, self._p_BQ_B, self._frame_A
+        ).reshape(3)
+
+    def CalcJacobian(self, plant, plant_context):
+        return plant.CalcJacobianTranslationalVelocity(
+            plant_context, _kV, self._frame_B, self._p_BQ_B, self._frame_A, self._frame_A
+        )
+
+    def CalcBias(self, plant, plant_context):
+        return plant.CalcBiasTranslationalAcceleration(
+            plant_context, _kV, self._frame_B, self._p_BQ_B, self._frame_A, self._frame_A
+        ).reshape(3)
+
+
+class RelativeOrientation(TaskCoordinate):
+    """Orientation of frame B relative to frame A, as the unit quaternion of R_AB.
+
+    y = (w, x, y, z) of R_AB (num_y = 4), with the sign chosen so that w >= 0 (y is continuous
+    except where the relative rotation passes through a half turn, w = 0). The task velocity
+    is the relative angular velocity w_AB_A, B's angular velocity in A expressed in A
+    (num_ydot = 3, rad/s); it is not d/dt y. With A the object frame and B the hand frame this
+    is the hand orientation relative to the object. :meth:`RotationError` gives the
+    rotation vector from y to a goal orientation, for attractor dynamics on this coordinate.
+    """
+
+    def __init__(self, plant: MultibodyPlant, *, name: str, frame_A: Frame, frame_B: Frame):
+        where = "RelativeOrientation"
+        self.name = _check_name(where, name)
+        self._plant = _check_plant(where, plant)
+        self._frame_A = _check_frame(where, "frame_A", plant, frame_A)
+        self._frame_B = _check_frame(where, "frame_B", plant, frame_B)
+        self.num_y = 4
+        self.num_ydot = 3
+
+    def CalcY(self, plant, plant_context):
+        R_AB = self._frame_B.CalcRotationMatrix(plant_context, self._frame_A)
+        q = R_AB.ToQuaternion().wxyz()
+        return -q if q[0] < 0 else q
+
+    def CalcJacobian(self, plant, plant_context):
+        return plant.CalcJacobianAngularVelocity(
+            plant_context, _kV, self._frame_B, self._frame_A, self._frame_A
+        )
+
+    def CalcBias(self, plant, plant_context):
+        return plant.CalcBiasSpatialAcceleration(
+            plant_context, _kV, self._frame_B, np.zeros(3), self._frame_A, self._frame_A
+        ).rotational()
+
+    @staticmethod
+    def RotationError(y: Sequence[float], y_goal: Sequence[float]) -> np.ndarray:
+        """Rotation vector (3,) of R_AG R_AB^T, expressed in A: the axis times the angle (rad)
+        by which B must turn, measured in A, to reach the goal orientation G.
+
+        An attractor ydot = K * RotationError(y, y_goal) turns B towards G. Both arguments are
+        quaternions (w, x, y, z) of R_AB and R_AG; they need not be normalised.
+        """
+        R_AB = RotationMatrix(Quaternion(np.asarray(y, dtype=float) / np.linalg.norm(y)))
+        R_AG = RotationMatrix(Quaternion(np.asarray(y_goal, dtype=float) / np.linalg.norm(y_goal)))
+        aa = (R_AG @ R_AB.inverse()).ToAngleAxis()
+        return aa.angle() * aa.axis()
+
+
+class JointPositions(TaskCoordinate):
+    """Positions of a list of single-DoF joints: y = (q_j1, ..., q_jn), ydot = (v_j1, ...).
+
+    For finger flexion and spread angles (rad) or prismatic joints (m). J selects the joints'
+    velocities and the bias Jdot v is zero.
+    """
+
+    def __init__(self, plant: MultibodyPlant, *, name: str, joints: Sequence[Joint]):
+        where = "JointPositions"
+        self.name = _check_name(where, name)
+        self._plant = _check_plant(where, plant)
+        joints = list(joints)
+        if not joints:
+            raise ValueError(f"{where}.joints: expected at least one joint, got none")
+        q_index, v_index = [], []
+        for joint in joints:
+            if not isinstance(joint, Joint) or joint.GetParentPlant() is not plant:
+                raise ValueError(f"{where}.joints: expected joints of the plant, got {joint!r}")
+            if joint.num_positions() != 1 or joint.num_velocities() != 1:
+                raise ValueError(
+                    f"{where}.joints: expected single-DoF joints, joint '{joint.name()}' has "
+                    f"{joint.num_positions()} positions and {joint.num_velocities()} velocities"
+                )
+            q_index.append(joint.position_start())
+            v_index.append(joint.velocity_start())
+        if len(set(v_index)) != len(v_index):
+            raise ValueError(f"{where}.joints: expected distinct joints, got a repeated joint")
+        self.joints = tuple(joints)
+        self.velocity_indices = np.array(v_index, dtype=int)
+        self._q_index = np.array(q_index, dtype=int)
+        self.num_y = len(joints)
+        self.num_ydot = len(joints)
+        self._J = np.zeros((self.num_ydot, plant.num_velocities()))
+        self._J[np.arange(self.num_ydot), self.velocity_indices] = 1.0
+
+    def CalcY(self, plant, plant_context):
+        return plant.GetPositions(plant_context)[self._q_index]
+
+    def CalcJacobian(self, plant, plant_context):
+        return self._J.copy()
+
+    def CalcBias(self, plant, plant_context):
+        return np.zeros(self.num_ydot)
+
+
+class HeightAboveTable(TaskCoordinate):
+    """Height of the lowest of a set of points Q_i of a body above the table top (1,), m.
+
+    y = min_i (p_WQi)_z - table_top_height. With the eight corners of the book's box, y is the
+    height of the book's lowest point: 0 while it stands or lies on the table, > 0 once lifted.
+    With a single point (for instance the body origin) it is that point's height. J and
+    Jdot v are those of the point that is currently lowest (the lowest index among ties): y
+    is continuous, but its Jacobian switches where two points are equally low.
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        *,
+        name: str,
+        body: RigidBody,
+        table_top_height: float,
+        p_BQ_B: Sequence[Sequence[float]] = ((0.0, 0.0, 0.0),),
+    ):
+        where = "HeightAboveTable"
+        self.name = _check_name(where, name)
+        self._plant = _check_plant(where, plant)
+        if not isinstance(body, RigidBody) or body.GetParentPlant() is not plant:
+            raise ValueError(f"{where}.body: expected a body of the plant, got {body!r}")
+        h = float(table_top_height)
+        if not np.isfinite(h):
+            raise ValueError(f"{where}.table_top_height: expected a finite number, got {h!r}")
+        p = np.asarray(p_BQ_B, dtype=float)
+        if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] == 0 or not np.all(np.isfinite(p)):
+            raise ValueError(
+                f"{where}.p_BQ_B: expected a non-empty list of 3-vectors of finite numbers, "
+                f"got {p_BQ_B!r}"
+            )
+        self._frame_B = body.body_frame()
+        self._p_BQ_B = np.asfortranarray(p.T)
+        self._table_top_height = h
+        self.num_y = 1
+        self.num_ydot = 1
+
+    def _lowest(self, plant, plant_context) -> tuple[int, float]:
+        z = plant.CalcPointsPositions(
+            plant_context, self._frame_B, self._p_BQ_B, plant.world_frame()
+        )[2]
+        i = int(np.argmin(z))
+        return i, float(z[i])
+
+    def CalcY(self, plant, plant_context):
+        return np.array([self._lowest(plant, plant_context)[1] - self._table_top_height])
+
+    def CalcJacobian(self, plant, plant_context):
+        i, _ = self._lowest(plant, plant_context)
+        W = plant.world_frame()
+        Jv = plant.CalcJacobianTranslationalVelocity(
+            plant_context, _kV, self._frame_B, self._p_BQ_B[:, i : i + 1], W, W
+        )
+        return Jv[2:3, :]
+
+    def CalcBias(self, plant, plant_context):
+        i, _ = self._lowest(plant, plant_context)
+        W = plant.world_frame()
+        a = plant.CalcBiasTranslationalAcceleration(
+            plant_context, _kV, self._frame_B, self._p_BQ_B[:, i : i + 1], W, W
+        )
+        return a[2:3, 0]
+
+
+class TaskCoordinateSystem(LeafSystem):
+    """Evaluates a :class:`TaskCoordinate` on the plant state: outputs y and ydot = J v.
+
+    .. pydrake_system::
+
+        name: TaskCoordinateSystem
+        input_ports:
+        - plant_state
+        output_ports:
+        - y
+        - ydot
+
+    ``plant_state`` is the plant's full state [q; v] (size nq + nv), for instance the plant's
+    ``state`` output port. ``y`` has size num_y and ``ydot`` size num_ydot. Both depend on
+    the input only (no state of their own), so an MP wired to them forms no algebraic loop
+    with a discrete plant, whose state output has no direct feedthrough.
+
+    The system evaluates the coordinate on a scratch context of the plant that it holds: that
+    context carries no state of its own (it is overwritten with the input on every
+    evaluation), and it has the plant's default parameters.
+    """
+
+    def __init__(self, plant: MultibodyPlant, coordinate: TaskCoordinate):
+        super().__init__()
+        _check_plant("TaskCoordinateSystem", plant)
+        if not isinstance(coordinate, TaskCoordinate):
+            raise ValueError(
+                f"TaskCoordinateSystem.coordinate: expected a TaskCoordinate, got {coordinate!r}"
+            )
+        self._plant = plant
+        self._coordinate = coordinate
+        self._plant_context = plant.CreateDefaultContext()
+        self._nx = plant.num_positions() + plant.num_velocities()
+        self.set_name(f"{coordinate.name}.task_coordinate")
+        self._plant_state = self.DeclareVectorInputPort(name="plant_state", size=self._nx)
+        tickets = {self.input_port_ticket(self._plant_state.get_index())}
+        self._y = self.DeclareVectorOutputPort(
+            name="y",
+            size=coordinate.num_y,
+            calc=self._calc_y,
+            prerequisites_of_calc=tickets,
+        )
+        self._ydot = self.DeclareVectorOutputPort(
+            name="ydot",
+            size=coordinate.num_ydot,
+            calc=self._calc_ydot,
+            prerequisites_of_calc=tickets,
+        )
+
+    @property
+    def coordinate(self) -> TaskCoordinate:
+        return self._coordinate
+
+    def get_plant_state_input_port(self):
+        return self._plant_state
+
+    def get_y_output_port(self):
+        return self._y
+
+    def get_ydot_output_port(self):
+        return self._ydot
+
+    def _update_plant_context(self, context: Context) -> None:
+        x = self._plant_state.Eval(context)
+        if not np.all(np.isfinite(x)):
+            raise SimulationDivergedError(
+                f"t = {context.get_time():.6g} s, system '{self.get_name()}': the plant_state "
+                f"input is not finite"
+            )
+        self._plant.SetPositionsAndVelocities(self._plant_context, x)
+
+    def _calc_y(self, context: Context, output: BasicVector) -> None:
+        self._update_plant_context(context)
+        output.SetFromVector(self._coordinate.CalcY(self._plant, self._plant_context))
+
+    def _calc_ydot(self, context: Context, output: BasicVector) -> None:
+        self._update_plant_context(context)
+        output.SetFromVector(self._coordinate.CalcYdot(self._plant, self._plant_context))

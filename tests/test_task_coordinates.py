@@ -1,0 +1,284 @@
+"""Task coordinates: y, J and Jdot v against finite differences of y along a trajectory.
+
+The trajectory has constant generalized acceleration vdot and is obtained by integrating
+qdot = N(q) v with a fine RK4, so the finite differences of CalcY are computed independently
+of the Jacobian and bias code under test.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+from test_control_models import HAND_JOINTS, hand_frame, make_test_plant, random_state
+
+from drake_hds.primitives.task_coordinates import (
+    HeightAboveTable,
+    JointPositions,
+    RelativeOrientation,
+    RelativePosition,
+    TaskCoordinateSystem,
+)
+
+BOX_CORNERS = [
+    [sx * 0.02, sy * 0.075, sz * 0.11] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)
+]
+
+
+def _positions_along(plant, x0, vdot, t, steps=40):
+    """q(t) for v(t) = v0 + vdot t, integrating qdot = N(q) v with RK4 from 0 to t."""
+    context = plant.CreateDefaultContext()
+    nq = plant.num_positions()
+    q = x0[:nq].copy()
+    v0 = x0[nq:]
+
+    def qdot(q, s):
+        plant.SetPositions(context, q)
+        return plant.MapVelocityToQDot(context, v0 + vdot * s)
+
+    dt = t / steps
+    s = 0.0
+    for _ in range(steps):
+        k1 = qdot(q, s)
+        k2 = qdot(q + 0.5 * dt * k1, s + 0.5 * dt)
+        k3 = qdot(q + 0.5 * dt * k2, s + 0.5 * dt)
+        k4 = qdot(q + dt * k3, s + dt)
+        q = q + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        s += dt
+    return q
+
+
+def _y_at(plant, coordinate, x0, vdot, t):
+    context = plant.CreateDefaultContext()
+    nq = plant.num_positions()
+    plant.SetPositions(context, _positions_along(plant, x0, vdot, t))
+    plant.SetVelocities(context, x0[nq:] + vdot * t)
+    return coordinate.CalcY(plant, context), context
+
+
+def _coordinates(plant, box):
+    box_frame = box.body_frame()
+    H = hand_frame(plant)
+    return [
+        RelativePosition(plant, name="xyz_hand_object", frame_A=box_frame, frame_B=H),
+        RelativePosition(
+            plant, name="fingertip", frame_A=box_frame, frame_B=H, p_BQ_B=[0.01, -0.02, 0.12]
+        ),
+        JointPositions(
+            plant, name="fingers", joints=[plant.GetJointByName(j) for j in HAND_JOINTS]
+        ),
+        HeightAboveTable(
+            plant, name="box_height", body=box, table_top_height=0.3, p_BQ_B=BOX_CORNERS
+        ),
+    ]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_vector_coordinates_match_finite_differences(seed):
+    plant, _, box = make_test_plant()
+    rng = np.random.default_rng(seed)
+    x0 = random_state(plant, rng)
+    vdot = rng.normal(size=plant.num_velocities())
+    nq = plant.num_positions()
+    for coordinate in _coordinates(plant, box):
+        y0, context0 = _y_at(plant, coordinate, x0, vdot, 0.0)
+        J = coordinate.CalcJacobian(plant, context0)
+        bias = coordinate.CalcBias(plant, context0)
+        assert J.shape == (coordinate.num_ydot, plant.num_velocities())
+        assert y0.shape == (coordinate.num_y,)
+        h1 = 1e-4
+        y_p, _ = _y_at(plant, coordinate, x0, vdot, h1)
+        y_m, _ = _y_at(plant, coordinate, x0, vdot, -h1)
+        ydot_fd = (y_p - y_m) / (2 * h1)
+        np.testing.assert_allclose(J @ x0[nq:], ydot_fd, rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(
+            coordinate.CalcYdot(plant, context0), ydot_fd, rtol=1e-6, atol=1e-7
+        )
+        h2 = 2e-3
+        y_p, _ = _y_at(plant, coordinate, x0, vdot, h2)
+        y_m, _ = _y_at(plant, coordinate, x0, vdot, -h2)
+        ydotdot_fd = (y_p - 2 * y0 + y_m) / h2**2
+        np.testing.assert_allclose(J @ vdot + bias, ydotdot_fd, rtol=1e-4, atol=1e-4)
+
+
+def _angular_velocity_fd(plant, coordinate, x0, vdot, t, h):
+    """w_AB_A at time t from log(R_AB(t + h) R_AB(t - h)^T) / (2 h)."""
+    y_p, _ = _y_at(plant, coordinate, x0, vdot, t + h)
+    y_m, _ = _y_at(plant, coordinate, x0, vdot, t - h)
+    R_p = RotationMatrix(Quaternion(y_p))
+    R_m = RotationMatrix(Quaternion(y_m))
+    aa = (R_p @ R_m.inverse()).ToAngleAxis()
+    return aa.angle() * aa.axis() / (2 * h)
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_orientation_matches_finite_differences(seed):
+    plant, _, box = make_test_plant()
+    rng = np.random.default_rng(seed)
+    x0 = random_state(plant, rng)
+    vdot = rng.normal(size=plant.num_velocities())
+    nq = plant.num_positions()
+    coordinate = RelativeOrientation(
+        plant, name="hand_object_rotation", frame_A=box.body_frame(), frame_B=hand_frame(plant)
+    )
+    y0, context0 = _y_at(plant, coordinate, x0, vdot, 0.0)
+    assert coordinate.num_y == 4 and coordinate.num_ydot == 3
+    np.testing.assert_allclose(np.linalg.norm(y0), 1.0, rtol=0, atol=1e-12)
+    assert y0[0] >= 0.0
+    # y against an independent evaluation of R_AB from the two world poses.
+    X_WA = plant.EvalBodyPoseInWorld(context0, box)
+    X_WB = hand_frame(plant).CalcPoseInWorld(context0)
+    R_AB = X_WA.rotation().inverse() @ X_WB.rotation()
+    np.testing.assert_allclose(
+        RotationMatrix(Quaternion(y0)).matrix(), R_AB.matrix(), rtol=0, atol=1e-12
+    )
+    J = coordinate.CalcJacobian(plant, context0)
+    bias = coordinate.CalcBias(plant, context0)
+    w_fd = _angular_velocity_fd(plant, coordinate, x0, vdot, 0.0, 1e-5)
+    np.testing.assert_allclose(J @ x0[nq:], w_fd, rtol=1e-6, atol=1e-6)
+    h2 = 1e-3
+    alpha_fd = (
+        _angular_velocity_fd(plant, coordinate, x0, vdot, h2, 1e-5)
+        - _angular_velocity_fd(plant, coordinate, x0, vdot, -h2, 1e-5)
+    ) / (2 * h2)
+    np.testing.assert_allclose(J @ vdot + bias, alpha_fd, rtol=1e-4, atol=1e-4)
+
+
+def test_relative_position_against_world_poses():
+    plant, _, box = make_test_plant()
+    x0 = random_state(plant, np.random.default_rng(7))
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, x0)
+    p_BQ_B = np.array([0.01, -0.02, 0.12])
+    coordinate = RelativePosition(
+        plant, name="tip", frame_A=box.body_frame(), frame_B=hand_frame(plant), p_BQ_B=p_BQ_B
+    )
+    X_WA = plant.EvalBodyPoseInWorld(context, box)
+    X_WB = hand_frame(plant).CalcPoseInWorld(context)
+    p_AQ_A = X_WA.inverse() @ (X_WB @ p_BQ_B)
+    np.testing.assert_allclose(coordinate.CalcY(plant, context), p_AQ_A, rtol=0, atol=1e-12)
+
+
+def test_height_above_table_is_lowest_corner():
+    plant, _, box = make_test_plant()
+    context = plant.CreateDefaultContext()
+    R_WB = RotationMatrix(RollPitchYaw(0.3, -0.2, 0.5))
+    p_WB = np.array([0.4, 0.1, 0.9])
+    plant.SetFreeBodyPose(context, box, RigidTransform(R_WB, p_WB))
+    coordinate = HeightAboveTable(
+        plant, name="h", body=box, table_top_height=0.75, p_BQ_B=BOX_CORNERS
+    )
+    z = [(p_WB + R_WB @ np.array(c))[2] for c in BOX_CORNERS]
+    np.testing.assert_allclose(coordinate.CalcY(plant, context), [min(z) - 0.75], atol=1e-12)
+
+
+def test_joint_positions_select_joints():
+    plant, _, _ = make_test_plant()
+    x0 = random_state(plant, np.random.default_rng(8))
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, x0)
+    joints = [plant.GetJointByName(j) for j in ("f2", "j3")]
+    coordinate = JointPositions(plant, name="two", joints=joints)
+    expected = [joints[0].get_angle(context), joints[1].get_angle(context)]
+    np.testing.assert_allclose(coordinate.CalcY(plant, context), expected, atol=0)
+    np.testing.assert_allclose(
+        coordinate.CalcYdot(plant, context),
+        [joints[0].get_angular_rate(context), joints[1].get_angular_rate(context)],
+        atol=0,
+    )
+    np.testing.assert_allclose(coordinate.CalcBias(plant, context), [0.0, 0.0], atol=0)
+
+
+def test_rotation_error_drives_to_goal():
+    R_AB = RotationMatrix(RollPitchYaw(0.2, 0.4, -0.3))
+    R_AG = RotationMatrix(RollPitchYaw(-0.1, 0.3, 0.6))
+    err = RelativeOrientation.RotationError(R_AB.ToQuaternion().wxyz(), R_AG.ToQuaternion().wxyz())
+    # Turning B by the rotation vector err (expressed in A) lands on G: R_AG = exp(err) R_AB.
+    angle = np.linalg.norm(err)
+    from pydrake.common.eigen_geometry import AngleAxis
+
+    R_step = RotationMatrix(AngleAxis(angle, err / angle))
+    np.testing.assert_allclose((R_step @ R_AB).matrix(), R_AG.matrix(), atol=1e-12)
+
+
+def test_task_coordinate_system_outputs_match_coordinate():
+    plant, _, box = make_test_plant()
+    x0 = random_state(plant, np.random.default_rng(9))
+    coordinate = RelativePosition(
+        plant, name="xyz", frame_A=box.body_frame(), frame_B=hand_frame(plant)
+    )
+    builder = DiagramBuilder()
+    system = builder.AddSystem(TaskCoordinateSystem(plant, coordinate))
+    source = builder.AddSystem(ConstantVectorSource(x0))
+    builder.Connect(source.get_output_port(), system.get_plant_state_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = system.GetMyContextFromRoot(simulator.get_context())
+    plant_context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(plant_context, x0)
+    np.testing.assert_allclose(
+        system.get_y_output_port().Eval(context),
+        coordinate.CalcY(plant, plant_context),
+        atol=0,
+    )
+    np.testing.assert_allclose(
+        system.get_ydot_output_port().Eval(context),
+        coordinate.CalcJacobian(plant, plant_context) @ x0[plant.num_positions() :],
+        atol=1e-15,
+    )
+    assert system.get_name() == "xyz.task_coordinate"
+
+
+def test_task_coordinate_system_rejects_nonfinite_state():
+    from drake_hds.errors import SimulationDivergedError
+
+    plant, _, box = make_test_plant()
+    coordinate = RelativePosition(
+        plant, name="xyz", frame_A=box.body_frame(), frame_B=hand_frame(plant)
+    )
+    system = TaskCoordinateSystem(plant, coordinate)
+    context = system.CreateDefaultContext()
+    x = np.full(plant.num_positions() + plant.num_velocities(), np.nan)
+    system.get_plant_state_input_port().FixValue(context, x)
+    with pytest.raises(SimulationDivergedError, match="plant_state input is not finite"):
+        system.get_y_output_port().Eval(context)
+
+
+def test_bad_inputs_raise():
+    plant, _, box = make_test_plant()
+    other, _, _ = make_test_plant()
+    H = hand_frame(plant)
+    A = box.body_frame()
+    with pytest.raises(ValueError, match="RelativePosition.name: expected a non-empty string"):
+        RelativePosition(plant, name="", frame_A=A, frame_B=H)
+    with pytest.raises(ValueError, match="RelativePosition.frame_B: .* does not belong"):
+        RelativePosition(plant, name="p", frame_A=A, frame_B=hand_frame(other))
+    with pytest.raises(ValueError, match="RelativePosition.frame_A: expected a pydrake Frame"):
+        RelativePosition(plant, name="p", frame_A="box", frame_B=H)
+    with pytest.raises(ValueError, match="RelativePosition.p_BQ_B: expected 3 finite numbers"):
+        RelativePosition(plant, name="p", frame_A=A, frame_B=H, p_BQ_B=[0.0, np.nan, 0.0])
+    with pytest.raises(ValueError, match="RelativeOrientation.frame_A: .* does not belong"):
+        RelativeOrientation(plant, name="r", frame_A=other.world_frame(), frame_B=H)
+    with pytest.raises(ValueError, match="JointPositions.joints: expected at least one joint"):
+        JointPositions(plant, name="j", joints=[])
+    with pytest.raises(ValueError, match="JointPositions.joints: expected single-DoF joints"):
+        JointPositions(plant, name="j", joints=[plant.GetJointByName("box")])
+    with pytest.raises(ValueError, match="JointPositions.joints: expected distinct joints"):
+        JointPositions(plant, name="j", joints=[plant.GetJointByName("j1")] * 2)
+    with pytest.raises(ValueError, match="JointPositions.joints: expected joints of the plant"):
+        JointPositions(plant, name="j", joints=[other.GetJointByName("j1")])
+    with pytest.raises(ValueError, match="HeightAboveTable.body: expected a body of the plant"):
+        HeightAboveTable(plant, name="h", body=other.GetBodyByName("box"), table_top_height=0)
+    with pytest.raises(ValueError, match="HeightAboveTable.table_top_height: expected a finite"):
+        HeightAboveTable(plant, name="h", body=box, table_top_height=np.inf)
+    with pytest.raises(ValueError, match="HeightAboveTable.p_BQ_B: expected a non-empty list"):
+        HeightAboveTable(plant, name="h", body=box, table_top_height=0.0, p_BQ_B=[[0.0, 0.0]])
+    with pytest.raises(ValueError, match="TaskCoordinateSystem.coordinate: expected a Task"):
+        TaskCoordinateSystem(plant, "xyz")
+    unfinalized = type(plant)(0.0)
+    with pytest.raises(ValueError, match="RelativePosition.plant: expected a finalized"):
+        RelativePosition(unfinalized, name="p", frame_A=A, frame_B=H)
