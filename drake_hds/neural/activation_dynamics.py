@@ -264,6 +264,7 @@ def ActivationDynamics_(T):
             )
             self._predicted_cost = self.DeclareVectorInputPort("predicted_cost", 1)
 
+            self._calc_time_derivatives = self._quiet(self._calc_time_derivatives_impl)
             state_only = {self.xc_ticket()}
             child_inputs = {
                 self.xc_ticket(),
@@ -272,27 +273,31 @@ def ActivationDynamics_(T):
                 self._child_prediction_error.ticket(),
             }
             self.DeclareVectorOutputPort(
-                "child_activation", n, self._calc_child_activation,
+                "child_activation", n, self._quiet(self._calc_child_activation),
                 prerequisites_of_calc=state_only,
             )
             self.DeclareVectorOutputPort(
-                "potential", n, self._calc_potential, prerequisites_of_calc=state_only
-            )
-            self.DeclareVectorOutputPort(
-                "cost_inhibition", n, self._calc_cost_inhibition,
+                "potential", n, self._quiet(self._calc_potential),
                 prerequisites_of_calc=state_only,
             )
-            self.DeclareVectorOutputPort("stimulus", n, self._calc_stimulus)
-            self.DeclareVectorOutputPort("stimulus_terms", 6 * n, self._calc_stimulus_terms)
             self.DeclareVectorOutputPort(
-                "goal_distance", 1, self._calc_goal_distance, prerequisites_of_calc=child_inputs
+                "cost_inhibition", n, self._quiet(self._calc_cost_inhibition),
+                prerequisites_of_calc=state_only,
+            )
+            self.DeclareVectorOutputPort("stimulus", n, self._quiet(self._calc_stimulus))
+            self.DeclareVectorOutputPort(
+                "stimulus_terms", 6 * n, self._quiet(self._calc_stimulus_terms)
             )
             self.DeclareVectorOutputPort(
-                "responsibility", 1, self._calc_responsibility,
+                "goal_distance", 1, self._quiet(self._calc_goal_distance),
                 prerequisites_of_calc=child_inputs,
             )
             self.DeclareVectorOutputPort(
-                "prediction_error", 1, self._calc_prediction_error,
+                "responsibility", 1, self._quiet(self._calc_responsibility),
+                prerequisites_of_calc=child_inputs,
+            )
+            self.DeclareVectorOutputPort(
+                "prediction_error", 1, self._quiet(self._calc_prediction_error),
                 prerequisites_of_calc=child_inputs,
             )
 
@@ -359,7 +364,23 @@ def ActivationDynamics_(T):
 
         # --- dynamics ---------------------------------------------------------------------
 
+        def _quiet(self, calc):
+            """``calc`` itself for float; for AutoDiffXd and Expression, ``calc`` with numpy's
+            floating-point error reports off: numpy inspects the floating-point flags after
+            every object-array operation and reports spurious errors for those elements."""
+            if self._is_float:
+                return calc
+
+            def quiet_calc(*args):
+                with np.errstate(all="ignore"):
+                    calc(*args)
+
+            return quiet_calc
+
         def DoCalcTimeDerivatives(self, context, derivatives):
+            self._calc_time_derivatives(context, derivatives)
+
+        def _calc_time_derivatives_impl(self, context, derivatives):
             p = self._params
             u, c = self._state(context)
             s = self._terms(context).total()

@@ -381,7 +381,7 @@ def network_fixed_points(
             continue
         if all(np.max(np.abs(x - y)) > distinct_tolerance for y in found):
             found.append(x)
-    found.sort(key=lambda x: tuple(x[:n]))
+    found.sort(key=lambda x: tuple(np.round(x[:n], 8)))
 
     points = []
     work = context.Clone()

@@ -74,11 +74,15 @@ def figure_phase_and_bifurcation(
 
 
 def figure_fig2(
-    neuron: NeuronParams = NeuronParams(),
+    neuron: NeuronParams | None = None,
     kappas: Sequence[float] = (0.0, 0.1),
     stimuli: Sequence[float] = DEFAULT_STIMULI,
 ) -> Figure:
-    """The paper's Fig. 2: phase plots for each kappa side by side, bifurcation diagrams below."""
+    """The paper's Fig. 2: phase plots for each kappa side by side, bifurcation diagrams below.
+
+    ``neuron`` gives h, w0, beta and tau (default: the paper's values); kappa is varied.
+    """
+    neuron = NeuronParams() if neuron is None else neuron
     fig = Figure(figsize=(5.5 * len(kappas), 8), layout="constrained")
     axes = fig.subplots(2, len(kappas), squeeze=False)
     for k, kappa in enumerate(kappas):

@@ -29,9 +29,10 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from pydrake.symbolic import Expression
+from pydrake.symbolic import Expression, Variable
 from pydrake.symbolic import max as _symbolic_max
 from pydrake.symbolic import min as _symbolic_min
+from pydrake.symbolic import tanh as _symbolic_tanh
 
 #: Order of the stimulus terms in :class:`StimulusTerms` and on the ``stimulus_terms`` port.
 STIMULUS_TERM_NAMES = (
@@ -44,12 +45,27 @@ STIMULUS_TERM_NAMES = (
 )
 
 
+def _as_array(x):
+    # Scalars (float, AutoDiffXd, Expression, Variable) pass through unchanged: wrapping a
+    # symbolic scalar in a 0-d object array makes numpy report spurious floating-point errors.
+    return np.asarray(x) if isinstance(x, (list, tuple)) else x
+
+
 def sigmoid(u, beta):
     """The neuron output f(u) = 1 / (1 + exp(-beta u)) (paper Eq. 4), elementwise.
 
     Evaluated as the identical ``(1 + tanh(beta u / 2)) / 2``, which cannot overflow.
     """
-    return 0.5 + 0.5 * np.tanh(0.5 * beta * np.asarray(u))
+    x = 0.5 * beta * _as_array(u)
+    if _is_symbolic(x):
+        # numpy's tanh on Expressions works but reports spurious floating-point errors.
+        if isinstance(x, np.ndarray):
+            tanh = np.array([_symbolic_tanh(v) for v in x.ravel()]).reshape(x.shape)
+        else:
+            tanh = _symbolic_tanh(x)
+    else:
+        tanh = np.tanh(x)
+    return 0.5 + 0.5 * tanh
 
 
 def sigmoid_derivative(u, beta):
@@ -64,13 +80,13 @@ def neuron_rate(u, s, *, h, w0, beta, kappa):
     Returns ``tau du/dt`` (divide by tau for du/dt). ``s`` is the stimulus without the
     self-excitation.
     """
-    u = np.asarray(u)
+    u = _as_array(u)
     return -u - kappa * u**3 + h + w0 * sigmoid(u, beta) + s
 
 
 def neuron_rate_derivative(u, *, w0, beta, kappa):
     """d(tau du/dt)/du = -1 - 3 kappa u^2 + w0 beta f (1 - f): the eigenvalue times tau."""
-    u = np.asarray(u)
+    u = _as_array(u)
     return -1.0 - 3.0 * kappa * u**2 + w0 * sigmoid_derivative(u, beta)
 
 
@@ -134,7 +150,8 @@ def stimulus_terms(
 
 
 def _is_symbolic(values) -> bool:
-    return any(isinstance(v, Expression) for v in np.ravel(np.asarray(values, dtype=object)))
+    flat = np.ravel(np.asarray(values, dtype=object))
+    return any(isinstance(v, (Expression, Variable)) for v in flat)
 
 
 def elementwise_max(a, b):
