@@ -325,7 +325,9 @@ class FingersConfig:
         position_weight: share of g that the finger closure removes before contact, in [0, 1).
         force_time_constant: T_F [s] of the expected force F_hat (Close only).
         force_error_fraction: force drop, as a fraction of grasp_force, at which p = 1.
-        prediction, responsibility: as for every MP.
+        prediction, responsibility: as for every MP. Being stopped by the object is what
+            Close expects, so its default error_scale (0.1 rad) is large against
+            T_p * max_speed and its p is driven by the force term.
     """
 
     name: str = "fingers"
