@@ -1,0 +1,136 @@
+"""Cost of the movement primitives: derivative and output evaluation per MP, in microseconds.
+
+Each figure is the median over repeats of the mean over N evaluations, with the context's
+continuous state changed before every evaluation so that Drake's caches recompute. The
+baseline is a trivial Python LeafSystem (xdot = u), measured in the same run, so that the
+ratios do not depend on the machine.
+
+    python3 benchmarks/bench_primitives.py [--n 2000] [--repeats 5] [--json]
+"""
+
+import argparse
+import json
+import time
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from drake_hds.primitives import (
+    DmpPrimitive,
+    FingersClosePrimitive,
+    FingersConfig,
+    LinearAttractorConfig,
+    LinearAttractorPrimitive,
+    fit_dmp,
+)
+
+
+class _Baseline(LeafSystem):
+    """xdot = u, y = x: the cheapest Python system with the same kind of ports."""
+
+    def __init__(self, n):
+        super().__init__()
+        self._u = self.DeclareVectorInputPort("u", n)
+        self.DeclareContinuousState(n)
+        self.DeclareVectorOutputPort(
+            "y",
+            n,
+            lambda c, o: o.SetFromVector(c.get_continuous_state_vector().value()),
+            prerequisites_of_calc={self.xc_ticket()},
+        )
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        derivatives.get_mutable_vector().SetFromVector(self._u.Eval(context))
+
+
+def _time_per_call(context, x0, fn, n, repeats):
+    rng = np.random.default_rng(0)
+    perturbations = 1e-6 * rng.standard_normal((n, x0.size))
+    means = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for k in range(n):
+            context.SetContinuousState(x0 + perturbations[k])
+            fn()
+        means.append((time.perf_counter() - start) / n)
+    # The cost of SetContinuousState alone, to subtract.
+    start = time.perf_counter()
+    for k in range(n):
+        context.SetContinuousState(x0 + perturbations[k])
+    overhead = (time.perf_counter() - start) / n
+    return 1e6 * (float(np.median(means)) - overhead)
+
+
+def _primitives():
+    n = 3
+    attractor = LinearAttractorPrimitive(LinearAttractorConfig(name="attractor", goal=[0.1] * n))
+    t = np.linspace(0, 1, 201)
+    s = t
+    demo = np.stack([(10 * s**3 - 15 * s**4 + 6 * s**5) * (k + 1) * 0.1 for k in range(n)], 1)
+    dmp = DmpPrimitive(fit_dmp(t, demo, num_basis=30, name="dmp"))
+    close = FingersClosePrimitive(FingersConfig(name="fingers_close", goal=[1.5] * n))
+    return {"linear_attractor": attractor, "dmp_30_basis": dmp, "fingers_close": close}
+
+
+def run(n: int, repeats: int) -> dict:
+    results = {}
+    baseline = _Baseline(3)
+    context = baseline.CreateDefaultContext()
+    baseline.get_input_port().FixValue(context, np.ones(3))
+    x0 = np.zeros(3)
+    base_deriv = _time_per_call(
+        context, x0, lambda: baseline.EvalTimeDerivatives(context), n, repeats
+    )
+    base_output = _time_per_call(
+        context, x0, lambda: baseline.get_output_port().Eval(context), n, repeats
+    )
+    results["baseline"] = {"derivatives_us": base_deriv, "output_us": base_output}
+    for name, mp in _primitives().items():
+        context = mp.CreateDefaultContext()
+        mp.get_activation_input_port().FixValue(context, [0.7])
+        mp.get_task_state_input_port().FixValue(context, np.r_[np.zeros(3), 0.1 * np.ones(3)])
+        if isinstance(mp, FingersClosePrimitive):
+            mp.get_grasp_force_input_port().FixValue(context, [2.0])
+        x0 = context.get_continuous_state_vector().CopyToVector()
+        entry = {
+            "derivatives_us": _time_per_call(
+                context, x0, lambda mp=mp, c=context: mp.EvalTimeDerivatives(c), n, repeats
+            )
+        }
+        for port in (
+            mp.get_task_command_output_port(),
+            mp.get_goal_distance_output_port(),
+            mp.get_responsibility_output_port(),
+            mp.get_prediction_error_output_port(),
+        ):
+            entry[f"{port.get_name()}_us"] = _time_per_call(
+                context, x0, lambda p=port, c=context: p.Eval(c), n, repeats
+            )
+        entry["derivatives_vs_baseline"] = entry["derivatives_us"] / base_deriv
+        results[name] = entry
+    return results
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, default=2000, help="evaluations per repeat")
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    args = parser.parse_args()
+    results = run(args.n, args.repeats)
+    if args.json:
+        print(json.dumps(results, indent=2))
+        return
+    base = results.pop("baseline")
+    print(
+        f"baseline (xdot = u): derivatives {base['derivatives_us']:.2f} us, "
+        f"output {base['output_us']:.2f} us"
+    )
+    keys = list(results["linear_attractor"])
+    print(f"{'primitive':<18}" + "".join(f"{k:>24}" for k in keys))
+    for name, entry in results.items():
+        print(f"{name:<18}" + "".join(f"{entry[k]:>24.2f}" for k in keys))
+
+
+if __name__ == "__main__":
+    main()
