@@ -1,0 +1,361 @@
+"""Plant and scene construction for the Barrett WAM + BarrettHand scenes of ``models/``."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, SceneGraph
+from pydrake.multibody.parsing import LoadModelDirectives, Parser, ProcessModelDirectives
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import Frame, Joint, ModelInstanceIndex, RigidBody, WeldJoint
+from pydrake.systems.framework import Context, DiagramBuilder
+
+from drake_hds.errors import InputError
+
+#: The project's ``models/`` directory (a sibling of the ``drake_hds`` package directory, so it
+#: is found from an editable install and from a clean clone alike).
+MODELS_DIR: Path = Path(__file__).resolve().parents[2] / "models"
+
+#: Scenes shipped with the project: name -> file under ``models/scenes``.
+SCENES: dict[str, str] = {
+    "book_upright": "book_upright.dmd.yaml",
+    "book_flat": "book_flat.dmd.yaml",
+    "book_upright_obstacle": "book_upright_obstacle.dmd.yaml",
+}
+
+#: Model instance names every scene file must define.
+ARM_MODEL = "arm"
+HAND_MODEL = "hand"
+BOOK_MODEL = "book"
+TABLE_MODEL = "table"
+
+ARM_JOINT_NAMES: tuple[str, ...] = tuple(f"wam_joint{i}" for i in range(1, 8))
+#: The four actuated hand joints, in actuator order: spread (F1, with F2 coupled to it), then the
+#: proximal flexion of F1, F2 and F3.
+HAND_ACTUATED_JOINT_NAMES: tuple[str, ...] = ("bh_j11", "bh_j12", "bh_j22", "bh_j32")
+#: Couplings written as ``<drake:mimic>`` in bh280.sdf: follower -> (leader, ratio), meaning
+#: ``q_follower = ratio * q_leader``.  The plant enforces them as coupler constraints.
+HAND_COUPLINGS: dict[str, tuple[str, float]] = {
+    "bh_j21": ("bh_j11", 1.0),
+    "bh_j13": ("bh_j12", 1.0 / 3.0),
+    "bh_j23": ("bh_j22", 1.0 / 3.0),
+    "bh_j33": ("bh_j32", 1.0 / 3.0),
+}
+HAND_FRAME_NAME = "bh_grasp_frame"
+WRIST_FT_JOINT_NAME = "bh_wrist_ft_joint"
+BOOK_BODY_NAME = "book"
+TABLE_TOP_FRAME_NAME = "table_top"
+
+#: Arm configuration (rad) of the frontal pre-grasp for the upright book of ``book_upright``
+#: (book centre at world (0.8, -0.4, 0.87)): the hand frame's origin 0.25 m in front of the book
+#: centre, at (0.55, -0.4, 0.87), with +z along world +x (towards the spine), +x along world +z
+#: and +y along world -y.  Solved by inverse kinematics with every joint at least 0.45 rad inside
+#: its limits and 2 cm clearance from the table.
+NOMINAL_Q_ARM: np.ndarray = np.array([-1.2973, 1.4987, 0.6795, 2.0321, -0.9586, -1.1203, -0.6311])
+#: Hand configuration (rad) in actuator order (spread, F1, F2, F3): open, F1/F2 opposite F3.
+NOMINAL_Q_HAND: np.ndarray = np.zeros(4)
+
+
+def default_plant_config() -> MultibodyPlantConfig:
+    """The plant settings of every scene: discrete SAP, 1 ms, hydroelastic with point fallback.
+
+    SAP is required: the hand's ``<drake:mimic>`` couplings become coupler constraints, which
+    only the SAP solver enforces.
+    """
+    return MultibodyPlantConfig(
+        time_step=1e-3,
+        discrete_contact_approximation="sap",
+        contact_model="hydroelastic_with_fallback",
+    )
+
+
+@dataclass(frozen=True)
+class RobotScene:
+    """Named handles into a plant built by :func:`add_robot_scene`.
+
+    Attributes:
+        plant: the finalised discrete (SAP) MultibodyPlant.
+        scene_graph: its SceneGraph.
+        arm, hand, book, table: model instances of the WAM (with its base), the BarrettHand
+            (with the wrist force/torque sensor body), the book and the table.
+        book_body: the book's free rigid body (frame at the book's centre; box 0.17 x 0.03 x
+            0.24 m along its x, y, z; 0.6 kg).
+        hand_frame: the grasp centre of the palm (``hand::bh_grasp_frame``), on the palm axis
+            0.055 m above the palm surface.  Axes: +z out of the palm (the approach direction),
+            +y from the F1/F2 side towards F3 (the direction F1 and F2 close in at spread 0),
+            +x from F1 towards F2.
+        table_top_height: height of the table's top surface in the world, m.
+        arm_joints: the 7 WAM revolute joints, base to tool.
+        hand_actuated_joints: the 4 actuated hand joints: spread, F1, F2, F3 proximal flexion.
+        hand_coupled_joints: the 4 joints the plant couples to those (F2 spread, three distal).
+        actuated_joints: the 11 actuated joints in the plant's actuator order
+            (``arm_joints + hand_actuated_joints``), i.e. the order of the actuation input.
+        nominal_q_arm: (7,) arm configuration of a frontal pre-grasp: the hand's grasp centre
+            0.25 m in front of the upright book's centre (world -x side), palm facing the
+            book's spine, hand +x up, F3 on the world -y side.
+        nominal_q_hand: (4,) actuated hand configuration (open) in actuator order.
+        wrist_ft_joint: the weld between the force/torque sensor body and the hand base.  Its
+            reaction wrench (``plant.get_reaction_forces_output_port()``) is the wrench the
+            sensor applies on the hand, at the hand base frame, expressed in that frame.
+        scene_file: the model directives file the scene was built from.
+    """
+
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    arm: ModelInstanceIndex
+    hand: ModelInstanceIndex
+    book: ModelInstanceIndex
+    table: ModelInstanceIndex
+    book_body: RigidBody
+    hand_frame: Frame
+    table_top_height: float
+    arm_joints: list[Joint]
+    hand_actuated_joints: list[Joint]
+    hand_coupled_joints: list[Joint]
+    actuated_joints: list[Joint]
+    nominal_q_arm: np.ndarray
+    nominal_q_hand: np.ndarray
+    wrist_ft_joint: Joint
+    scene_file: Path = dataclasses.field(default_factory=Path)
+
+    @property
+    def arm_velocity_indices(self) -> list[int]:
+        """Indices of the 7 arm joint velocities in the plant's generalized velocity v."""
+        return [j.velocity_start() for j in self.arm_joints]
+
+    @property
+    def hand_velocity_indices(self) -> list[int]:
+        """Indices of all 8 hand joint velocities in v (actuated and coupled)."""
+        joints = self.plant.GetJointIndices(self.hand)
+        return sorted(
+            self.plant.get_joint(j).velocity_start()
+            for j in joints
+            if self.plant.get_joint(j).num_velocities() == 1
+        )
+
+    @property
+    def robot_velocity_indices(self) -> list[int]:
+        """Indices of the arm + hand velocities (15) in v, arm first."""
+        return self.arm_velocity_indices + self.hand_velocity_indices
+
+    @property
+    def actuated_position_indices(self) -> list[int]:
+        """Indices in the plant's q of the 11 actuated joints, in actuator order."""
+        return [j.position_start() for j in self.actuated_joints]
+
+    @property
+    def actuated_velocity_indices(self) -> list[int]:
+        """Indices in the plant's v of the 11 actuated joints, in actuator order."""
+        return [j.velocity_start() for j in self.actuated_joints]
+
+
+def resolve_scene_file(scene: str | Path) -> Path:
+    """The model directives file of ``scene``: a shipped scene name or a ``*.dmd.yaml`` path.
+
+    Raises:
+        InputError: ``scene`` is neither a known name nor an existing ``*.dmd.yaml`` file.
+    """
+    name = str(scene)
+    if name in SCENES:
+        return MODELS_DIR / "scenes" / SCENES[name]
+    path = Path(name)
+    if not name.endswith(".dmd.yaml"):
+        raise InputError(
+            f"scene: expected one of {sorted(SCENES)} or a path to a *.dmd.yaml file, got {name!r}"
+        )
+    if not path.is_file():
+        raise InputError(f"scene: {name}: no such model directives file")
+    return path
+
+
+def add_robot_scene(
+    builder: DiagramBuilder,
+    *,
+    scene: str | Path = "book_upright",
+    plant_config: MultibodyPlantConfig | None = None,
+) -> RobotScene:
+    """Adds the WAM + BarrettHand scene ``scene`` to ``builder`` and finalises the plant.
+
+    Args:
+        builder: the diagram builder that receives the MultibodyPlant and SceneGraph.
+        scene: ``"book_upright"``, ``"book_flat"``, ``"book_upright_obstacle"`` or a path to a
+            Drake model directives file (``*.dmd.yaml``) that defines the model instances
+            ``arm``, ``hand``, ``book`` and ``table`` from ``package://drake_hds/...``.
+        plant_config: plant settings; default :func:`default_plant_config` (discrete SAP, 1 ms).
+            It must be discrete and use the SAP approximation (the hand's couplings are SAP
+            coupler constraints).
+
+    Returns:
+        The :class:`RobotScene` handles.
+
+    Raises:
+        ValueError: ``plant_config`` is continuous or not SAP.
+        InputError: the scene is unknown, its file cannot be parsed, or a required model,
+            body or frame is missing from it.
+    """
+    config = default_plant_config() if plant_config is None else plant_config
+    if not config.time_step > 0.0:
+        raise ValueError(
+            f"plant_config.time_step: expected a discrete plant (> 0 s), got {config.time_step}"
+        )
+    if config.discrete_contact_approximation != "sap":
+        raise ValueError(
+            "plant_config.discrete_contact_approximation: expected 'sap' (the hand's couplings "
+            f"are SAP coupler constraints), got {config.discrete_contact_approximation!r}"
+        )
+    scene_file = resolve_scene_file(scene)
+    plant, scene_graph = AddMultibodyPlant(config, builder)
+    parser = Parser(plant)
+    parser.package_map().Add("drake_hds", str(MODELS_DIR))
+    try:
+        directives = LoadModelDirectives(str(scene_file))
+        ProcessModelDirectives(directives, plant, parser)
+    except RuntimeError as e:
+        first_line = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise InputError(f"scene: {scene_file}: {first_line}") from e
+
+    def instance(name: str) -> ModelInstanceIndex:
+        if not plant.HasModelInstanceNamed(name):
+            raise InputError(f"scene: {scene_file}: expected a model instance named {name!r}")
+        return plant.GetModelInstanceByName(name)
+
+    arm, hand, book, table = (instance(n) for n in (ARM_MODEL, HAND_MODEL, BOOK_MODEL, TABLE_MODEL))
+    _filter_wrist_collisions(plant, scene_graph, arm=arm, hand=hand)
+    plant.Finalize()
+
+    arm_joints = [plant.GetJointByName(n, arm) for n in ARM_JOINT_NAMES]
+    hand_actuated = [plant.GetJointByName(n, hand) for n in HAND_ACTUATED_JOINT_NAMES]
+    hand_coupled = [plant.GetJointByName(n, hand) for n in HAND_COUPLINGS]
+    actuated = [plant.get_joint_actuator(a).joint() for a in plant.GetJointActuatorIndices()]
+    expected = [j.index() for j in arm_joints + hand_actuated]
+    if [j.index() for j in actuated] != expected:
+        raise InputError(
+            f"scene: {scene_file}: expected the 11 actuators {list(ARM_JOINT_NAMES)} + "
+            f"{list(HAND_ACTUATED_JOINT_NAMES)}, got {[j.name() for j in actuated]}"
+        )
+    if not plant.HasBodyNamed(BOOK_BODY_NAME, book):
+        raise InputError(f"scene: {scene_file}: expected a body {BOOK_BODY_NAME!r} in 'book'")
+    wrist_ft = plant.GetJointByName(WRIST_FT_JOINT_NAME, hand)
+    if not isinstance(wrist_ft, WeldJoint):
+        raise InputError(f"scene: {scene_file}: {WRIST_FT_JOINT_NAME} must be a weld joint")
+    context = plant.CreateDefaultContext()
+    table_top = plant.GetFrameByName(TABLE_TOP_FRAME_NAME, table)
+    table_top_height = float(table_top.CalcPoseInWorld(context).translation()[2])
+    return RobotScene(
+        plant=plant,
+        scene_graph=scene_graph,
+        arm=arm,
+        hand=hand,
+        book=book,
+        table=table,
+        book_body=plant.GetBodyByName(BOOK_BODY_NAME, book),
+        hand_frame=plant.GetFrameByName(HAND_FRAME_NAME, hand),
+        table_top_height=table_top_height,
+        arm_joints=arm_joints,
+        hand_actuated_joints=hand_actuated,
+        hand_coupled_joints=hand_coupled,
+        actuated_joints=actuated,
+        nominal_q_arm=NOMINAL_Q_ARM.copy(),
+        nominal_q_hand=NOMINAL_Q_HAND.copy(),
+        wrist_ft_joint=wrist_ft,
+        scene_file=scene_file,
+    )
+
+
+def _filter_wrist_collisions(
+    plant: MultibodyPlant,
+    scene_graph: SceneGraph,
+    *,
+    arm: ModelInstanceIndex,
+    hand: ModelInstanceIndex,
+) -> None:
+    """Excludes contact among the tool plate, the wrist links, the sensor and the palm.
+
+    They touch by construction (the hand is bolted to the plate); each model file already
+    filters its own overlapping links, and the plant filters bodies joined by a joint.
+    """
+    bodies = [plant.GetBodyByName(n, arm) for n in ("wam_link5", "wam_link6", "wam_link7")]
+    bodies += [plant.GetBodyByName(n, hand) for n in ("bh_ft_sensor", "bh_base")]
+    geometries = GeometrySet()
+    for body in bodies:
+        geometries.Add(plant.GetCollisionGeometriesForBody(body))
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(geometries)
+    )
+
+
+def set_robot_configuration(
+    scene: RobotScene,
+    plant_context: Context,
+    *,
+    q_arm: np.ndarray | None = None,
+    q_hand: np.ndarray | None = None,
+) -> None:
+    """Sets the arm and hand positions in ``plant_context``, velocities zero.
+
+    Args:
+        scene: the scene whose plant owns ``plant_context``.
+        plant_context: a context of ``scene.plant``.
+        q_arm: (7,) arm joint angles, rad; default ``scene.nominal_q_arm``.
+        q_hand: (4,) actuated hand joint angles (spread, F1, F2, F3), rad; default
+            ``scene.nominal_q_hand``.  The coupled joints are set consistently
+            (F2 spread = spread, distal = proximal / 3).
+
+    Raises:
+        ValueError: a configuration has the wrong shape or is not finite.
+    """
+    q_arm = scene.nominal_q_arm if q_arm is None else np.asarray(q_arm, dtype=float)
+    q_hand = scene.nominal_q_hand if q_hand is None else np.asarray(q_hand, dtype=float)
+    if q_arm.shape != (7,) or not np.all(np.isfinite(q_arm)):
+        raise ValueError(f"q_arm: expected 7 finite joint angles, got {q_arm!r}")
+    if q_hand.shape != (4,) or not np.all(np.isfinite(q_hand)):
+        raise ValueError(f"q_hand: expected 4 finite joint angles, got {q_hand!r}")
+    for joint, q in zip(scene.arm_joints, q_arm, strict=True):
+        joint.set_angle(plant_context, q)
+        joint.set_angular_rate(plant_context, 0.0)
+    leader_q = dict(zip(HAND_ACTUATED_JOINT_NAMES, q_hand, strict=True))
+    for joint, q in zip(scene.hand_actuated_joints, q_hand, strict=True):
+        joint.set_angle(plant_context, q)
+        joint.set_angular_rate(plant_context, 0.0)
+    for joint in scene.hand_coupled_joints:
+        leader, ratio = HAND_COUPLINGS[joint.name()]
+        joint.set_angle(plant_context, ratio * leader_q[leader])
+        joint.set_angular_rate(plant_context, 0.0)
+
+
+def set_default_robot_configuration(
+    scene: RobotScene,
+    *,
+    q_arm: np.ndarray | None = None,
+    q_hand: np.ndarray | None = None,
+) -> None:
+    """Sets the plant's default arm and hand positions (used by every new context).
+
+    Same arguments and checks as :func:`set_robot_configuration`.
+    """
+    context = scene.plant.CreateDefaultContext()
+    set_robot_configuration(scene, context, q_arm=q_arm, q_hand=q_hand)
+    for joint in scene.arm_joints + scene.hand_actuated_joints + scene.hand_coupled_joints:
+        joint.set_default_angle(joint.get_angle(context))
+
+
+def hand_coupling_matrix(scene: RobotScene) -> np.ndarray:
+    """N (15 x 11): robot joint velocities from actuated ones, ``v_robot = N v_actuated``.
+
+    Rows follow ``scene.robot_velocity_indices`` (arm, then the hand's joints in v order);
+    columns the actuator order.  ``N.T @ tau`` maps joint torques on all robot joints onto the
+    actuators with the same virtual work (used for gravity compensation through the couplings).
+    """
+    plant = scene.plant
+    rows = {v: i for i, v in enumerate(scene.robot_velocity_indices)}
+    N = np.zeros((len(rows), len(scene.actuated_joints)))
+    for col, joint in enumerate(scene.actuated_joints):
+        N[rows[joint.velocity_start()], col] = 1.0
+    names = {j.name(): c for c, j in enumerate(scene.actuated_joints)}
+    for follower, (leader, ratio) in HAND_COUPLINGS.items():
+        joint = plant.GetJointByName(follower, scene.hand)
+        N[rows[joint.velocity_start()], names[leader]] = ratio
+    return N

@@ -1,0 +1,46 @@
+# The upright book of book_upright.dmd.yaml with an obstacle box on the table between the robot
+# and the book: it blocks the frontal approach (top 0.18 m above the table, below the book's top).
+# World: z up, the floor at z = 0.  The WAM base is mounted on the table top (z = 0.75) at the
+# world origin; the robot faces +x.  The book's spine faces the robot; its 0.03 m thickness runs
+# along y.  Book centre 0.12 m above the table top (half its 0.24 m height).
+directives:
+- add_model:
+    name: table
+    file: package://drake_hds/scene/table.sdf
+- add_weld:
+    parent: world
+    child: table::table_top
+    X_PC:
+      translation: [0.45, 0.0, 0.75]
+- add_model:
+    name: arm
+    file: package://drake_hds/wam/wam7.sdf
+- add_weld:
+    parent: world
+    child: arm::wam_base
+    X_PC:
+      translation: [0.0, 0.0, 0.75]
+- add_model:
+    name: hand
+    file: package://drake_hds/barrett_hand/bh280.sdf
+# Public models mount the hand on the tool plate with a 180 deg yaw.
+- add_weld:
+    parent: arm::wam_link7
+    child: hand::bh_ft_sensor
+    X_PC:
+      rotation: !Rpy { deg: [0.0, 0.0, 180.0] }
+- add_model:
+    name: book
+    file: package://drake_hds/scene/book.sdf
+    default_free_body_pose:
+      book:
+        base_frame: world
+        translation: [0.8, -0.4, 0.87]
+- add_model:
+    name: obstacle
+    file: package://drake_hds/scene/obstacle_box.sdf
+- add_weld:
+    parent: table::table_top
+    child: obstacle::obstacle_box
+    X_PC:
+      translation: [0.23, -0.4, 0.0]
