@@ -1,0 +1,19 @@
+"""Task-space inverse dynamics (paper Eq. 2): activation-weighted task commands to torques."""
+
+from drake_hds.control.task_space_inverse_dynamics import (
+    BLENDINGS,
+    AddTaskSpaceController,
+    TaskSpaceControllerConfig,
+    TaskSpaceInverseDynamics,
+    blending_weights,
+    weighted_pseudo_inverse_and_null_space,
+)
+
+__all__ = [
+    "BLENDINGS",
+    "AddTaskSpaceController",
+    "TaskSpaceControllerConfig",
+    "TaskSpaceInverseDynamics",
+    "blending_weights",
+    "weighted_pseudo_inverse_and_null_space",
+]

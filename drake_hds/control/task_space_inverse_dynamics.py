@@ -1,0 +1,618 @@
+"""Task-space inverse dynamics with activation-weighted blending (paper Eq. 2).
+
+    T = M(q) [ J# (a_y - Jdot qdot) - N xi ] + h(q, qdot) + g(q)
+    J# = (J^T W_y J + lambda I)^-1 J^T W_y
+    a_y = -k (ydot_curr - ydot_des)
+
+See :class:`TaskSpaceInverseDynamics` for the choices this implementation makes (blending
+weights, null-space projector, hand part) and :func:`AddTaskSpaceController` for wiring.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Joint, MultibodyForces
+from pydrake.systems.framework import (
+    BasicVector,
+    Context,
+    DiagramBuilder,
+    InputPort,
+    LeafSystem,
+    OutputPort,
+    ValueProducer,
+)
+
+from drake_hds.errors import SimulationDivergedError
+from drake_hds.primitives.task_coordinates import TaskCoordinate
+
+#: Blending laws for the row weights of W_y; see :func:`blending_weights`.
+BLENDINGS = ("rcs", "paper")
+
+
+def _fail(key: str, expected: str, got) -> None:
+    raise ValueError(f"TaskSpaceControllerConfig.{key}: expected {expected}, got {got!r}")
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+@dataclass
+class TaskSpaceControllerConfig:
+    """Gains and numerical parameters of :class:`TaskSpaceInverseDynamics`.
+
+    Attributes:
+        task_gain: k of a_y = -k (ydot_curr - ydot_des), 1/s, for every task not listed in
+            ``task_gains``.
+        task_gains: per-task k (1/s), keyed by task name.
+        regularization: lambda of J# (units of J^2: m^2 for positions, 1 for angles).
+        null_space_regularization: lambda_N of the null-space projector N (same units), much
+            smaller than ``regularization`` so that N removes the active task directions to
+            within lambda_N / sigma^2 (see :class:`TaskSpaceInverseDynamics`).
+        blending: ``"rcs"`` (default) or ``"paper"``, the row weights of W_y as a function
+            of the activation; see :func:`blending_weights`.
+        joint_damping: d in xi = d qdot + ..., 1/s: damping of the null-space motion.
+        joint_limit_gain: k_l in xi, 1/s^2: stiffness with which a joint inside the limit zone
+            is pushed back out of it.
+        joint_limit_margin: width m (rad, or m for prismatic joints) of the zone inside each
+            position limit where the joint-limit gradient acts.
+        hand_joint_inertia: I_h (kg m^2), the diagonal virtual inertia that replaces the
+            hand's own inertia in the hand part (see :class:`TaskSpaceInverseDynamics`).
+    """
+
+    task_gain: float = 20.0
+    task_gains: dict[str, float] = field(default_factory=dict)
+    regularization: float = 1e-4
+    null_space_regularization: float = 1e-10
+    blending: str = "rcs"
+    joint_damping: float = 10.0
+    joint_limit_gain: float = 100.0
+    joint_limit_margin: float = 0.3
+    hand_joint_inertia: float = 0.01
+
+    def validate(self) -> None:
+        """Raises ValueError naming the first field that is not as documented."""
+        for key in (
+            "task_gain",
+            "regularization",
+            "null_space_regularization",
+            "joint_limit_margin",
+            "hand_joint_inertia",
+        ):
+            value = getattr(self, key)
+            if not _is_number(value) or not math.isfinite(value) or value <= 0:
+                _fail(key, "a finite number > 0", value)
+        for key in ("joint_damping", "joint_limit_gain"):
+            value = getattr(self, key)
+            if not _is_number(value) or not math.isfinite(value) or value < 0:
+                _fail(key, "a finite number >= 0", value)
+        if not isinstance(self.task_gains, Mapping):
+            _fail("task_gains", "a mapping from task name to gain", self.task_gains)
+        for name, value in self.task_gains.items():
+            if not _is_number(value) or not math.isfinite(value) or value <= 0:
+                _fail(f"task_gains[{name!r}]", "a finite number > 0", value)
+        if self.null_space_regularization > self.regularization:
+            _fail(
+                "null_space_regularization",
+                f"a value <= regularization ({self.regularization})",
+                self.null_space_regularization,
+            )
+        if self.blending not in BLENDINGS:
+            _fail("blending", f"one of {BLENDINGS}", self.blending)
+
+
+def blending_weights(
+    activation: np.ndarray, row_norm_sq: np.ndarray, lambda0: float, blending: str
+) -> np.ndarray:
+    """Row weights w of W_y for per-row activations a in [0, 1].
+
+    ``"paper"``: w = a, the activation itself as the paper describes.
+
+    ``"rcs"``: the blending of HRI-EU's Rcs library (IkSolverRMR::computeBlendingMatrix),
+    with its two parts fused as there, w = a w2 + (1 - a) w1, where
+    w1 = lambda0 a / (|J_i|^2 (1 - a)) and w2 = (0.01 lambda0)^(1 - a). The factor (1 - a)
+    cancels, so this is evaluated as
+
+        w = a (0.01 lambda0)^(1 - a) + lambda0 a / |J_i|^2,
+
+    which is also continuous at a = 1 (Rcs special-cases a = 1 to w = 1, a jump of
+    lambda0 / |J_i|^2). The first part makes the weight rise geometrically from 0.01 lambda0
+    to 1, the second makes an isolated row's share w |J_i|^2 / (w |J_i|^2 + lambda0) of the
+    task rise about linearly with a while the first part is small. At a = 0 both parts are 0,
+    as in Rcs, which drops rows of activation 0.
+
+    Args:
+        activation: (m,) per-row activations.
+        row_norm_sq: (m,) squared norms |J_i|^2 of the Jacobian rows (floored at 1e-12).
+        lambda0: the regularization that the weights are scaled for.
+        blending: ``"rcs"`` or ``"paper"``.
+    """
+    a = np.asarray(activation, dtype=float)
+    if blending == "paper":
+        return a.copy()
+    if blending != "rcs":
+        raise ValueError(f"blending: expected one of {BLENDINGS}, got {blending!r}")
+    n2 = np.maximum(np.asarray(row_norm_sq, dtype=float), 1e-12)
+    return a * (0.01 * lambda0) ** (1.0 - a) + lambda0 * a / n2
+
+
+def weighted_pseudo_inverse_and_null_space(
+    J: np.ndarray,
+    w: np.ndarray,
+    lambda_: float,
+    w_N: np.ndarray,
+    lambda_N: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """J# = (J^T W J + lambda I)^-1 J^T W and N = I - J#_N J, from SVDs.
+
+    J#_N is the same pseudo-inverse with weights ``w_N`` and regularization ``lambda_N``.
+    With S = W^(1/2) J = U diag(s) V^T: J# = V diag(s / (s^2 + lambda)) U^T W^(1/2) and
+    J#_N J = V_N diag(s_N^2 / (s_N^2 + lambda_N)) V_N^T, which stays accurate where the
+    normal equations with a tiny lambda_N would not.
+
+    Args:
+        J: (m, n) task Jacobian. w, w_N: (m,) row weights >= 0.
+    Returns:
+        (J# of shape (n, m), N of shape (n, n)).
+    """
+    m, n = J.shape
+    if m == 0:
+        return np.zeros((n, 0)), np.eye(n)
+    sw = np.sqrt(w)
+    U, s, Vt = np.linalg.svd(sw[:, None] * J, full_matrices=False)
+    J_pinv = (Vt.T * (s / (s * s + lambda_))) @ (U.T * sw[None, :])
+    _, s_N, Vt_N = np.linalg.svd(np.sqrt(w_N)[:, None] * J, full_matrices=False)
+    r = s_N * s_N / (s_N * s_N + lambda_N)
+    N = np.eye(n) - (Vt_N.T * r) @ Vt_N
+    return J_pinv, N
+
+
+class TaskSpaceInverseDynamics(LeafSystem):
+    """Joint torques from activation-weighted task commands (paper Eq. 2).
+
+    .. pydrake_system::
+
+        name: TaskSpaceInverseDynamics
+        input_ports:
+        - plant_state
+        - <task>.task_command (one per task)
+        - <task>.activation (one per task)
+        output_ports:
+        - actuation
+        - generalized_force
+        - saturation
+
+    Ports:
+
+    - ``plant_state`` (nq + nv): the plant's state [q; v] (its ``state`` output).
+    - ``<task>.task_command`` (num_ydot of the task): ydot_des, the desired task velocity (an
+      MP's ``task_command``, Eq. 1).
+    - ``<task>.activation`` (1): a in [0, 1], the activation of the MP that commands the
+      task (an MP's ``command_weight``); it sets the task's rows of W_y.
+    - ``actuation`` (plant.num_actuated_dofs()): the saturated torques, in the order of the
+      plant's ``actuation`` input port, to which it connects. Actuators of joints that are
+      not controlled here get 0.
+    - ``generalized_force`` (nv): B u, the same torques as generalized forces (for logging;
+      do not also feed it to the plant's ``applied_generalized_force``).
+    - ``saturation`` (plant.num_actuated_dofs()): T - clip(T), how far each commanded torque
+      exceeded its actuator's effort limit (0 when not saturated), N m.
+
+    All outputs depend on the inputs only (no state); with a discrete plant, whose ``state``
+    output has no direct feedthrough, there is no algebraic loop.
+
+    **Equation.** The controlled velocities are those of ``arm_joints`` and ``hand_joints``
+    (the robot, R). The object's free-body velocities (and the velocities of coupled or
+    passive joints, such as the BarrettHand's distal and second spread joints) are in v but
+    cannot be commanded: the controller uses the columns of each task Jacobian that belong
+    to R, and the R rows of M, h and g. Per task i with Jacobian J_i (num_ydot_i x nv), bias
+    (Jdot v)_i, command ydot_des_i and activation a_i:
+
+        a_y,i   = -k_i (J_i v - ydot_des_i)
+        vdot_R  = J# (a_y - Jdot v) - N xi         (J = stacked J_i[:, R])
+        T_R     = M[R, arm] vdot_arm + h_R + g_R + I_h vdot_hand
+
+    h + g is what MultibodyPlant's inverse dynamics returns at vdot = 0 with the force
+    elements applied: Coriolis, centrifugal and gyroscopic terms, minus gravity, minus joint
+    damping and springs. Contact forces and the object's acceleration are not modelled: a
+    task relative to a moving object sees the object's motion through ydot_curr only.
+
+    **Null space.** xi = d v_R + k_l grad, with grad_j = q_j - (u_j - m) above u_j - m,
+    q_j - (l_j + m) below l_j + m and 0 between (l, u the position limits, m the margin): a
+    damped spring that pushes a joint back out of the margin zone. It is projected through
+    N = I - J#_N J, where J#_N is J# with lambda_N << lambda. The paper writes N with the same
+    J# as the task term; with lambda > 0 that N leaks lambda / (sigma^2 + lambda) of xi into
+    the task directions (1e-2 for lambda = 1e-4 and a 0.1 m singular value), which would
+    disturb the tasks. With lambda_N = 1e-10 the leak is below 1e-8. Joint-limit avoidance
+    acts in the null space only: a task that itself drives a joint into its limit wins.
+
+    **Blending.** W_y = diag(w(a)) (:func:`blending_weights`, same law for J# with lambda
+    and for N with lambda_N). With the paper's w = a, J# is continuous in a for lambda > 0,
+    but a row's share w s^2 / (w s^2 + lambda) of its task reaches 1/2 at a = lambda / s^2
+    (1e-3 for lambda = 1e-4, s^2 = 0.1): practically the whole task switches on within the
+    first per mille of activation, and for N (lambda_N = 1e-10) within 1e-9. The Rcs law
+    spreads that switch over the activation range: its geometric part w = (0.01 lambda)^(1-a)
+    moves the half-share point to the middle of [0, 1], and its inner-product part makes the
+    share grow about linearly from a = 0. This implementation therefore uses the Rcs law
+    (``blending: rcs``, the default) and keeps w(0) = 0 exactly, so that an inactive task has
+    no effect at all. ``benchmarks/bench_controller.py`` prints the largest torque jump per
+    1e-3 of activation for both laws.
+
+    **Hand.** The hand's actuated joints (``hand_joints``, for the BarrettHand the spread and
+    three flexion joints; their coupled distal joints follow through the plant's coupler
+    constraints) take part in the same J#, N and xi: a finger task is a
+    :class:`~drake_hds.primitives.task_coordinates.JointPositions` coordinate on them and
+    gets its own rows of W_y. Their torques are a clearly separated joint-space part: the
+    hand's real inertia (a few 1e-4 kg m^2) would turn a finger velocity error into a
+    negligible torque, so that a finger blocked by the object would not squeeze it. The hand
+    part uses a diagonal virtual inertia I_h (``hand_joint_inertia``) in place of M[hand,
+    hand]: a finger blocked with velocity error e squeezes with I_h k e, plus gravity
+    compensation at the actuated joints (the weight of the coupled distal links is not
+    compensated). The torque is applied explicitly by a discrete plant, so I_h k dt must stay
+    well below twice the finger's own inertia (for the BarrettHand, I_h = 0.01 kg m^2 with
+    k = 20 1/s at dt = 1 ms is stable). The arm rows do not see the hand's virtual
+    acceleration; the hand rows include M[hand, arm] vdot_arm.
+
+    **Limits.** T is clipped to each actuator's effort limit; ``saturation`` reports T - clip(T).
+
+    **Scratch context.** The system evaluates the plant on a scratch context that it holds; it
+    carries no state (it is overwritten from ``plant_state`` on every evaluation) and has the
+    plant's default parameters. Scalar type: float only.
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        *,
+        arm_joints: Sequence[Joint],
+        hand_joints: Sequence[Joint] = (),
+        tasks: Sequence[TaskCoordinate],
+        config: TaskSpaceControllerConfig | None = None,
+    ):
+        """Declares the ports.
+
+        Args:
+            plant: the finalized plant (the system holds a reference and a scratch context).
+            arm_joints: the joints controlled by Eq. 2 with the plant's inertia.
+            hand_joints: the actuated hand joints (virtual inertia, see the class docstring).
+            tasks: the task coordinates, with distinct names (each gets two input ports).
+            config: gains; the default TaskSpaceControllerConfig() if None. Not modified.
+
+        Raises:
+            ValueError: naming the argument or config key that is not as expected.
+        """
+        super().__init__()
+        config = TaskSpaceControllerConfig() if config is None else config
+        if not isinstance(config, TaskSpaceControllerConfig):
+            raise ValueError(
+                f"TaskSpaceInverseDynamics.config: expected a TaskSpaceControllerConfig, "
+                f"got {config!r}"
+            )
+        config.validate()
+        if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
+            raise ValueError(
+                f"TaskSpaceInverseDynamics.plant: expected a finalized MultibodyPlant, "
+                f"got {plant!r}"
+            )
+        self._plant = plant
+        self._plant_context = plant.CreateDefaultContext()
+        self._forces = MultibodyForces(plant)
+        nv = plant.num_velocities()
+        self._nq = plant.num_positions()
+        self._nv = nv
+
+        arm_joints = list(arm_joints)
+        hand_joints = list(hand_joints)
+        if not arm_joints and not hand_joints:
+            raise ValueError("TaskSpaceInverseDynamics.arm_joints: expected at least one joint")
+        joint_actuator = {}
+        for index in plant.GetJointActuatorIndices():
+            actuator = plant.get_joint_actuator(index)
+            joint_actuator[int(actuator.joint().index())] = actuator
+        v_index, q_index, u_index, limit = [], [], [], []
+        lower, upper = [], []
+        for key, joints in (("arm_joints", arm_joints), ("hand_joints", hand_joints)):
+            for joint in joints:
+                if not isinstance(joint, Joint) or joint.GetParentPlant() is not plant:
+                    raise ValueError(
+                        f"TaskSpaceInverseDynamics.{key}: expected joints of the plant, "
+                        f"got {joint!r}"
+                    )
+                if joint.num_velocities() != 1 or joint.num_positions() != 1:
+                    raise ValueError(
+                        f"TaskSpaceInverseDynamics.{key}: expected single-DoF joints, joint "
+                        f"'{joint.name()}' has {joint.num_velocities()} velocities"
+                    )
+                actuator = joint_actuator.get(int(joint.index()))
+                if actuator is None:
+                    raise ValueError(
+                        f"TaskSpaceInverseDynamics.{key}: joint '{joint.name()}' has no actuator"
+                    )
+                v_index.append(joint.velocity_start())
+                q_index.append(joint.position_start())
+                u_index.append(actuator.input_start())
+                limit.append(actuator.effort_limit())
+                lower.append(joint.position_lower_limits()[0])
+                upper.append(joint.position_upper_limits()[0])
+        if len(set(v_index)) != len(v_index):
+            raise ValueError("TaskSpaceInverseDynamics.arm_joints: a joint is listed twice")
+        self._v_R = np.array(v_index, dtype=int)
+        self._q_R = np.array(q_index, dtype=int)
+        self._u_R = np.array(u_index, dtype=int)
+        self._effort_limit = np.array(limit, dtype=float)
+        self._q_lower = np.array(lower, dtype=float)
+        self._q_upper = np.array(upper, dtype=float)
+        self._n_arm = len(arm_joints)
+        self._n_R = len(v_index)
+        self._nu = plant.num_actuated_dofs()
+        self._B = plant.MakeActuationMatrix()
+        self._config = config
+        self._I_h = float(config.hand_joint_inertia)
+
+        tasks = list(tasks)
+        names = []
+        for task in tasks:
+            if not isinstance(task, TaskCoordinate):
+                raise ValueError(
+                    f"TaskSpaceInverseDynamics.tasks: expected TaskCoordinate objects, got {task!r}"
+                )
+            names.append(task.name)
+        if len(set(names)) != len(names):
+            raise ValueError(
+                f"TaskSpaceInverseDynamics.tasks: expected distinct names, got {names}"
+            )
+        unknown = sorted(set(config.task_gains) - set(names))
+        if unknown:
+            raise ValueError(
+                f"TaskSpaceControllerConfig.task_gains: unknown task(s) {unknown}; the tasks "
+                f"are {names}"
+            )
+        self._tasks = tasks
+        self._gains = [float(config.task_gains.get(t.name, config.task_gain)) for t in tasks]
+        self._row_gain = (
+            np.concatenate(
+                [np.full(t.num_ydot, g) for t, g in zip(tasks, self._gains, strict=True)]
+            )
+            if tasks
+            else np.zeros(0)
+        )
+
+        self._plant_state = self.DeclareVectorInputPort(name="plant_state", size=self._nq + nv)
+        self._command_ports: dict[str, InputPort] = {}
+        self._activation_ports: dict[str, InputPort] = {}
+        for task in tasks:
+            self._command_ports[task.name] = self.DeclareVectorInputPort(
+                name=f"{task.name}.task_command", size=task.num_ydot
+            )
+            self._activation_ports[task.name] = self.DeclareVectorInputPort(
+                name=f"{task.name}.activation", size=1
+            )
+        self._torque_cache = self.DeclareCacheEntry(
+            description="saturated and unsaturated torques",
+            value_producer=self._make_value_producer(),
+            prerequisites_of_calc={self.all_input_ports_ticket()},
+        )
+        tickets = {self._torque_cache.ticket()}
+        self._actuation = self.DeclareVectorOutputPort(
+            name="actuation",
+            size=self._nu,
+            calc=self._calc_actuation,
+            prerequisites_of_calc=tickets,
+        )
+        self._generalized_force = self.DeclareVectorOutputPort(
+            name="generalized_force",
+            size=nv,
+            calc=self._calc_generalized_force,
+            prerequisites_of_calc=tickets,
+        )
+        self._saturation = self.DeclareVectorOutputPort(
+            name="saturation",
+            size=self._nu,
+            calc=self._calc_saturation,
+            prerequisites_of_calc=tickets,
+        )
+
+    # ----------------------------------------------------------------------------------------
+    # Accessors.
+
+    @property
+    def tasks(self) -> tuple[TaskCoordinate, ...]:
+        return tuple(self._tasks)
+
+    @property
+    def config(self) -> TaskSpaceControllerConfig:
+        return self._config
+
+    @property
+    def controlled_velocity_indices(self) -> np.ndarray:
+        """Indices in v of the controlled joints (arm joints first, then hand joints)."""
+        return self._v_R.copy()
+
+    def get_plant_state_input_port(self) -> InputPort:
+        return self._plant_state
+
+    def get_task_command_input_port(self, task_name: str) -> InputPort:
+        return self._port(self._command_ports, task_name)
+
+    def get_activation_input_port(self, task_name: str) -> InputPort:
+        return self._port(self._activation_ports, task_name)
+
+    def get_actuation_output_port(self) -> OutputPort:
+        return self._actuation
+
+    def get_generalized_force_output_port(self) -> OutputPort:
+        return self._generalized_force
+
+    def get_saturation_output_port(self) -> OutputPort:
+        return self._saturation
+
+    def _port(self, ports: dict[str, InputPort], task_name: str) -> InputPort:
+        if task_name not in ports:
+            raise ValueError(
+                f"TaskSpaceInverseDynamics: unknown task {task_name!r}; the tasks are {list(ports)}"
+            )
+        return ports[task_name]
+
+    # ----------------------------------------------------------------------------------------
+    # Computation.
+
+    def _make_value_producer(self) -> ValueProducer:
+        def allocate():
+            return AbstractValue.Make((np.zeros(self._nu), np.zeros(self._nu)))
+
+        def calc(context, abstract_value):
+            abstract_value.set_value(self.CalcTorques(context))
+
+        return ValueProducer(allocate=allocate, calc=calc)
+
+    def _fail_input(self, context: Context, port: InputPort, what: str, value) -> None:
+        raise ValueError(
+            f"TaskSpaceInverseDynamics '{self.get_name()}' at t = {context.get_time():.6g} s: "
+            f"input '{port.get_name()}' {what}, got {np.asarray(value).tolist()}"
+        )
+
+    def _read_inputs(self, context: Context):
+        x = self._plant_state.Eval(context)
+        if not np.all(np.isfinite(x)):
+            raise SimulationDivergedError(
+                f"t = {context.get_time():.6g} s, system '{self.get_name()}': the plant_state "
+                f"input is not finite"
+            )
+        commands, activations = [], []
+        for task in self._tasks:
+            port = self._command_ports[task.name]
+            ydot_des = port.Eval(context)
+            if not np.all(np.isfinite(ydot_des)):
+                self._fail_input(context, port, "must be finite", ydot_des)
+            commands.append(ydot_des)
+            port = self._activation_ports[task.name]
+            a = float(port.Eval(context)[0])
+            if not (0.0 <= a <= 1.0):
+                self._fail_input(context, port, "must be in [0, 1]", [a])
+            activations.append(np.full(task.num_ydot, a))
+        return x, commands, activations
+
+    def CalcDesiredAcceleration(self, context: Context) -> np.ndarray:
+        """vdot_R = J# (a_y - Jdot v) - N xi for the controlled velocities (arm, hand)."""
+        x, commands, activations = self._read_inputs(context)
+        return self._desired_acceleration(x, commands, activations)
+
+    def _desired_acceleration(self, x, commands, activations) -> np.ndarray:
+        plant, pc, cfg = self._plant, self._plant_context, self._config
+        plant.SetPositionsAndVelocities(pc, x)
+        q, v = x[: self._nq], x[self._nq :]
+        q_R, v_R = q[self._q_R], v[self._v_R]
+        if self._tasks:
+            J_rows, b_rows, e_rows = [], [], []
+            for task, ydot_des in zip(self._tasks, commands, strict=True):
+                J = task.CalcJacobian(plant, pc)
+                J_rows.append(J[:, self._v_R])
+                b_rows.append(task.CalcBias(plant, pc))
+                e_rows.append(J @ v - ydot_des)
+            J_R = np.vstack(J_rows)
+            bias = np.concatenate(b_rows)
+            a_y = -self._row_gain * np.concatenate(e_rows)
+            a = np.concatenate(activations)
+        else:
+            J_R = np.zeros((0, self._n_R))
+            bias = a_y = a = np.zeros(0)
+        n2 = np.einsum("ij,ij->i", J_R, J_R)
+        w = blending_weights(a, n2, cfg.regularization, cfg.blending)
+        w_N = blending_weights(a, n2, cfg.null_space_regularization, cfg.blending)
+        J_pinv, N = weighted_pseudo_inverse_and_null_space(
+            J_R, w, cfg.regularization, w_N, cfg.null_space_regularization
+        )
+        xi = cfg.joint_damping * v_R + cfg.joint_limit_gain * self._limit_gradient(q_R)
+        return J_pinv @ (a_y - bias) - N @ xi
+
+    def _limit_gradient(self, q_R: np.ndarray) -> np.ndarray:
+        m = self._config.joint_limit_margin
+        upper = self._q_upper - m
+        lower = self._q_lower + m
+        grad = np.zeros_like(q_R)
+        above = q_R > upper
+        below = q_R < lower
+        grad[above] = (q_R - upper)[above]
+        grad[below] = (q_R - lower)[below]
+        return grad
+
+    def CalcTorques(self, context: Context) -> tuple[np.ndarray, np.ndarray]:
+        """Returns (u_saturated, u_commanded), both in the order of the plant's actuation."""
+        x, commands, activations = self._read_inputs(context)
+        vdot_R = self._desired_acceleration(x, commands, activations)
+        plant, pc = self._plant, self._plant_context
+        vdot = np.zeros(self._nv)
+        arm = self._v_R[: self._n_arm]
+        vdot[arm] = vdot_R[: self._n_arm]
+        plant.CalcForceElementsContribution(pc, self._forces)
+        tau = plant.CalcInverseDynamics(pc, vdot, self._forces)
+        T_R = tau[self._v_R]
+        T_R[self._n_arm :] += self._I_h * vdot_R[self._n_arm :]
+        if not np.all(np.isfinite(T_R)):
+            raise SimulationDivergedError(
+                f"t = {context.get_time():.6g} s, system '{self.get_name()}': the torque is "
+                f"not finite"
+            )
+        u = np.zeros(self._nu)
+        u[self._u_R] = T_R
+        u_sat = u.copy()
+        u_sat[self._u_R] = np.clip(T_R, -self._effort_limit, self._effort_limit)
+        return u_sat, u
+
+    def _calc_actuation(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._torque_cache.Eval(context)[0])
+
+    def _calc_generalized_force(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._B @ self._torque_cache.Eval(context)[0])
+
+    def _calc_saturation(self, context: Context, output: BasicVector) -> None:
+        u_sat, u = self._torque_cache.Eval(context)
+        output.SetFromVector(u - u_sat)
+
+
+def AddTaskSpaceController(
+    builder: DiagramBuilder,
+    *,
+    plant: MultibodyPlant,
+    arm_joints: Sequence[Joint],
+    hand_joints: Sequence[Joint] = (),
+    tasks: Sequence[TaskCoordinate],
+    config: TaskSpaceControllerConfig | None = None,
+    task_commands: Mapping[str, tuple[OutputPort, OutputPort]] | None = None,
+    name: str = "task_space_controller",
+) -> TaskSpaceInverseDynamics:
+    """Adds a :class:`TaskSpaceInverseDynamics` and wires it to the plant.
+
+    Connects the plant's ``state`` output to ``plant_state`` and ``actuation`` to the plant's
+    ``actuation`` input. ``task_commands`` maps a task name to the (command, activation)
+    output ports that drive it, for instance an MP's (``task_command``, ``command_weight``);
+    tasks not listed are left for the caller to connect.
+
+    Raises:
+        ValueError: for an unknown task name or a port of the wrong size.
+    """
+    controller = builder.AddSystem(
+        TaskSpaceInverseDynamics(
+            plant, arm_joints=arm_joints, hand_joints=hand_joints, tasks=tasks, config=config
+        )
+    )
+    controller.set_name(name)
+    builder.Connect(plant.get_state_output_port(), controller.get_plant_state_input_port())
+    builder.Connect(controller.get_actuation_output_port(), plant.get_actuation_input_port())
+    for task_name, (command, activation) in (task_commands or {}).items():
+        for kind, source, sink in (
+            ("command", command, controller.get_task_command_input_port(task_name)),
+            ("activation", activation, controller.get_activation_input_port(task_name)),
+        ):
+            if source.size() != sink.size():
+                raise ValueError(
+                    f"AddTaskSpaceController.task_commands[{task_name!r}]: the {kind} port "
+                    f"'{source.get_name()}' has size {source.size()}, expected {sink.size()}"
+                )
+            builder.Connect(source, sink)
+    return controller
