@@ -14,7 +14,8 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.i
 def test_notebook_executes(path, tmp_path, monkeypatch):
     # Notebooks read DRAKE_HDS_NOTEBOOK_SHORT to shorten long simulations under test.
     monkeypatch.setenv("DRAKE_HDS_NOTEBOOK_SHORT", "1")
-    monkeypatch.setenv("MPLBACKEND", "Agg")
+    # The kernel's own inline backend renders figures as PNG outputs.
+    monkeypatch.delenv("MPLBACKEND", raising=False)
     notebook = nbformat.read(path, as_version=4)
     assert not any(cell.get("outputs") for cell in notebook.cells if cell.cell_type == "code"), (
         f"{path.name} is committed with outputs; clear them"
