@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_hds.primitives.config import LinearAttractorConfig
+from drake_hds.primitives.config import LinearAttractorConfig, OrientationAttractorConfig
 from drake_hds.primitives.movement_primitive import MovementPrimitive
 
 
@@ -62,3 +62,91 @@ class LinearAttractorPrimitive(MovementPrimitive):
     def _calc_goal_distance(self, context, y, xc) -> float:
         e = self._goal(context) - y
         return float(np.sqrt(e @ e)) * self._inv_goal_range
+
+
+def _quaternion_product(q: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """q p for quaternions (w, x, y, z)."""
+    w1, v1 = q[0], q[1:]
+    w2, v2 = p[0], p[1:]
+    return np.concatenate([[w1 * w2 - v1 @ v2], w1 * v2 + w2 * v1 + np.cross(v1, v2)])
+
+
+def _conjugate(q: np.ndarray) -> np.ndarray:
+    return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+def rotation_vector_between(q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
+    """Rotation vector (3,) of R_to R_from^T: axis times angle in [0, pi], in the common frame.
+
+    Quaternions (w, x, y, z), not necessarily normalised.
+    """
+    d = _quaternion_product(q_to, _conjugate(q_from))
+    if d[0] < 0.0:
+        d = -d
+    s = float(np.sqrt(d[1:] @ d[1:]))
+    if s < 1e-12:
+        return 2.0 * d[1:] / max(d[0], 1e-300)
+    return (2.0 * np.arctan2(s, d[0]) / s) * d[1:]
+
+
+class OrientationAttractorPrimitive(MovementPrimitive):
+    """Saturated linear attractor on an orientation (see :class:`OrientationAttractorConfig`).
+
+    y = quaternion (w, x, y, z) of R_AB (n = 4), ydot = w_AB_A (m = 3)::
+
+        e = rotation vector of R_AG R_AB^T,  ydot_des = sat(K e),  g = min(1, |e| / goal_range)
+
+    Prediction on the quaternion, with the kinematics of an angular velocity w expressed in A,
+    d(y_hat)/dt = 1/2 (0, v_exp) y_hat + (y - y_hat) / T_p, and p = min(1, angle(y, y_hat) /
+    error_scale) with the angle between the two orientations. y and -y are the same
+    orientation; p and e take that into account. (The coordinate flips its sign where the
+    relative rotation passes a half turn; y_hat then re-converges with T_p.)
+
+    .. pydrake_system::
+
+        name: OrientationAttractorPrimitive
+        input_ports:
+        - activation
+        - task_state
+        - situation (only if the responsibility model reads it)
+        output_ports:
+        - task_command
+        - command_weight
+        - goal_distance
+        - responsibility
+        - prediction_error
+        - y_hat
+        - state
+    """
+
+    def __init__(self, config: OrientationAttractorConfig):
+        config.validate()
+        self._K = float(config.gain)
+        self._w_max = float(config.max_speed)
+        self._inv_goal_range = 1.0 / float(config.goal_range)
+        goal = np.asarray(config.goal, dtype=float)
+        super().__init__(
+            name=config.name,
+            goal=goal / np.linalg.norm(goal),
+            prediction=config.prediction,
+            responsibility=config.responsibility,
+            num_ydot=3,
+        )
+
+    def _calc_ydot_des(self, context, y, xc) -> np.ndarray:
+        v = self._K * rotation_vector_between(y, self._goal(context))
+        speed = float(np.sqrt(v @ v))
+        if speed > self._w_max:
+            v *= self._w_max / speed
+        return v
+
+    def _calc_goal_distance(self, context, y, xc) -> float:
+        e = rotation_vector_between(y, self._goal(context))
+        return float(np.sqrt(e @ e)) * self._inv_goal_range
+
+    def _prediction_rate(self, y_hat, v) -> np.ndarray:
+        return 0.5 * _quaternion_product(np.concatenate([[0.0], v]), y_hat)
+
+    def _prediction_distance(self, y, y_hat) -> float:
+        e = rotation_vector_between(y_hat, y)
+        return float(np.sqrt(e @ e))

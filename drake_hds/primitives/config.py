@@ -246,6 +246,45 @@ class LinearAttractorConfig:
 
 
 @dataclass
+class OrientationAttractorConfig:
+    """Linear attractor on an orientation, with angular-velocity saturation.
+
+    y is the unit quaternion (w, x, y, z) of R_AB (for instance the hand in the object frame,
+    :class:`~drake_hds.primitives.task_coordinates.RelativeOrientation`), ydot the angular
+    velocity w_AB_A::
+
+        e        = rotation vector of R_AG R_AB^T (axis times angle, in A)
+        ydot_des = K e * min(1, w_max / |K e|),    g = min(1, |e| / goal_range)
+
+    Attributes:
+        name: the system's name.
+        goal: the quaternion (w, x, y, z) of R_AG (normalised by the primitive).
+        gain: K [1/s]; max_speed: w_max [rad/s].
+        goal_range: angle [rad] at which g = 1.
+        prediction: as for every MP; error_scale is an angle [rad].
+        responsibility: as for every MP.
+    """
+
+    name: str = "orientation_attractor"
+    goal: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0, 0.0])
+    gain: float = 2.0
+    max_speed: float = 1.0
+    goal_range: float = math.pi
+    prediction: PredictionConfig = field(
+        default_factory=lambda: PredictionConfig(time_constant=0.05, error_scale=0.1)
+    )
+    responsibility: ResponsibilityConfig = field(default_factory=ConstantResponsibility)
+
+    def validate(self, where: str = "OrientationAttractorConfig") -> None:
+        _check_vector(where, "goal", self.goal, 4)
+        if math.sqrt(sum(v * v for v in self.goal)) < 1e-9:
+            _fail(where, "goal", "a non-zero quaternion (w, x, y, z)", self.goal)
+        _check_positive(where, "gain", self.gain)
+        _check_positive(where, "max_speed", self.max_speed)
+        _check_common(where, self, 4)
+
+
+@dataclass
 class DmpConfig:
     """Discrete dynamic movement primitive (Ijspeert et al. 2013), per dimension of y::
 
@@ -374,6 +413,7 @@ __all__ = [
     "FingersConfig",
     "GaussianMixtureResponsibility",
     "LinearAttractorConfig",
+    "OrientationAttractorConfig",
     "PredictionConfig",
     "ResponsibilityConfig",
     "SigmoidResponsibility",

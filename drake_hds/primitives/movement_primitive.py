@@ -39,16 +39,17 @@ class MovementPrimitive(LeafSystem):
         - y_hat
         - state
 
-    Ports (n = num_y, the size of the task coordinate y):
+    Ports (n = num_y, the size of the task coordinate y; m = num_ydot, the size of its rate):
 
     - ``activation`` (1): a in [0, 1] (values outside are clipped).
-    - ``task_state`` (2n): [y; ydot], the task coordinate and its measured rate. An MP lives on
-      a vector coordinate whose rate is d/dt y (num_y == num_ydot); :func:`connect_task_state`
-      wires a task-coordinate system's ``y`` and ``ydot`` outputs to it.
+    - ``task_state`` (n + m): [y; ydot], the task coordinate and its measured rate (for vector
+      coordinates m = n and ydot = d/dt y; for an orientation y is a quaternion and ydot an
+      angular velocity); :func:`connect_task_state` wires a task-coordinate system's ``y`` and
+      ``ydot`` outputs to it.
     - ``situation`` (m): the vector that the responsibility model reads (for instance the
       object position in the robot base frame), declared only for models with
       ``source: situation``.
-    - ``task_command`` (n): ydot_des = f(y), the desired task velocity of Eq. 1, *not* scaled
+    - ``task_command`` (m): ydot_des = f(y), the desired task velocity of Eq. 1, *not* scaled
       by a. The controller weights it by ``command_weight``.
     - ``command_weight`` (1): a clipped to [0, 1], the diagonal entry of W_y in Eq. 2 for this
       task. With a = 0 the MP commands nothing: its task has zero weight.
@@ -64,6 +65,9 @@ class MovementPrimitive(LeafSystem):
 
         d(y_hat)/dt = a * ydot_des + (1 - a) * ydot + (y - y_hat) / T_p
         p           = min(1, |y - y_hat| / error_scale)   (+ subclass terms, e.g. force)
+
+    (for an orientation the velocity term is mapped to quaternion rates and |y - y_hat| is the
+    angle between the two orientations; see :class:`OrientationAttractorPrimitive`).
 
     The error e = y - y_hat obeys de/dt = (ydot - v_exp) - e / T_p with expected velocity
     v_exp = a ydot_des + (1 - a) ydot. So (i) in steady motion e = T_p (ydot - v_exp), the
@@ -95,6 +99,7 @@ class MovementPrimitive(LeafSystem):
         command_uses_task_state: bool = True,
         extra_inputs: Sequence[tuple[str, int]] = (),
         prediction_uses_extra_inputs: bool = False,
+        num_ydot: int | None = None,
     ):
         """Declares the interface.
 
@@ -110,12 +115,17 @@ class MovementPrimitive(LeafSystem):
             extra_inputs: (name, size) of further vector inputs that g (and p, if
                 prediction_uses_extra_inputs) may read; never the activation.
             prediction_uses_extra_inputs: whether p reads the extra inputs.
+            num_ydot: m, the size of ydot and of the command; default n. A subclass with
+                m != n (an orientation, y a quaternion and ydot an angular velocity) overrides
+                :meth:`_prediction_rate` and :meth:`_prediction_distance`.
         """
         super().__init__()
         prediction.validate()
         self.set_name(name)
         n = len(goal)
+        m = n if num_ydot is None else int(num_ydot)
         self._n = n
+        self._m = m
         self._T_p = float(prediction.time_constant)
         self._inv_error_scale = 1.0 / float(prediction.error_scale)
         self._responsibility_model = ResponsibilityModel(responsibility)
@@ -125,7 +135,7 @@ class MovementPrimitive(LeafSystem):
 
         # Inputs.
         self._activation = self.DeclareVectorInputPort("activation", 1)
-        self._task_state = self.DeclareVectorInputPort("task_state", 2 * n)
+        self._task_state = self.DeclareVectorInputPort("task_state", n + m)
         self._situation = None
         if self._responsibility_model.needs_situation_input:
             self._situation = self.DeclareVectorInputPort(
@@ -148,7 +158,7 @@ class MovementPrimitive(LeafSystem):
         extra = {port.ticket() for port in self._extra_inputs.values()}
         command_prereqs = {xc, params} | ({task} if command_uses_task_state else set())
         self._task_command = self.DeclareVectorOutputPort(
-            "task_command", n, self._calc_task_command, prerequisites_of_calc=command_prereqs
+            "task_command", m, self._calc_task_command, prerequisites_of_calc=command_prereqs
         )
         self._command_weight = self.DeclareVectorOutputPort(
             "command_weight",
@@ -189,6 +199,10 @@ class MovementPrimitive(LeafSystem):
     @property
     def num_y(self) -> int:
         return self._n
+
+    @property
+    def num_ydot(self) -> int:
+        return self._m
 
     def get_activation_input_port(self):
         return self._activation
@@ -262,6 +276,15 @@ class MovementPrimitive(LeafSystem):
         """g before clipping to [0, 1]."""
         raise NotImplementedError
 
+    def _prediction_rate(self, y_hat: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """d(y_hat)/dt (n,) for a task velocity v (m,), before the correction; v itself."""
+        return v
+
+    def _prediction_distance(self, y: np.ndarray, y_hat: np.ndarray) -> float:
+        """|y - y_hat| in the units of error_scale."""
+        e = y - y_hat
+        return float(np.sqrt(e @ e))
+
     def _calc_extra_prediction_error(self, context, xc: np.ndarray) -> float:
         """A subclass's further prediction-error term (e.g. a force drop); 0 by default."""
         return 0.0
@@ -292,7 +315,10 @@ class MovementPrimitive(LeafSystem):
         y = task[:n]
         ydot = task[n:]
         ydot_des = self._calc_ydot_des(context, y, xc)
-        yhat_dot = a * ydot_des + (1.0 - a) * ydot + (y - xc[:n]) / self._T_p
+        y_hat = xc[:n]
+        yhat_dot = (
+            self._prediction_rate(y_hat, a * ydot_des + (1.0 - a) * ydot) + (y - y_hat) / self._T_p
+        )
         if self._num_ds:
             xdot = np.concatenate([yhat_dot, self._calc_ds_derivatives(context, y, ydot, xc, a)])
         else:
@@ -332,8 +358,8 @@ class MovementPrimitive(LeafSystem):
     def _calc_prediction_error_output(self, context, output) -> None:
         n = self._n
         xc = context.get_continuous_state_vector().value()
-        e = self._task_state.Eval(context)[:n] - xc[:n]
-        p = float(np.sqrt(e @ e)) * self._inv_error_scale
+        p = self._prediction_distance(self._task_state.Eval(context)[:n], xc[:n])
+        p *= self._inv_error_scale
         extra = self._calc_extra_prediction_error(context, xc)
         output.SetAtIndex(0, min(1.0, max(p, extra)))
 
@@ -356,13 +382,14 @@ def connect_task_state(
     Adds (and returns) a Multiplexer that stacks [y; ydot]. Raises ValueError if the sizes do
     not match the MP's y.
     """
-    n = primitive.num_y
-    if y.size() != n or ydot.size() != n:
+    n, m = primitive.num_y, primitive.num_ydot
+    if y.size() != n or ydot.size() != m:
+        sizes = f"{n}" if n == m else f"{n} and {m}"
         raise ValueError(
             f"connect_task_state: primitive '{primitive.get_name()}' expects y and ydot of size "
-            f"{n}, got y of size {y.size()} and ydot of size {ydot.size()}"
+            f"{sizes}, got y of size {y.size()} and ydot of size {ydot.size()}"
         )
-    mux = builder.AddSystem(Multiplexer([n, n]))
+    mux = builder.AddSystem(Multiplexer([n, m]))
     mux.set_name(f"{primitive.get_name()}.task_state_mux")
     builder.Connect(y, mux.get_input_port(0))
     builder.Connect(ydot, mux.get_input_port(1))
