@@ -7,9 +7,17 @@ Models live in the project's ``models/`` directory and resolve as ``package://dr
 - :func:`add_robot_scene` builds plant + scene graph from a scene and returns :class:`RobotScene`,
   the named handles a controller needs.
 - :func:`set_robot_configuration` / :func:`set_default_robot_configuration` set the arm and hand
-  (with the coupled hand joints consistent).
+  (with the coupled hand joints consistent); :func:`solve_arm_ik` solves for a hand pose.
+- :class:`JointPdController`: joint-space PD with gravity compensation on the 11 actuators.
+- :func:`hand_contact_forces_on_book`, :func:`wrist_wrench_in_world`: contact and wrist F/T
+  readings.
+- :func:`frontal_grasp_plan`, :func:`add_frontal_grasp_demo`: a joint-space grasp-and-lift of
+  the upright book, the check that the plant holds it by friction.
 """
 
+from drake_hds.robot._control import JointPdController, JointPdGains, add_joint_pd_controller
+from drake_hds.robot._demo import GraspPlanConfig, add_frontal_grasp_demo, frontal_grasp_plan
+from drake_hds.robot._ik import solve_arm_ik
 from drake_hds.robot._scene import (
     HAND_COUPLINGS,
     MODELS_DIR,
@@ -22,16 +30,26 @@ from drake_hds.robot._scene import (
     set_default_robot_configuration,
     set_robot_configuration,
 )
+from drake_hds.robot._sensing import hand_contact_forces_on_book, wrist_wrench_in_world
 
 __all__ = [
     "HAND_COUPLINGS",
     "MODELS_DIR",
     "SCENES",
+    "GraspPlanConfig",
+    "JointPdController",
+    "JointPdGains",
     "RobotScene",
+    "add_frontal_grasp_demo",
+    "add_joint_pd_controller",
     "add_robot_scene",
     "default_plant_config",
+    "frontal_grasp_plan",
+    "hand_contact_forces_on_book",
     "hand_coupling_matrix",
     "resolve_scene_file",
     "set_default_robot_configuration",
     "set_robot_configuration",
+    "solve_arm_ik",
+    "wrist_wrench_in_world",
 ]

@@ -122,6 +122,11 @@ class RobotScene:
     scene_file: Path = dataclasses.field(default_factory=Path)
 
     @property
+    def arm_position_indices(self) -> list[int]:
+        """Indices of the 7 arm joint angles in the plant's generalized position q."""
+        return [j.position_start() for j in self.arm_joints]
+
+    @property
     def arm_velocity_indices(self) -> list[int]:
         """Indices of the 7 arm joint velocities in the plant's generalized velocity v."""
         return [j.velocity_start() for j in self.arm_joints]
