@@ -21,6 +21,8 @@ from drake_hds.primitives import (
     FingersConfig,
     LinearAttractorConfig,
     LinearAttractorPrimitive,
+    OrientationAttractorConfig,
+    OrientationAttractorPrimitive,
     fit_dmp,
 )
 
@@ -69,7 +71,15 @@ def _primitives():
     demo = np.stack([(10 * s**3 - 15 * s**4 + 6 * s**5) * (k + 1) * 0.1 for k in range(n)], 1)
     dmp = DmpPrimitive(fit_dmp(t, demo, num_basis=30, name="dmp"))
     close = FingersClosePrimitive(FingersConfig(name="fingers_close", goal=[1.5] * n))
-    return {"linear_attractor": attractor, "dmp_30_basis": dmp, "fingers_close": close}
+    orientation = OrientationAttractorPrimitive(
+        OrientationAttractorConfig(name="orientation", goal=[0.9, 0.1, 0.3, 0.2])
+    )
+    return {
+        "linear_attractor": attractor,
+        "orientation": orientation,
+        "dmp_30_basis": dmp,
+        "fingers_close": close,
+    }
 
 
 def run(n: int, repeats: int) -> dict:
@@ -88,7 +98,8 @@ def run(n: int, repeats: int) -> dict:
     for name, mp in _primitives().items():
         context = mp.CreateDefaultContext()
         mp.get_activation_input_port().FixValue(context, [0.7])
-        mp.get_task_state_input_port().FixValue(context, np.r_[np.zeros(3), 0.1 * np.ones(3)])
+        y = np.array([1.0, 0.0, 0.0, 0.0]) if mp.num_y == 4 else np.zeros(mp.num_y)
+        mp.get_task_state_input_port().FixValue(context, np.r_[y, 0.1 * np.ones(mp.num_ydot)])
         if isinstance(mp, FingersClosePrimitive):
             mp.get_grasp_force_input_port().FixValue(context, [2.0])
         x0 = context.get_continuous_state_vector().CopyToVector()

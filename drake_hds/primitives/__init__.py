@@ -5,6 +5,9 @@
   :class:`OrientationAttractorPrimitive` for orientations (quaternion y, angular-velocity ydot).
 - :class:`DmpPrimitive` and :func:`fit_dmp`: discrete dynamic movement primitive.
 - :class:`FingersOpenPrimitive`, :class:`FingersClosePrimitive`, :class:`GraspForceSensor`.
+- Task coordinates (:mod:`drake_hds.primitives.task_coordinates`): :class:`RelativePosition`,
+  :class:`RelativeOrientation`, :class:`JointPositions`, :class:`HeightAboveTable`, and
+  :class:`TaskCoordinateSystem` with outputs ``y`` and ``ydot``.
 - Configs: :class:`LinearAttractorConfig`, :class:`DmpConfig`, :class:`FingersConfig`,
   :class:`PredictionConfig` and the responsibility models.
 """
@@ -28,6 +31,14 @@ from drake_hds.primitives.hand import (
     GraspForceSensor,
 )
 from drake_hds.primitives.movement_primitive import MovementPrimitive, connect_task_state
+from drake_hds.primitives.task_coordinates import (
+    HeightAboveTable,
+    JointPositions,
+    RelativeOrientation,
+    RelativePosition,
+    TaskCoordinate,
+    TaskCoordinateSystem,
+)
 
 __all__ = [
     "ConstantResponsibility",
@@ -38,14 +49,20 @@ __all__ = [
     "FingersOpenPrimitive",
     "GaussianMixtureResponsibility",
     "GraspForceSensor",
+    "HeightAboveTable",
+    "JointPositions",
     "LinearAttractorConfig",
     "LinearAttractorPrimitive",
     "MovementPrimitive",
     "OrientationAttractorConfig",
     "OrientationAttractorPrimitive",
     "PredictionConfig",
+    "RelativeOrientation",
+    "RelativePosition",
     "ResponsibilityConfig",
     "SigmoidResponsibility",
+    "TaskCoordinate",
+    "TaskCoordinateSystem",
     "connect_task_state",
     "fit_dmp",
 ]

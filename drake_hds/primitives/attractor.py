@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from drake_hds.primitives.config import LinearAttractorConfig, OrientationAttractorConfig
@@ -66,9 +68,17 @@ class LinearAttractorPrimitive(MovementPrimitive):
 
 def _quaternion_product(q: np.ndarray, p: np.ndarray) -> np.ndarray:
     """q p for quaternions (w, x, y, z)."""
-    w1, v1 = q[0], q[1:]
-    w2, v2 = p[0], p[1:]
-    return np.concatenate([[w1 * w2 - v1 @ v2], w1 * v2 + w2 * v1 + np.cross(v1, v2)])
+    # Written out in scalars: np.cross costs more than the whole product.
+    w1, x1, y1, z1 = q
+    w2, x2, y2, z2 = p
+    return np.array(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + w2 * x1 + y1 * z2 - z1 * y2,
+            w1 * y2 + w2 * y1 + z1 * x2 - x1 * z2,
+            w1 * z2 + w2 * z1 + x1 * y2 - y1 * x2,
+        ]
+    )
 
 
 def _conjugate(q: np.ndarray) -> np.ndarray:
@@ -83,10 +93,11 @@ def rotation_vector_between(q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
     d = _quaternion_product(q_to, _conjugate(q_from))
     if d[0] < 0.0:
         d = -d
-    s = float(np.sqrt(d[1:] @ d[1:]))
+    v = d[1:]
+    s = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     if s < 1e-12:
-        return 2.0 * d[1:] / max(d[0], 1e-300)
-    return (2.0 * np.arctan2(s, d[0]) / s) * d[1:]
+        return 2.0 * v / max(d[0], 1e-300)
+    return (2.0 * math.atan2(s, d[0]) / s) * v
 
 
 class OrientationAttractorPrimitive(MovementPrimitive):
@@ -145,7 +156,7 @@ class OrientationAttractorPrimitive(MovementPrimitive):
         return float(np.sqrt(e @ e)) * self._inv_goal_range
 
     def _prediction_rate(self, y_hat, v) -> np.ndarray:
-        return 0.5 * _quaternion_product(np.concatenate([[0.0], v]), y_hat)
+        return 0.5 * _quaternion_product((0.0, v[0], v[1], v[2]), y_hat)
 
     def _prediction_distance(self, y, y_hat) -> float:
         e = rotation_vector_between(y_hat, y)
