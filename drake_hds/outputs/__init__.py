@@ -1,0 +1,1 @@
+"""Figures, Meshcat replay and diagram rendering."""

@@ -1,0 +1,64 @@
+"""Run outputs: events, diagram graphs, figures."""
+
+import shutil
+
+import numpy as np
+import pytest
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, Gain
+
+from drake_hds.outputs.diagram_graph import write_diagram_graph
+from drake_hds.outputs.events import crossing_events, first_time_above
+from drake_hds.outputs.figures import figure_skill_signals
+
+
+def test_crossing_events_interpolate_between_samples():
+    t = np.linspace(0.0, 4.0, 401)
+    values = 0.5 + 0.6 * np.sin(np.pi * (t - 0.3))
+    events = crossing_events(t, values)
+    np.testing.assert_allclose(events["on"], [0.3, 2.3], atol=1e-4)
+    np.testing.assert_allclose(events["off"], [1.3, 3.3], atol=1e-4)
+    # 0.5 + 0.6 sin(x) > 1 first for x > asin(5 / 6); samples every 0.01 s.
+    expected = 0.3 + np.arcsin(5 / 6) / np.pi
+    assert first_time_above(t, values, 1.0) == pytest.approx(expected, abs=0.011)
+    assert first_time_above(t, values, 2.0) is None
+    with pytest.raises(ValueError, match="two equal 1-D arrays"):
+        crossing_events(t, values[:-1])
+
+
+def _small_diagram():
+    builder = DiagramBuilder()
+    source = builder.AddNamedSystem("source", ConstantVectorSource([1.0]))
+    gain = builder.AddNamedSystem("gain", Gain(2.0, 1))
+    builder.Connect(source.get_output_port(), gain.get_input_port())
+    return builder.Build()
+
+
+def test_diagram_graph_is_written_with_svg_where_graphviz_exists(tmp_path):
+    svg = write_diagram_graph(_small_diagram(), tmp_path / "diagram.dot")
+    text = (tmp_path / "diagram.dot").read_text()
+    assert text.startswith("digraph") and "gain" in text and "source" in text
+    if shutil.which("dot"):
+        assert svg == tmp_path / "diagram.svg"
+        assert "<svg" in svg.read_text()
+    else:
+        assert svg is None
+
+
+def test_diagram_graph_without_graphviz_writes_only_dot(tmp_path, monkeypatch):
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    assert write_diagram_graph(_small_diagram(), tmp_path / "diagram.dot") is None
+    assert (tmp_path / "diagram.dot").exists()
+    assert not (tmp_path / "diagram.svg").exists()
+
+
+def test_skill_figure_has_one_panel_per_signal():
+    t = np.linspace(0, 1, 11)
+    data = np.vstack([t, 1 - t])
+    fig = figure_skill_signals(
+        t, names=["a", "b"], goal_distance=data, stimulus=data, potential=data,
+        activation=data, object_height=t * 0.1,
+    )
+    assert len(fig.axes) == 5
+    assert len(fig.axes[1].lines) == 2
+    np.testing.assert_allclose(fig.axes[0].lines[0].get_ydata(), t * 10.0)
