@@ -6,6 +6,7 @@ from drake_hds.control.task_space_inverse_dynamics import (
     TaskSpaceControllerConfig,
     TaskSpaceInverseDynamics,
     blending_weights,
+    joint_limit_barrier_gradient,
     weighted_pseudo_inverse_and_null_space,
 )
 
@@ -15,5 +16,6 @@ __all__ = [
     "TaskSpaceControllerConfig",
     "TaskSpaceInverseDynamics",
     "blending_weights",
+    "joint_limit_barrier_gradient",
     "weighted_pseudo_inverse_and_null_space",
 ]

@@ -58,8 +58,8 @@ class TaskSpaceControllerConfig:
         blending: ``"rcs"`` (default) or ``"paper"``, the row weights of W_y as a function
             of the activation; see :func:`blending_weights`.
         joint_damping: d in xi = d qdot + ..., 1/s: damping of the null-space motion.
-        joint_limit_gain: k_l in xi, 1/s^2: stiffness with which a joint inside the limit zone
-            is pushed back out of it.
+        joint_limit_gain: k_l in xi, 1/s^2: gain of the joint-limit barrier gradient that
+            pushes a joint inside the limit zone back out of it.
         joint_limit_margin: width m (rad, or m for prismatic joints) of the zone inside each
             position limit where the joint-limit gradient acts.
         hand_joint_inertia: I_h (kg m^2), the diagonal virtual inertia that replaces the
@@ -142,6 +142,26 @@ def blending_weights(
     return a * (0.01 * lambda0) ** (1.0 - a) + lambda0 * a / n2
 
 
+#: Depth (fraction of the margin) beyond which the joint-limit barrier continues linearly.
+LIMIT_BARRIER_CAP = 0.95
+
+
+def joint_limit_barrier_gradient(s: np.ndarray) -> np.ndarray:
+    """Gradient (per unit margin) of the joint-limit potential at depth s into the zone.
+
+    s = penetration / margin (s <= 0 outside the zone). For 0 < s <= s_c = LIMIT_BARRIER_CAP
+    the gradient is s / (1 - s), the derivative of the barrier potential -ln(1 - s) - s: it is
+    0 with zero slope at the zone's edge (torques stay continuous) and grows without bound
+    towards the limit. Beyond s_c it continues linearly with the slope there, so that a joint
+    that reaches its limit anyway still sees a finite, explicit-integration-safe stiffness.
+    """
+    s = np.asarray(s, dtype=float)
+    c = LIMIT_BARRIER_CAP
+    inside = np.clip(s, 0.0, c)
+    grad = inside / (1.0 - inside)
+    return grad + np.maximum(s - c, 0.0) / (1.0 - c) ** 2
+
+
 def weighted_pseudo_inverse_and_null_space(
     J: np.ndarray,
     w: np.ndarray,
@@ -206,25 +226,34 @@ class TaskSpaceInverseDynamics(LeafSystem):
     All outputs depend on the inputs only (no state); with a discrete plant, whose ``state``
     output has no direct feedthrough, there is no algebraic loop.
 
-    **Equation.** The controlled velocities are those of ``arm_joints`` and ``hand_joints``
-    (the robot, R). The object's free-body velocities (and the velocities of coupled or
-    passive joints, such as the BarrettHand's distal and second spread joints) are in v but
-    cannot be commanded: the controller uses the columns of each task Jacobian that belong
-    to R, and the R rows of M, h and g. Per task i with Jacobian J_i (num_ydot_i x nv), bias
+    **Equation.** The controlled velocities v_R are those of ``arm_joints`` and
+    ``hand_joints`` (the robot). Joints that the plant couples to a controlled one
+    (``couplings``: the BarrettHand's distal joints and second spread joint) move as
+    v = G v_R, G (nv x n_R) holding 1 for each controlled joint and the ratio for each
+    follower. The object's free-body velocities are in v too but are not controllable: the
+    controller uses the robot's columns of each task Jacobian, J_i G, and the robot's rows of
+    M, h and g, mapped onto the controlled joints by G^T (virtual work, so the actuated joint
+    also carries its followers' weight). Per task i with Jacobian J_i (num_ydot_i x nv), bias
     (Jdot v)_i, command ydot_des_i and activation a_i:
 
         a_y,i   = -k_i (J_i v - ydot_des_i)
-        vdot_R  = J# (a_y - Jdot v) - N xi         (J = stacked J_i[:, R])
-        T_R     = M[R, arm] vdot_arm + h_R + g_R + I_h vdot_hand
+        vdot_R  = J# (a_y - Jdot v) - N xi         (J = stacked J_i G)
+        T_R     = G^T (M[:, arm] vdot_arm + h + g) + I_h vdot_hand
 
     h + g is what MultibodyPlant's inverse dynamics returns at vdot = 0 with the force
     elements applied: Coriolis, centrifugal and gyroscopic terms, minus gravity, minus joint
     damping and springs. Contact forces and the object's acceleration are not modelled: a
     task relative to a moving object sees the object's motion through ydot_curr only.
 
-    **Null space.** xi = d v_R + k_l grad, with grad_j = q_j - (u_j - m) above u_j - m,
-    q_j - (l_j + m) below l_j + m and 0 between (l, u the position limits, m the margin): a
-    damped spring that pushes a joint back out of the margin zone. It is projected through
+    **Null space.** xi = d v_R + k_l grad H, where H is a barrier potential in the zone of
+    width m (``joint_limit_margin``) inside each position limit l, u and 0 between:
+    grad_j = m s / (1 - s) with s = (q_j - (u_j - m)) / m near the upper limit (and with the
+    opposite sign near the lower one), continued linearly beyond s = 0.95
+    (:func:`joint_limit_barrier_gradient`). A joint entering the zone meets a push back that
+    starts at zero and grows steeply towards the limit, so that a drive of up to about
+    M_jj k_l 5 m (for instance 0.5 N m on the WAM's J7, 20 N m on its J2) stops at least
+    0.05 rad inside the limit when m = 0.3 rad. Limits that are infinite are ignored. xi is
+    projected through
     N = I - J#_N J, where J#_N is J# with lambda_N << lambda. The paper writes N with the same
     J# as the task term; with lambda > 0 that N leaks lambda / (sigma^2 + lambda) of xi into
     the task directions (1e-2 for lambda = 1e-4 and a 0.1 m singular value), which would
@@ -252,8 +281,8 @@ class TaskSpaceInverseDynamics(LeafSystem):
     negligible torque, so that a finger blocked by the object would not squeeze it. The hand
     part uses a diagonal virtual inertia I_h (``hand_joint_inertia``) in place of M[hand,
     hand]: a finger blocked with velocity error e squeezes with I_h k e, plus gravity
-    compensation at the actuated joints (the weight of the coupled distal links is not
-    compensated). The torque is applied explicitly by a discrete plant, so I_h k dt must stay
+    compensation at the actuated joints (through G^T, including the coupled links). The
+    torque is applied explicitly by a discrete plant, so I_h k dt must stay
     well below twice the finger's own inertia (for the BarrettHand, I_h = 0.01 kg m^2 with
     k = 20 1/s at dt = 1 ms is stable). The arm rows do not see the hand's virtual
     acceleration; the hand rows include M[hand, arm] vdot_arm.
@@ -271,6 +300,7 @@ class TaskSpaceInverseDynamics(LeafSystem):
         *,
         arm_joints: Sequence[Joint],
         hand_joints: Sequence[Joint] = (),
+        couplings: Sequence[tuple[Joint, Joint, float]] = (),
         tasks: Sequence[TaskCoordinate],
         config: TaskSpaceControllerConfig | None = None,
     ):
@@ -280,6 +310,9 @@ class TaskSpaceInverseDynamics(LeafSystem):
             plant: the finalized plant (the system holds a reference and a scratch context).
             arm_joints: the joints controlled by Eq. 2 with the plant's inertia.
             hand_joints: the actuated hand joints (virtual inertia, see the class docstring).
+            couplings: (follower, leader, ratio) for joints that the plant couples to a
+                controlled one, q_follower = ratio q_leader (+ offset), such as the
+                BarrettHand's distal joints; the follower must not be controlled itself.
             tasks: the task coordinates, with distinct names (each gets two input ports).
             config: gains; the default TaskSpaceControllerConfig() if None. Not modified.
 
@@ -349,6 +382,47 @@ class TaskSpaceInverseDynamics(LeafSystem):
         self._q_upper = np.array(upper, dtype=float)
         self._n_arm = len(arm_joints)
         self._n_R = len(v_index)
+        # G (nv x n_R): v = G v_R on the robot, with coupled joints following their leaders.
+        self._G = np.zeros((nv, self._n_R))
+        self._G[self._v_R, np.arange(self._n_R)] = 1.0
+        column = {int(v): i for i, v in enumerate(self._v_R)}
+        followers = set()
+        for coupling in couplings:
+            try:
+                follower, leader, ratio = coupling
+                ratio = float(ratio)
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"TaskSpaceInverseDynamics.couplings: expected (follower joint, leader "
+                    f"joint, ratio) triples, got {coupling!r}"
+                ) from None
+            for joint in (follower, leader):
+                if (
+                    not isinstance(joint, Joint)
+                    or joint.GetParentPlant() is not plant
+                    or joint.num_velocities() != 1
+                ):
+                    raise ValueError(
+                        f"TaskSpaceInverseDynamics.couplings: expected single-DoF joints of "
+                        f"the plant, got {joint!r}"
+                    )
+            if leader.velocity_start() not in column:
+                raise ValueError(
+                    f"TaskSpaceInverseDynamics.couplings: leader joint '{leader.name()}' is "
+                    f"not a controlled joint"
+                )
+            if follower.velocity_start() in column or follower.velocity_start() in followers:
+                raise ValueError(
+                    f"TaskSpaceInverseDynamics.couplings: follower joint '{follower.name()}' "
+                    f"is controlled or coupled twice"
+                )
+            if not math.isfinite(ratio):
+                raise ValueError(
+                    f"TaskSpaceInverseDynamics.couplings: the ratio of '{follower.name()}' "
+                    f"must be finite, got {ratio!r}"
+                )
+            followers.add(follower.velocity_start())
+            self._G[follower.velocity_start(), column[leader.velocity_start()]] = ratio
         self._nu = plant.num_actuated_dofs()
         self._B = plant.MakeActuationMatrix()
         self._config = config
@@ -511,7 +585,7 @@ class TaskSpaceInverseDynamics(LeafSystem):
             J_rows, b_rows, e_rows = [], [], []
             for task, ydot_des in zip(self._tasks, commands, strict=True):
                 J = task.CalcJacobian(plant, pc)
-                J_rows.append(J[:, self._v_R])
+                J_rows.append(J @ self._G)
                 b_rows.append(task.CalcBias(plant, pc))
                 e_rows.append(J @ v - ydot_des)
             J_R = np.vstack(J_rows)
@@ -532,14 +606,9 @@ class TaskSpaceInverseDynamics(LeafSystem):
 
     def _limit_gradient(self, q_R: np.ndarray) -> np.ndarray:
         m = self._config.joint_limit_margin
-        upper = self._q_upper - m
-        lower = self._q_lower + m
-        grad = np.zeros_like(q_R)
-        above = q_R > upper
-        below = q_R < lower
-        grad[above] = (q_R - upper)[above]
-        grad[below] = (q_R - lower)[below]
-        return grad
+        above = joint_limit_barrier_gradient((q_R - (self._q_upper - m)) / m) * m
+        below = joint_limit_barrier_gradient(((self._q_lower + m) - q_R) / m) * m
+        return np.nan_to_num(above - below, nan=0.0, posinf=0.0, neginf=0.0)
 
     def CalcTorques(self, context: Context) -> tuple[np.ndarray, np.ndarray]:
         """Returns (u_saturated, u_commanded), both in the order of the plant's actuation."""
@@ -551,7 +620,7 @@ class TaskSpaceInverseDynamics(LeafSystem):
         vdot[arm] = vdot_R[: self._n_arm]
         plant.CalcForceElementsContribution(pc, self._forces)
         tau = plant.CalcInverseDynamics(pc, vdot, self._forces)
-        T_R = tau[self._v_R]
+        T_R = self._G.T @ tau
         T_R[self._n_arm :] += self._I_h * vdot_R[self._n_arm :]
         if not np.all(np.isfinite(T_R)):
             raise SimulationDivergedError(
@@ -581,6 +650,7 @@ def AddTaskSpaceController(
     plant: MultibodyPlant,
     arm_joints: Sequence[Joint],
     hand_joints: Sequence[Joint] = (),
+    couplings: Sequence[tuple[Joint, Joint, float]] = (),
     tasks: Sequence[TaskCoordinate],
     config: TaskSpaceControllerConfig | None = None,
     task_commands: Mapping[str, tuple[OutputPort, OutputPort]] | None = None,
@@ -598,7 +668,12 @@ def AddTaskSpaceController(
     """
     controller = builder.AddSystem(
         TaskSpaceInverseDynamics(
-            plant, arm_joints=arm_joints, hand_joints=hand_joints, tasks=tasks, config=config
+            plant,
+            arm_joints=arm_joints,
+            hand_joints=hand_joints,
+            couplings=couplings,
+            tasks=tasks,
+            config=config,
         )
     )
     controller.set_name(name)
