@@ -250,9 +250,12 @@ class TaskSpaceInverseDynamics(LeafSystem):
     grad_j = m s / (1 - s) with s = (q_j - (u_j - m)) / m near the upper limit (and with the
     opposite sign near the lower one), continued linearly beyond s = 0.95
     (:func:`joint_limit_barrier_gradient`). A joint entering the zone meets a push back that
-    starts at zero and grows steeply towards the limit, so that a drive of up to about
-    M_jj k_l 5 m (for instance 0.5 N m on the WAM's J7, 20 N m on its J2) stops at least
-    0.05 rad inside the limit when m = 0.3 rad. Limits that are infinite are ignored. xi is
+    starts at zero and grows steeply towards the limit. With m = 0.3 rad a constant drive
+    tau is balanced statically 0.05 rad inside the limit when tau = M_jj k_l 5 m; a drive
+    that has built up speed before the zone overshoots further, so the usable drive is
+    smaller (on the WAM, from rest: 8 N m on J4, 20 N m on J2, 0.1 N m on J7 stop at least
+    0.05 rad inside; 0.2 N m on J7 does not). The push is an acceleration, scaled by M:
+    light distal joints get little torque. Limits that are infinite are ignored. xi is
     projected through
     N = I - J#_N J, where J#_N is J# with lambda_N << lambda. The paper writes N with the same
     J# as the task term; with lambda > 0 that N leaks lambda / (sigma^2 + lambda) of xi into
