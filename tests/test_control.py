@@ -541,3 +541,76 @@ def test_builder_wires_plant_and_commands():
     np.testing.assert_allclose(
         u, B.T @ -plant.CalcGravityGeneralizedForces(pc), rtol=1e-10, atol=1e-12
     )
+
+
+def test_couplings_are_validated():
+    plant, _, box = make_test_plant()
+    arm = [plant.GetJointByName(j) for j in ARM_JOINTS]
+    f1, f2 = (plant.GetJointByName(j) for j in HAND_JOINTS)
+    tasks = _tasks(plant, box)[:1]
+    cases = [
+        ([(f2, f1, 1.0)], [f1, f2], r"follower joint 'f2' is controlled or coupled twice"),
+        ([(f2, f1, 1.0), (f2, f1, 0.5)], [f1], r"follower joint 'f2' is controlled or coupled"),
+        ([(f2, plant.GetJointByName("j1"), 1.0)], [f1], None),
+        ([(f2, f1, float("nan"))], [f1], r"the ratio of 'f2' must be finite"),
+        ([(f2, f1)], [f1], r"expected \(follower joint, leader joint, ratio\) triples"),
+        ([(plant.GetJointByName("box"), f1, 1.0)], [f1], r"expected single-DoF joints"),
+    ]
+    for couplings, hand, message in cases:
+        if message is None:  # a leader that is an arm joint is allowed
+            TaskSpaceInverseDynamics(
+                plant, arm_joints=arm, hand_joints=hand, couplings=couplings, tasks=tasks
+            )
+            continue
+        with pytest.raises(ValueError, match="TaskSpaceInverseDynamics.couplings: " + message):
+            TaskSpaceInverseDynamics(
+                plant, arm_joints=arm, hand_joints=hand, couplings=couplings, tasks=tasks
+            )
+    with pytest.raises(ValueError, match=r"leader joint 'f1' is not a controlled joint"):
+        TaskSpaceInverseDynamics(plant, arm_joints=arm, couplings=[(f2, f1, 1.0)], tasks=tasks)
+
+
+def test_coupled_follower_moves_task_jacobian_and_torque():
+    # With f2 coupled to f1 (ratio -0.5) and only f1 controlled, a finger task on f1 and f2
+    # sees f2's column through the coupling, and f1's torque carries f2's gravity load.
+    plant, _, box = make_test_plant()
+    arm = [plant.GetJointByName(j) for j in ARM_JOINTS]
+    f1, f2 = (plant.GetJointByName(j) for j in HAND_JOINTS)
+    task = JointPositions(plant, name="both", joints=[f1, f2])
+    controller = TaskSpaceInverseDynamics(
+        plant, arm_joints=arm, hand_joints=[f1], couplings=[(f2, f1, -0.5)], tasks=[task]
+    )
+    context = controller.CreateDefaultContext()
+    x = random_state(plant, np.random.default_rng(71), speed=0.0)
+    x[f1.position_start()] = 0.7
+    x[f2.position_start()] = 0.7
+    controller.get_plant_state_input_port().FixValue(context, x)
+    controller.get_task_command_input_port("both").FixValue(context, [0.0, 0.0])
+    controller.get_activation_input_port("both").FixValue(context, [0.0])
+    pc = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(pc, x)
+    tau_g = plant.CalcGravityGeneralizedForces(pc)
+    u = _commanded_torque(controller, context)
+    f1_u = plant.get_joint_actuator(plant.GetJointActuatorIndices()[6]).input_start()
+    np.testing.assert_allclose(
+        u[f1_u], -tau_g[f1.velocity_start()] + 0.5 * tau_g[f2.velocity_start()], rtol=1e-10
+    )
+    # Command f1 at 1 rad/s and f2 at -0.5 rad/s (consistent with the coupling): the desired
+    # acceleration of f1 is the same as for a task on f1 alone.
+    controller.get_task_command_input_port("both").FixValue(context, [1.0, -0.5])
+    controller.get_activation_input_port("both").FixValue(context, [1.0])
+    vdot = controller.CalcDesiredAcceleration(context)
+    k = controller.config.task_gain
+    np.testing.assert_allclose(vdot[-1], k * 1.0, rtol=1e-3)
+
+
+def test_blending_weights_reject_unknown_law():
+    from drake_hds.control import blending_weights
+
+    with pytest.raises(ValueError, match="blending: expected one of"):
+        blending_weights(np.ones(2), np.ones(2), 1e-4, "linear")
+    np.testing.assert_allclose(
+        blending_weights(np.array([0.0, 0.5, 1.0]), np.ones(3), 1e-4, "rcs"),
+        [0.0, 0.5 * (1e-6) ** 0.5 + 0.5e-4, 1.0 + 1e-4],
+        rtol=1e-12,
+    )
