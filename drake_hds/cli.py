@@ -27,6 +27,16 @@ def _add_analyse_parser(subparsers) -> None:
     neuron.set_defaults(func=run_analyse_neuron)
 
 
+def _add_view_parser(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "view", help="Show a robot scene in Meshcat; --html FILE writes a static HTML of it."
+    )
+    from drake_hds.robot.view import add_view_arguments, run_view
+
+    add_view_arguments(parser)
+    parser.set_defaults(func=run_view)
+
+
 class _Parser(argparse.ArgumentParser):
     """Reports a usage error as one line (and exit code 2), like every other bad input."""
 
@@ -41,6 +51,7 @@ def make_parser() -> argparse.ArgumentParser:
     )
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_analyse_parser(subparsers)
+    _add_view_parser(subparsers)
     return parser
 
 
