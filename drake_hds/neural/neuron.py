@@ -167,16 +167,21 @@ def elementwise_max(a, b):
     return np.array(values).reshape(a.shape)
 
 
+def _reduce(values, symbolic_op, keep_first):
+    values = np.asarray(values)
+    symbolic = _is_symbolic(values)
+    result = values[0]
+    for v in values[1:]:
+        result = symbolic_op(result, v) if symbolic else (result if keep_first(result, v) else v)
+    return result
+
+
 def reduce_max(values):
     """The largest element of a 1-D array, for every scalar type."""
     values = np.asarray(values)
     if values.dtype != object:
         return values.max()
-    result = values[0]
-    symbolic = _is_symbolic(values)
-    for v in values[1:]:
-        result = _symbolic_max(result, v) if symbolic else (result if result >= v else v)
-    return result
+    return _reduce(values, _symbolic_max, lambda a, b: a >= b)
 
 
 def reduce_min(values):
@@ -184,8 +189,4 @@ def reduce_min(values):
     values = np.asarray(values)
     if values.dtype != object:
         return values.min()
-    result = values[0]
-    symbolic = _is_symbolic(values)
-    for v in values[1:]:
-        result = _symbolic_min(result, v) if symbolic else (result if result <= v else v)
-    return result
+    return _reduce(values, _symbolic_min, lambda a, b: a <= b)
