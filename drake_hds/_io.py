@@ -39,6 +39,7 @@ def write_atomically(path: str | os.PathLike, write: Callable[[Path], None]) -> 
     tmp = Path(tmp)
     try:
         write(tmp)
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600; results are ordinary files
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)

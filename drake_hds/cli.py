@@ -37,6 +37,137 @@ def _add_view_parser(subparsers) -> None:
     parser.set_defaults(func=run_view)
 
 
+def _add_simulate_parser(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "simulate",
+        help="Run a scenario: the skill hierarchy grasps the book under physics.",
+        description="Simulates a scenario and writes summary.json, signals.npz, Fig. 5 style "
+        "figures, replay.html and diagram.dot (and diagram.svg with Graphviz) into --out.",
+    )
+    parser.add_argument("scenario", metavar="NAME|FILE",
+                        help="a scenario in diagrams/scenarios/ (e.g. undisturbed) or a file")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        dest="overrides", help="override a scenario field, e.g. "
+                        "--set scene=book_flat (repeatable)")
+    parser.add_argument("--out", metavar="DIR", help="output directory (default out/<name>)")
+    parser.add_argument("--meshcat", action="store_true",
+                        help="show the run live in Meshcat (printed URL)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.set_defaults(func=_run_simulate)
+
+
+def _start_meshcat(*, required: bool):
+    from pydrake.geometry import Meshcat
+
+    try:
+        return Meshcat()
+    except RuntimeError as e:
+        if required:
+            raise InputError(f"--meshcat: cannot start a Meshcat server ({e})") from None
+        print("hint: no Meshcat server could start; replay.html is not written",
+              file=sys.stderr)
+        return None
+
+
+def _run_simulate(args) -> int:
+    from pathlib import Path
+
+    from drake_hds.scenario import load_scenario, run_scenario
+
+    scenario = load_scenario(args.scenario, args.overrides)
+    out_dir = Path(args.out) if args.out else Path("out") / scenario.name
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(f"--out {out_dir}: expected a directory, found a file")
+    meshcat = _start_meshcat(required=args.meshcat)
+    if args.meshcat and meshcat is not None:
+        print(f"Meshcat: {meshcat.web_url()}")
+    summary = run_scenario(scenario, out_dir=out_dir, meshcat=meshcat,
+                           progress=not args.no_progress)
+    events = ", ".join(
+        f"{name} {ev['on'][0]:.2f}" for name, ev in summary["events"].items() if ev["on"]
+    )
+    lift = summary["lift_time"]
+    print(
+        f"{scenario.name}: {'success' if summary['success'] else 'no success'}; "
+        f"skill {summary['skill']}; lift at "
+        f"{'-' if lift is None else f'{lift:.2f} s'}; book "
+        f"{summary['final_object_height'] * 100:.1f} cm above the table; "
+        f"real-time factor {summary['real_time_factor']:.2f}"
+    )
+    print(f"first on: {events}")
+    print(f"wrote {out_dir}/")
+    return 0 if summary["success"] else 1
+
+
+def _add_render_parser(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "render", help="Draw the diagram graph of a skill hierarchy (diagram.dot, .svg)."
+    )
+    parser.add_argument("spec", metavar="SPEC", help="a skill spec (e.g. diagrams/grasp_box.yaml)")
+    parser.add_argument("--scene", default="book_upright", help="the scene to build it on")
+    parser.add_argument("--max-depth", type=int, default=None, metavar="N",
+                        help="expand nested diagrams N levels deep (default all)")
+    parser.add_argument("--out", default="diagram.dot", metavar="FILE.dot",
+                        help="where to write the graph (default diagram.dot)")
+    parser.set_defaults(func=_run_render)
+
+
+def _run_render(args) -> int:
+    from drake_hds._io import check_writable
+    from drake_hds.outputs.diagram_graph import GRAPHVIZ_HINT, write_diagram_graph
+    from drake_hds.scenario import Scenario, build_scenario_diagram
+
+    out = check_writable(args.out, key="--out", suffixes=(".dot",))
+    if args.max_depth is not None and args.max_depth < 0:
+        raise InputError(f"--max-depth: expected an integer >= 0, got {args.max_depth}")
+    scenario = Scenario(name="render", skill_spec=args.spec, scene=args.scene)
+    built = build_scenario_diagram(scenario, meshcat=None, log_signals=False)
+    svg = write_diagram_graph(built.diagram, out, max_depth=args.max_depth)
+    print(f"wrote {out}" + (f" and {svg}" if svg else ""))
+    if svg is None:
+        print(GRAPHVIZ_HINT, file=sys.stderr)
+    return 0
+
+
+def _add_bench_parser(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "bench", help="Real-time factors of the plant alone and of the full hierarchy."
+    )
+    parser.add_argument("--scenario", default="undisturbed", metavar="NAME|FILE")
+    parser.add_argument("--duration", type=float, default=None, metavar="S",
+                        help="simulated seconds (default the scenario's)")
+    parser.add_argument("--profile", type=int, default=0, metavar="N",
+                        help="also print the N functions with the most own time")
+    parser.add_argument("--json", metavar="FILE", help="write the figures as JSON")
+    parser.set_defaults(func=_run_bench)
+
+
+def _run_bench(args) -> int:
+    from drake_hds._io import check_writable, write_json
+    from drake_hds.bench import run_bench
+    from drake_hds.scenario import load_scenario
+
+    if args.json:
+        check_writable(args.json, key="--json")
+    if args.duration is not None and not args.duration > 0:
+        raise InputError(f"--duration: expected a time > 0 s, got {args.duration}")
+    figures = run_bench(load_scenario(args.scenario), duration=args.duration,
+                        profile=args.profile)
+    plant, full = figures["plant_alone"], figures["hierarchy"]
+    print(f"{figures['scenario']}, {figures['sim_time']:g} s simulated")
+    print(f"  plant alone (constant gravity torque): real-time factor "
+          f"{plant['real_time_factor']:.2f} ({plant['wall_time']:.1f} s wall)")
+    print(f"  full hierarchy ({figures['num_python_systems']} Python systems): real-time "
+          f"factor {full['real_time_factor']:.2f} ({full['wall_time']:.1f} s wall)")
+    print(f"  cost ratio hierarchy / plant alone: {figures['cost_ratio']:.2f}")
+    if "profile" in figures:
+        print(figures["profile"])
+    if args.json:
+        write_json(args.json, figures)
+        print(f"wrote {args.json}")
+    return 0
+
+
 class _Parser(argparse.ArgumentParser):
     """Reports a usage error as one line (and exit code 2), like every other bad input."""
 
@@ -52,6 +183,9 @@ def make_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_analyse_parser(subparsers)
     _add_view_parser(subparsers)
+    _add_simulate_parser(subparsers)
+    _add_render_parser(subparsers)
+    _add_bench_parser(subparsers)
     return parser
 
 

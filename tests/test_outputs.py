@@ -12,14 +12,17 @@ from drake_hds.outputs.events import crossing_events, first_time_above
 from drake_hds.outputs.figures import figure_skill_signals
 
 
-def test_crossing_events_interpolate_between_samples():
+def test_crossing_events_are_the_first_samples_past_the_threshold():
     t = np.linspace(0.0, 4.0, 401)
-    values = 0.5 + 0.6 * np.sin(np.pi * (t - 0.3))
+    values = 0.5 + 0.6 * np.sin(np.pi * (t - 0.305))
     events = crossing_events(t, values)
-    np.testing.assert_allclose(events["on"], [0.3, 2.3], atol=1e-4)
-    np.testing.assert_allclose(events["off"], [1.3, 3.3], atol=1e-4)
+    # Crossings at 0.305, 1.305, 2.305, 3.305 s; samples every 0.01 s, the first one past is reported.
+    np.testing.assert_allclose(events["on"], [0.31, 2.31], atol=1e-9)
+    np.testing.assert_allclose(events["off"], [1.31, 3.31], atol=1e-9)
+    step = crossing_events(np.array([0.0, 0.5, 1.0]), np.array([0.0, 1.0, 1.0]))
+    assert step == {"on": [0.5], "off": []}
     # 0.5 + 0.6 sin(x) > 1 first for x > asin(5 / 6); samples every 0.01 s.
-    expected = 0.3 + np.arcsin(5 / 6) / np.pi
+    expected = 0.305 + np.arcsin(5 / 6) / np.pi
     assert first_time_above(t, values, 1.0) == pytest.approx(expected, abs=0.011)
     assert first_time_above(t, values, 2.0) is None
     with pytest.raises(ValueError, match="two equal 1-D arrays"):

@@ -8,7 +8,8 @@ import numpy as np
 def crossing_events(t: np.ndarray, values: np.ndarray, threshold: float = 0.5) -> dict:
     """Times at which ``values`` crosses ``threshold`` upwards ("on") and downwards ("off").
 
-    Each time is linearly interpolated between the two samples around the crossing.
+    Each event is the time of the first sample on the new side of the threshold, so that an
+    event is never reported before the samples show it (a step at t is reported at t).
 
     Args:
         t: (K,) increasing sample times.
@@ -24,11 +25,8 @@ def crossing_events(t: np.ndarray, values: np.ndarray, threshold: float = 0.5) -
                          f"{values.shape}")
     above = values > threshold
     events = {"on": [], "off": []}
-    for k in np.flatnonzero(above[1:] != above[:-1]):
-        v0, v1 = values[k], values[k + 1]
-        alpha = (threshold - v0) / (v1 - v0) if v1 != v0 else 0.0
-        time = float(t[k] + alpha * (t[k + 1] - t[k]))
-        events["on" if above[k + 1] else "off"].append(time)
+    for k in np.flatnonzero(above[1:] != above[:-1]) + 1:
+        events["on" if above[k] else "off"].append(float(t[k]))
     return events
 
 

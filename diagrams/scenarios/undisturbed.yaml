@@ -1,0 +1,29 @@
+# The paper's Fig. 5: an undisturbed grasp of the book standing upright in front of the robot.
+# The Grasp Box skill is activated at t = 0.5 s; which grasping skill runs, and the order of its
+# movement primitives, emerge from the activation dynamics.
+#
+# Every field can be overridden on the command line, e.g.
+#   drake-hds simulate undisturbed --set scene=book_flat --set duration=8
+name: undisturbed
+skill_spec: grasp_box.yaml
+scene: book_upright
+activation_time: 0.5
+duration: 6.0
+# null: the scene's nominal arm configuration (the hand 0.25 m in front of the book) and an
+# open hand.
+q_arm_start: null
+q_hand_start: null
+# null: the pose the scene gives the book.
+book_position: null
+book_rpy_deg: null
+book_position_noise: 0.0
+disturbances: []
+plant_config:
+  time_step: 0.001
+  discrete_contact_approximation: sap
+simulator_config:
+  integration_scheme: runge_kutta3
+  accuracy: 0.001
+  max_step_size: 0.01
+log_period: 0.005
+random_seed: 0

@@ -1,0 +1,564 @@
+"""Scenarios: what to simulate (scene, start state, skill, disturbances, configs) and running it.
+
+A scenario is a YAML file in ``diagrams/scenarios/`` loaded into :class:`Scenario` with
+``yaml_load_typed``; ``--set dotted.key=value`` overrides are layered on top. :func:`run_scenario`
+builds the one Diagram (plant, task coordinates, MPs, activation dynamics, controller,
+loggers, optionally Meshcat), simulates it and writes the results.
+"""
+
+
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Box, Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus, LeafSystem
+from pydrake.systems.primitives import VectorLogSink
+
+from drake_hds._yaml import apply_overrides, load_typed
+from drake_hds.control import TaskSpaceControllerConfig
+from drake_hds.disturbances import Push, PushDisturbances
+from drake_hds.errors import InputError, SimulationDivergedError
+from drake_hds.primitives.task_coordinates import HeightAboveTable
+from drake_hds.robot import (
+    RobotScene,
+    add_robot_scene,
+    default_plant_config,
+    hand_contact_forces_on_book,
+    set_robot_configuration,
+)
+from drake_hds.skills import SkillHierarchy, add_skill_hierarchy, load_skill_spec
+
+#: The project's declarative skill hierarchies and scenarios.
+DIAGRAMS_DIR: Path = Path(__file__).resolve().parents[1] / "diagrams"
+SCENARIOS_DIR: Path = DIAGRAMS_DIR / "scenarios"
+
+#: A book whose lowest point is this far above the table has been lifted (summary lift_time).
+LIFT_HEIGHT = 0.01
+#: success: the book is at least this high at the end ...
+SUCCESS_HEIGHT = 0.10
+#: ... and touched by at least this many fingers, each with at least CONTACT_FORCE newtons.
+SUCCESS_FINGERS = 2
+CONTACT_FORCE = 0.1
+#: A sequence skill has completed when its goal distance is below this at the end.
+SKILL_DONE_GOAL_DISTANCE = 0.1
+
+
+def _default_simulator_config() -> SimulatorConfig:
+    return SimulatorConfig(
+        integration_scheme="runge_kutta3", max_step_size=0.01, accuracy=1e-3,
+        use_error_control=True, target_realtime_rate=0.0, publish_every_time_step=False,
+    )
+
+
+@dataclass
+class Scenario:
+    """One simulation run.
+
+    Attributes:
+        name: shown in the summary and figures (default: the file's stem).
+        skill_spec: the skill hierarchy, a file name in ``diagrams/`` or a path.
+        scene: a scene name of :mod:`drake_hds.robot` or a ``*.dmd.yaml`` path.
+        activation_time: when the root skill's activation steps from 0 to 1 [s]; the only
+            time-based input of the hierarchy.
+        duration: simulated time [s].
+        q_arm_start: (7,) arm joint angles at t = 0 [rad]; default the scene's nominal ones.
+        q_hand_start: (4,) spread and flexion angles at t = 0 [rad]; default open.
+        book_position: the book centre's world position at t = 0 [m]; default the scene's.
+        book_rpy_deg: the book's world roll-pitch-yaw at t = 0 [deg]; default the scene's.
+        book_position_noise: standard deviation [m] of a random horizontal offset of the book,
+            drawn from ``random_seed`` (0: none).
+        disturbances: pushes on bodies during the run.
+        plant_config: the MultibodyPlant (discrete SAP).
+        simulator_config: the integrator of the MP and AD continuous states between plant
+            steps, and the simulator's settings.
+        controller: the task-space inverse-dynamics controller (paper Eq. 2).
+        log_period: sampling period of the logged signals [s].
+        random_seed: seed of every random choice of the run.
+    """
+
+    name: str = ""
+    skill_spec: str = "grasp_box.yaml"
+    scene: str = "book_upright"
+    activation_time: float = 0.5
+    duration: float = 6.0
+    q_arm_start: list[float] | None = None
+    q_hand_start: list[float] | None = None
+    book_position: list[float] | None = None
+    book_rpy_deg: list[float] | None = None
+    book_position_noise: float = 0.0
+    disturbances: list[Push] = field(default_factory=list)
+    plant_config: MultibodyPlantConfig = field(default_factory=default_plant_config)
+    simulator_config: SimulatorConfig = field(default_factory=_default_simulator_config)
+    controller: TaskSpaceControllerConfig = field(default_factory=TaskSpaceControllerConfig)
+    log_period: float = 0.005
+    random_seed: int = 0
+
+    def validate(self, where: str = "scenario") -> None:
+        """Raises InputError naming the first field that is not as documented."""
+
+        def fail(key: str, expected: str, got) -> None:
+            raise InputError(f"{where}: {key}: expected {expected}, got {got!r}")
+
+        for key in ("activation_time", "book_position_noise"):
+            value = getattr(self, key)
+            if not math.isfinite(value) or value < 0:
+                fail(key, "a finite number >= 0", value)
+        for key in ("duration", "log_period"):
+            value = getattr(self, key)
+            if not math.isfinite(value) or value <= 0:
+                fail(key, "a finite number > 0", value)
+        for key, size in (("q_arm_start", 7), ("q_hand_start", 4), ("book_position", 3),
+                          ("book_rpy_deg", 3)):
+            value = getattr(self, key)
+            if value is not None and (
+                len(value) != size or not all(math.isfinite(v) for v in value)
+            ):
+                fail(key, f"null or a list of {size} finite numbers", value)
+        for k, push in enumerate(self.disturbances):
+            try:
+                push.validate(f"disturbances[{k}]")
+            except ValueError as e:
+                raise InputError(f"{where}: {e}") from None
+        try:
+            self.controller.validate()
+        except ValueError as e:
+            raise InputError(f"{where}: controller.{e}") from None
+
+
+def resolve_scenario(name_or_path: str | Path) -> Path:
+    """The file of a shipped scenario name (``diagrams/scenarios/<name>.yaml``) or a path."""
+    text = str(name_or_path)
+    shipped = SCENARIOS_DIR / f"{text}.yaml"
+    if "/" not in text and not text.endswith((".yaml", ".yml")):
+        if shipped.is_file():
+            return shipped
+        known = sorted(p.stem for p in SCENARIOS_DIR.glob("*.yaml"))
+        raise InputError(f"scenario {text!r}: expected one of {known} or a path to a YAML file")
+    path = Path(text)
+    if not path.is_file():
+        raise InputError(f"scenario {text}: no such file")
+    return path
+
+
+def load_scenario(name_or_path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
+    """Loads a scenario file, then layers ``dotted.key=value`` overrides on top.
+
+    Raises:
+        InputError: naming the file (or the override), the key and what was expected.
+    """
+    path = resolve_scenario(name_or_path)
+    scenario = load_typed(Scenario, filename=path, defaults=Scenario(name=path.stem))
+    scenario = apply_overrides(scenario, list(overrides))
+    scenario.validate(where=str(path))
+    return scenario
+
+
+def resolve_skill_spec(scenario: Scenario) -> Path:
+    """The skill spec file of ``scenario``: a path, or a file name in ``diagrams/``."""
+    path = Path(scenario.skill_spec)
+    if not path.is_absolute() and not path.is_file():
+        path = DIAGRAMS_DIR / scenario.skill_spec
+    if not path.is_file():
+        raise InputError(
+            f"scenario: skill_spec: expected a file in {DIAGRAMS_DIR} or a path, "
+            f"got {scenario.skill_spec!r}"
+        )
+    return path
+
+
+class _Step(LeafSystem):
+    """Activation of the root skill: 0 before ``t_on``, 1 from then on.
+
+    .. pydrake_system::
+
+        name: root_activation
+        output_ports:
+        - activation
+    """
+
+    def __init__(self, t_on: float):
+        super().__init__()
+        self._t_on = float(t_on)
+        self.DeclareVectorOutputPort(
+            "activation", 1, self._calc, prerequisites_of_calc={self.time_ticket()}
+        )
+
+    def _calc(self, context, output) -> None:
+        output.SetAtIndex(0, 1.0 if context.get_time() >= self._t_on else 0.0)
+
+
+@dataclass
+class ScenarioDiagram:
+    """The built diagram of a scenario and the handles needed to run and read it."""
+
+    scenario: Scenario
+    diagram: Diagram
+    scene: RobotScene
+    hierarchy: SkillHierarchy
+    logs: dict[str, VectorLogSink]
+    meshcat: Meshcat | None
+
+
+def book_corners(scene: RobotScene) -> np.ndarray:
+    """(8, 3) corners p_BQ_B of the book's box collision geometry, in the book frame."""
+    inspector = scene.scene_graph.model_inspector()
+    plant = scene.plant
+    boxes = []
+    for geometry_id in plant.GetCollisionGeometriesForBody(scene.book_body):
+        shape = inspector.GetShape(geometry_id)
+        if isinstance(shape, Box):
+            X_BG = inspector.GetPoseInFrame(geometry_id)
+            half = np.array([shape.width(), shape.depth(), shape.height()]) / 2
+            signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+            boxes.append(np.array([X_BG @ (s * half) for s in signs]))
+    if not boxes:
+        raise InputError("scene: the book has no box collision geometry")
+    # The outermost box (the cover) bounds the book.
+    return max(boxes, key=lambda corners: np.ptp(corners, axis=0).prod())
+
+
+def build_scenario_diagram(
+    scenario: Scenario, *, meshcat: Meshcat | None = None, log_signals: bool = True
+) -> ScenarioDiagram:
+    """Builds the scenario's diagram: scene, skill hierarchy, root activation, disturbances,
+    loggers (every activation, potential, stimulus term, g, r, p and the plant state) and,
+    if ``meshcat`` is given, a recording Meshcat visualizer."""
+    scenario.validate()
+    spec = load_skill_spec(resolve_skill_spec(scenario))
+    builder = DiagramBuilder()
+    scene = add_robot_scene(builder, scene=scenario.scene, plant_config=scenario.plant_config)
+    hierarchy = add_skill_hierarchy(
+        builder, spec=spec, scene=scene, controller_config=scenario.controller
+    )
+    step = builder.AddNamedSystem("root_activation", _Step(scenario.activation_time))
+    builder.Connect(step.get_output_port(), hierarchy.root_activation_input)
+    if scenario.disturbances:
+        try:
+            pushes = PushDisturbances(scene.plant, scenario.disturbances)
+        except ValueError as e:
+            raise InputError(f"scenario: {e}") from None
+        builder.AddNamedSystem("disturbances", pushes)
+        builder.Connect(
+            pushes.get_output_port(), scene.plant.get_applied_spatial_force_input_port()
+        )
+
+    logs: dict[str, VectorLogSink] = {}
+
+    def log(key: str, port) -> None:
+        sink = builder.AddNamedSystem(
+            f"log:{key}", VectorLogSink(port.size(), publish_period=scenario.log_period)
+        )
+        builder.Connect(port, sink.get_input_port())
+        logs[key] = sink
+
+    log("plant.state", scene.plant.get_state_output_port())
+    if log_signals:
+        for name, ad in hierarchy.activation_dynamics.items():
+            for port in ("child_activation", "potential", "stimulus", "stimulus_terms",
+                         "cost_inhibition"):
+                log(f"{name}.{port}", ad.GetOutputPort(port))
+        for name, (g, r, p) in hierarchy.signals.items():
+            log(f"{name}.g", g)
+            log(f"{name}.r", r)
+            log(f"{name}.p", p)
+        for name, port in hierarchy.activation.items():
+            log(f"{name}.activation", port)
+        log(f"{spec.root}.activation", step.get_output_port())
+    if meshcat is not None:
+        MeshcatVisualizer.AddToBuilder(
+            builder, scene.scene_graph, meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 30),
+        )
+    diagram = builder.Build()
+    diagram.set_name(scenario.name or "scenario")
+    return ScenarioDiagram(
+        scenario=scenario, diagram=diagram, scene=scene, hierarchy=hierarchy, logs=logs,
+        meshcat=meshcat,
+    )
+
+
+def initialize_context(scenario: Scenario, scene: RobotScene, context) -> None:
+    """Sets the start state of ``scenario`` in a root context of a diagram that holds
+    ``scene``: robot configuration and book pose (with the seeded random offset)."""
+    plant_context = scene.plant.GetMyMutableContextFromRoot(context)
+    set_robot_configuration(
+        scene, plant_context,
+        q_arm=None if scenario.q_arm_start is None else np.array(scenario.q_arm_start),
+        q_hand=None if scenario.q_hand_start is None else np.array(scenario.q_hand_start),
+    )
+    X_WB = scene.plant.GetFreeBodyPose(plant_context, scene.book_body)
+    p = X_WB.translation() if scenario.book_position is None else np.array(scenario.book_position)
+    R = (X_WB.rotation() if scenario.book_rpy_deg is None
+         else RollPitchYaw(np.radians(scenario.book_rpy_deg)).ToRotationMatrix())
+    if scenario.book_position_noise > 0:
+        rng = np.random.default_rng(scenario.random_seed)
+        p = p + np.array([*rng.normal(0.0, scenario.book_position_noise, 2), 0.0])
+    scene.plant.SetFreeBodyPose(plant_context, scene.book_body, RigidTransform(R, p))
+
+
+class ProgressBar:
+    """A one-line progress bar on a terminal (stderr); silent when stderr is not a terminal."""
+
+    def __init__(self, total: float, *, stream=None, width: int = 30):
+        self._total = total
+        self._stream = stream if stream is not None else sys.stderr
+        self._enabled = bool(getattr(self._stream, "isatty", lambda: False)())
+        self._width = width
+        self._start = time.perf_counter()
+        self._last = -1.0
+
+    def update(self, t: float) -> None:
+        if not self._enabled or t - self._last < 0.05 and t < self._total:
+            return
+        self._last = t
+        wall = time.perf_counter() - self._start
+        filled = int(self._width * min(t / self._total, 1.0))
+        rate = t / wall if wall > 0 else 0.0
+        self._stream.write(
+            f"\r[{'#' * filled}{'.' * (self._width - filled)}] {t:6.2f}/{self._total:.2f} s"
+            f"  real-time factor {rate:5.2f}"
+        )
+        self._stream.flush()
+
+    def close(self) -> None:
+        if self._enabled:
+            self._stream.write("\n")
+            self._stream.flush()
+
+
+def simulate(
+    built: ScenarioDiagram,
+    *,
+    progress: Callable[[float], None] | None = None,
+    wall_timeout: float | None = None,
+) -> tuple[Simulator, float, SimulationDivergedError | None]:
+    """Runs the scenario's simulation to its duration.
+
+    The monitor checks every step that the plant state is finite; the error-controlled
+    integrator of the continuous states throws when its step would fall below 1e-9 s. Either
+    stops the run with a :class:`SimulationDivergedError` saying when and in which system,
+    which is returned (not raised) together with the simulator, so the caller can still save
+    what was logged.
+
+    Returns:
+        (simulator, wall time in s, the error or None).
+    """
+    scenario = built.scenario
+    simulator = Simulator(built.diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    integrator = simulator.get_mutable_integrator()
+    if scenario.simulator_config.use_error_control:
+        integrator.set_requested_minimum_step_size(1e-9)
+        integrator.set_throw_on_minimum_step_size_violation(True)
+    context = simulator.get_mutable_context()
+    initialize_context(scenario, built.scene, context)
+    plant = built.scene.plant
+    start = time.perf_counter()
+
+    def monitor(root_context):
+        t = root_context.get_time()
+        x = plant.GetMyContextFromRoot(root_context).get_discrete_state_vector().CopyToVector()
+        if not np.all(np.isfinite(x)):
+            raise SimulationDivergedError(
+                f"t = {t:.4f} s: the plant state of '{plant.get_name()}' is not finite"
+            )
+        if wall_timeout is not None and time.perf_counter() - start > wall_timeout:
+            raise SimulationDivergedError(
+                f"t = {t:.4f} s: the run exceeded its wall-clock limit of {wall_timeout:g} s"
+            )
+        if progress is not None:
+            progress(t)
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
+    error = None
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(scenario.duration)
+    except SimulationDivergedError as e:
+        error = e
+    except RuntimeError as e:
+        message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        error = SimulationDivergedError(
+            f"t = {context.get_time():.4f} s: the simulation failed: {message}"
+        )
+    return simulator, time.perf_counter() - start, error
+
+
+def collect_signals(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
+    """Every logged signal as arrays against time ``t``, plus the book pose and height.
+
+    Keys: ``t``; ``<skill>.<port>`` (N, K) for every activation dynamics port logged
+    (``stimulus_terms`` as (6, N, K)); ``<name>.g/.r/.p/.activation`` (K,) for every MP and
+    skill; ``book.pose`` (7, K) quaternion wxyz and position; ``book.height`` (K,) the lowest
+    point above the table.
+    """
+    signals: dict[str, np.ndarray] = {}
+    state_log = built.logs["plant.state"].FindLog(context)
+    t = state_log.sample_times()
+    signals["t"] = t
+    for key, sink in built.logs.items():
+        if key == "plant.state":
+            continue
+        data = sink.FindLog(context).data()[:, : len(t)]
+        if key.endswith(".stimulus_terms"):
+            data = data.reshape(6, -1, data.shape[-1])
+        elif data.shape[0] == 1 and not key.endswith((".child_activation", ".potential",
+                                                      ".stimulus", ".cost_inhibition")):
+            data = data[0]
+        signals[key] = data
+    scene = built.scene
+    plant = scene.plant
+    x = state_log.data()
+    start = scene.book_body.floating_positions_start()
+    signals["book.pose"] = x[start : start + 7]
+    height = HeightAboveTable(
+        plant, name="book_height", body=scene.book_body,
+        table_top_height=scene.table_top_height, p_BQ_B=book_corners(scene),
+    )
+    work = plant.CreateDefaultContext()
+    nq = plant.num_positions()
+    heights = np.empty(len(t))
+    for k in range(len(t)):
+        plant.SetPositions(work, x[:nq, k])
+        heights[k] = height.CalcY(plant, work)[0]
+    signals["book.height"] = heights
+    return signals
+
+
+def _fingers_touching_book(scene: RobotScene, plant_context) -> list[str]:
+    """The fingers (1, 2, 3) whose links push on the book with at least CONTACT_FORCE."""
+    fingers = set()
+    for body, f in hand_contact_forces_on_book(scene, plant_context).items():
+        if "finger" in body and np.linalg.norm(f) >= CONTACT_FORCE:
+            fingers.add(body.split("finger")[1][0])
+    return sorted(fingers)
+
+
+def completed_skill(built: ScenarioDiagram, signals: dict[str, np.ndarray]) -> str | None:
+    """The sequence skill under the root that completed: at the end its activation is above
+    0.5 and its goal distance below SKILL_DONE_GOAL_DISTANCE (the most active such child)."""
+    spec = built.hierarchy.spec
+    root = spec.skills[spec.root]
+    done = []
+    for child in root.children:
+        if child not in spec.skills:
+            continue
+        a, g = signals[f"{child}.activation"][-1], signals[f"{child}.g"][-1]
+        if a > 0.5 and g < SKILL_DONE_GOAL_DISTANCE:
+            done.append((a, child))
+    return max(done)[1] if done else None
+
+
+def summarize(
+    built: ScenarioDiagram,
+    signals: dict[str, np.ndarray],
+    context,
+    *,
+    wall_time: float,
+    error: SimulationDivergedError | None = None,
+) -> dict:
+    """The run's summary.json (see the ``drake-hds simulate`` documentation)."""
+    from drake_hds.outputs.events import crossing_events, first_time_above
+
+    t = signals["t"]
+    names = list(built.hierarchy.activation) + [built.hierarchy.spec.root]
+    events = {
+        name: crossing_events(t, signals[f"{name}.activation"])
+        for name in names if f"{name}.activation" in signals
+    }
+    height = signals["book.height"]
+    fingers = _fingers_touching_book(
+        built.scene, built.scene.plant.GetMyContextFromRoot(context)
+    )
+    final_height = float(height[-1])
+    sim_time = float(context.get_time())
+    success = error is None and final_height >= SUCCESS_HEIGHT and len(fingers) >= SUCCESS_FINGERS
+    summary = {
+        "scenario": built.scenario.name,
+        "success": bool(success),
+        "skill": completed_skill(built, signals) if error is None else None,
+        "events": events,
+        "lift_time": first_time_above(t, height, LIFT_HEIGHT),
+        "final_object_height": final_height,
+        "fingers_in_contact": fingers,
+        "sim_time": sim_time,
+        "wall_time": float(wall_time),
+        "real_time_factor": sim_time / wall_time if wall_time > 0 else None,
+    }
+    if error is not None:
+        summary["error"] = str(error)
+    return summary
+
+
+def run_scenario(
+    scenario: Scenario,
+    *,
+    out_dir: str | Path,
+    meshcat: Meshcat | None = None,
+    progress: bool = True,
+    wall_timeout: float | None = None,
+) -> dict:
+    """Builds, simulates and writes a scenario's results into ``out_dir``.
+
+    Writes ``summary.json``, ``signals.npz``, the Fig. 5 style figures (``<skill>.png`` per
+    activation dynamics), ``replay.html`` (Meshcat, if given), ``diagram.dot`` and, where
+    Graphviz is installed, ``diagram.svg``. Each file is written whole or not at all. If the
+    simulation diverges, what was logged up to then is still written, the summary says
+    ``"success": false`` with the error, and the error is raised afterwards.
+
+    Returns:
+        The summary.
+    """
+    from drake_hds._io import write_atomically, write_json
+    from drake_hds.outputs.diagram_graph import GRAPHVIZ_HINT, write_diagram_graph
+    from drake_hds.outputs.figures import figure_skill_signals
+
+    out_dir = Path(out_dir)
+    built = build_scenario_diagram(scenario, meshcat=meshcat)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if write_diagram_graph(built.diagram, out_dir / "diagram.dot") is None:
+        print(GRAPHVIZ_HINT, file=sys.stderr)
+    if meshcat is not None:
+        meshcat.StartRecording(frames_per_second=30.0, set_visualizations_while_recording=True)
+    bar = ProgressBar(scenario.duration) if progress else None
+    simulator, wall_time, error = simulate(
+        built, progress=bar.update if bar else None, wall_timeout=wall_timeout
+    )
+    if bar:
+        bar.close()
+    context = simulator.get_context()
+    signals = collect_signals(built, context)
+    summary = summarize(built, signals, context, wall_time=wall_time, error=error)
+    write_atomically(out_dir / "signals.npz", lambda tmp: np.savez_compressed(
+        tmp.open("wb"), **signals))
+    for name, ad in built.hierarchy.activation_dynamics.items():
+        children = ad.names
+        fig = figure_skill_signals(
+            signals["t"],
+            names=children,
+            goal_distance=np.array([signals[f"{c}.g"] for c in children]),
+            stimulus=signals[f"{name}.stimulus"],
+            potential=signals[f"{name}.potential"],
+            activation=signals[f"{name}.child_activation"],
+            object_height=signals["book.height"],
+            title=f"{scenario.name}: {name}",
+        )
+        write_atomically(out_dir / f"{name}.png", lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
+    if meshcat is not None:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        html = meshcat.StaticHtml()
+        write_atomically(out_dir / "replay.html", lambda tmp: tmp.write_text(html))
+    write_json(out_dir / "summary.json", summary)
+    if error is not None:
+        raise error
+    return summary
