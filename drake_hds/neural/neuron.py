@@ -150,7 +150,11 @@ def stimulus_terms(
 
 
 def _is_symbolic(values) -> bool:
-    flat = np.ravel(np.asarray(values, dtype=object))
+    if isinstance(values, (Expression, Variable)):
+        return True
+    if not isinstance(values, np.ndarray) or values.dtype != object:
+        return False
+    flat = values.ravel()
     return any(isinstance(v, (Expression, Variable)) for v in flat)
 
 
