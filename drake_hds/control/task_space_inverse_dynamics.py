@@ -8,7 +8,6 @@ See :class:`TaskSpaceInverseDynamics` for the choices this implementation makes 
 weights, null-space projector, hand part) and :func:`AddTaskSpaceController` for wiring.
 """
 
-from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
