@@ -8,6 +8,7 @@ Each sub-command has an ``_add_<name>_parser`` function that declares its argume
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 
 from drake_hds.errors import InputError, SimulationDivergedError
@@ -72,12 +73,18 @@ def _start_meshcat(*, required: bool):
 def _run_simulate(args) -> int:
     from pathlib import Path
 
-    from drake_hds.scenario import load_scenario, run_scenario
+    from drake_hds.scenario import load_scenario, resolve_skill_spec, run_scenario
+    from drake_hds.skills import load_skill_spec
 
     scenario = load_scenario(args.scenario, args.overrides)
+    # Check the skill spec too before anything is started or written.
+    load_skill_spec(resolve_skill_spec(scenario))
     out_dir = Path(args.out) if args.out else Path("out") / scenario.name
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(f"--out {out_dir}: expected a directory, found a file")
+    if not args.meshcat:
+        # Meshcat still records replay.html; its server's address is only news with --meshcat.
+        logging.getLogger("drake").setLevel(logging.WARNING)
     meshcat = _start_meshcat(required=args.meshcat)
     if args.meshcat and meshcat is not None:
         print(f"Meshcat: {meshcat.web_url()}")

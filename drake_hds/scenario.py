@@ -52,9 +52,15 @@ SKILL_DONE_GOAL_DISTANCE = 0.1
 
 
 def _default_simulator_config() -> SimulatorConfig:
+    """Explicit Euler at the plant's 1 ms step for the MP and AD states.
+
+    Their fastest time constant is the cost-inhibition rise of 10 ms (neurons 0.1-0.2 s, MP
+    predictions 50 ms), so one Euler step per plant step is stable and accurate, and it costs
+    one derivative evaluation of every Python system per step instead of three (RK3).
+    """
     return SimulatorConfig(
-        integration_scheme="runge_kutta3", max_step_size=0.01, accuracy=1e-3,
-        use_error_control=True, target_realtime_rate=0.0, publish_every_time_step=False,
+        integration_scheme="explicit_euler", max_step_size=1e-3, use_error_control=False,
+        target_realtime_rate=0.0, publish_every_time_step=False,
     )
 
 
@@ -130,7 +136,8 @@ class Scenario:
         try:
             self.controller.validate()
         except ValueError as e:
-            raise InputError(f"{where}: controller.{e}") from None
+            message = str(e).removeprefix("TaskSpaceControllerConfig.")
+            raise InputError(f"{where}: controller.{message}") from None
 
 
 def resolve_scenario(name_or_path: str | Path) -> Path:
@@ -157,7 +164,7 @@ def load_scenario(name_or_path: str | Path, overrides: Sequence[str] = ()) -> Sc
     path = resolve_scenario(name_or_path)
     scenario = load_typed(Scenario, filename=path, defaults=Scenario(name=path.stem))
     scenario = apply_overrides(scenario, list(overrides))
-    scenario.validate(where=str(path))
+    scenario.validate(where=str(path) + (" with the --set overrides" if overrides else ""))
     return scenario
 
 

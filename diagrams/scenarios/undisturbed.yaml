@@ -21,9 +21,12 @@ disturbances: []
 plant_config:
   time_step: 0.001
   discrete_contact_approximation: sap
+# The MP and AD states: one explicit Euler step per 1 ms plant step (their fastest time
+# constant is 10 ms). For an error-controlled integrator instead, e.g.
+#   --set simulator_config="{integration_scheme: runge_kutta3, accuracy: 1e-4, use_error_control: true}"
 simulator_config:
-  integration_scheme: runge_kutta3
-  accuracy: 0.001
-  max_step_size: 0.01
+  integration_scheme: explicit_euler
+  max_step_size: 0.001
+  use_error_control: false
 log_period: 0.005
 random_seed: 0
