@@ -127,6 +127,7 @@ primitives:
     - name: position
       coordinate: !HandPositionInBook {}
       situation: book_position
+      task_gain: 40.0
       primitive: !LinearAttractorConfig
         goal: [-0.12, 0.0, 0.0]
         gain: 2.0
@@ -148,12 +149,15 @@ primitives:
           direction: [0.0, 0.0, 1.0]
           threshold: 0.7
           steepness: 15.0
-  # Grasp: the palm up to the spine (grasp centre 6 cm behind it), same orientation.
+  # Grasp: the grasp centre 2.5 cm behind the spine face (x = -0.085), the palm 3 cm before
+  # it, same orientation.  goal_range 6 cm: the fingers close (Close waits for g < 0.65) once
+  # the hand is within 3.9 cm of it.
   Grasp:
     parts:
     - name: position
       coordinate: !HandPositionInBook {}
       situation: book_position
+      task_gain: 40.0
       primitive: !LinearAttractorConfig
         goal: [-0.06, 0.0, 0.0]
         gain: 2.0
@@ -175,24 +179,30 @@ primitives:
           direction: [0.0, 0.0, 1.0]
           threshold: 0.7
           steepness: 15.0
-  # Lift: the grasp centre to 0.30 m above the table top (from 0.12 at the grasp), the hand's
-  # orientation held in the table frame (Grasp, which held it, is switched off by Lift).
+  # Lift: the grasp centre 18 cm straight up, to a point of the table frame above the book's
+  # place in the book_upright scene (grasp centre at T (0.29, -0.4, 0.12)); a position in the
+  # table frame, since the arm must hold the hand's x and y against the fingers' squeeze once
+  # Grasp (which held them relative to the book) is switched off.  Its task gain is raised so
+  # that the hand's velocity lag under the book's weight stays small.  The hand's orientation
+  # is held in the table frame.
   Lift:
     parts:
-    - name: height
-      coordinate: !HandHeightAboveTable {}
+    - name: position
+      coordinate: !HandPositionInTable {}
       situation: book_position
+      task_gain: 80.0
       primitive: !LinearAttractorConfig
-        goal: [0.30]
+        goal: [0.29, -0.4, 0.30]
         gain: 2.0
         max_speed: 0.12
         goal_range: 0.18
-        prediction: {time_constant: 0.05, error_scale: 0.05}
+        prediction: {time_constant: 0.05, error_scale: 0.08}
         responsibility: !GaussianMixtureResponsibility
           centers: [[0.7, -0.3, 0.85], [0.7, -0.3, 0.85]]
           widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
     - name: orientation
       coordinate: !HandOrientationInTable {reference_rpy_deg: [90.0, -90.0, 90.0]}
+      task_gain: 80.0
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
         gain: 2.0
@@ -212,23 +222,25 @@ primitives:
     - name: fingers
       coordinate: !FingerJoints {}
       primitive: !FingersOpenConfig
-        goal: [0.0, 0.6, 0.6, 0.6]
+        goal: [0.0, 0.6, 0.6, 0.0]
         gain: 4.0
         max_speed: 0.5
-        goal_range: 1.04
+        goal_range: 0.85
   # Fingers-Close: towards 2.3 rad (beyond the ~1.44 rad contact on the 0.03 m book), so the
   # blocked fingers squeeze; at goal with 15 N of grasping force.
   Fingers-Close:
     parts:
     - name: fingers
       coordinate: !FingerJoints {}
+      task_gain: 40.0
       primitive: !FingersCloseConfig
-        goal: [0.0, 2.3, 2.3, 2.3]
-        gain: 4.0
-        max_speed: 2.0
+        goal: [0.0, 1.9, 1.9, 2.36]
+        gain: 5.0
+        max_speed: 6.0
         goal_range: 2.0
         grasp_force: 15.0
         position_weight: 0.5
+        prediction: {time_constant: 0.05, error_scale: 1.0}
 
   # ---------------------------------------------------------------- Top (flat book)
   # Hand above the book's centre (book y is up when it lies flat), palm down, F1/F2 and F3

@@ -503,6 +503,15 @@ def add_skill_hierarchy(
         (plant.GetJointByName(f, scene.hand), plant.GetJointByName(leader, scene.hand), ratio)
         for f, (leader, ratio) in HAND_COUPLINGS.items()
     ]
+    # Per-part task gains of the spec, over those of the caller's config.
+    config = controller_config or TaskSpaceControllerConfig()
+    gains = dict(config.task_gains)
+    for mp_name, mp_spec in spec.primitives.items():
+        for part in mp_spec.parts:
+            name = mp_name if len(mp_spec.parts) == 1 else f"{mp_name}.{part.name}"
+            if part.task_gain > 0.0 and name not in gains:
+                gains[name] = float(part.task_gain)
+    config = dataclasses.replace(config, task_gains=gains)
     controller = AddTaskSpaceController(
         builder,
         plant=plant,
@@ -510,7 +519,7 @@ def add_skill_hierarchy(
         hand_joints=scene.hand_actuated_joints,
         couplings=couplings,
         tasks=list(coordinates.values()),
-        config=controller_config,
+        config=config,
         task_commands=task_commands,
     )
     return SkillHierarchy(

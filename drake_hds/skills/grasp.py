@@ -23,13 +23,15 @@ from drake_hds.skills.spec import SkillSpec
 
 
 def default_simulator_config() -> SimulatorConfig:
-    """Fixed-step second-order Runge-Kutta at the plant's 1 ms step.
+    """Explicit Euler at the plant's 1 ms step, without error control.
 
-    The continuous states (MP predictions, AD potentials, tau >= 0.05 s) are smooth on that
-    scale; error control would only add steps between the plant's discrete updates.
+    The continuous states (MP predictions with T_p >= 0.05 s, AD potentials with tau >= 0.1 s)
+    change little within 1 ms (dt / T_p <= 0.02, far inside explicit Euler's stability limit
+    of 2), and their inputs from the discrete plant change only at its 1 ms updates; one
+    derivative evaluation per step halves the Python cost of a second-order scheme.
     """
     return SimulatorConfig(
-        integration_scheme="runge_kutta2", max_step_size=1e-3, use_error_control=False
+        integration_scheme="explicit_euler", max_step_size=1e-3, use_error_control=False
     )
 
 
@@ -53,7 +55,10 @@ def build_grasp_diagram(
 
     Loggers (VectorLogSink, ``log_period`` s): ``"log.<name>.activation"`` for every
     primitive and skill other than the root, ``"log.<name>.goal_distance"`` for every child,
-    ``"log.root.activation"`` for the step, and ``"log.plant_state"``.
+    ``"log.<name>.responsibility"`` and ``"log.<name>.prediction_error"`` likewise,
+    ``"log.<skill>.stimulus_terms"`` and ``"log.<skill>.potential"`` for every skill,
+    ``"log.root.activation"`` for the step, ``"log.plant_state"`` and
+    ``"log.controller.saturation"``.
     """
     if not activation_time >= 0.0:
         raise ValueError(f"activation_time: expected a time >= 0 s, got {activation_time}")
@@ -76,7 +81,14 @@ def build_grasp_diagram(
         log(f"{name}.activation", port)
     for name, (g, _, _) in hierarchy.signals.items():
         log(f"{name}.goal_distance", g)
+    for name, ad in hierarchy.activation_dynamics.items():
+        log(f"{name}.stimulus_terms", ad.GetOutputPort("stimulus_terms"))
+        log(f"{name}.potential", ad.GetOutputPort("potential"))
+    for name, (_, r, p) in hierarchy.signals.items():
+        log(f"{name}.responsibility", r)
+        log(f"{name}.prediction_error", p)
     log("plant_state", scene.plant.get_state_output_port())
+    log("controller.saturation", hierarchy.controller.get_saturation_output_port())
     return builder.Build(), hierarchy
 
 

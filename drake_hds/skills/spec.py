@@ -169,12 +169,16 @@ class PrimitivePart:
         situation: which situation signal a responsibility model with ``source: situation``
             reads: ``"book_up_axis"`` (the book's z axis in the world, 3) or
             ``"book_position"`` (the book's centre in the world, 3, m).
+        task_gain: k (1/s) of this task in the Eq. 2 controller, a_y = -k (ydot - ydot_des);
+            0 means the controller's default. A task that carries a load (Lift: the book's
+            weight) needs a larger k, since its velocity lags by (load acceleration) / k.
     """
 
     name: str = ""
     coordinate: CoordinateSpec = field(default_factory=HandPositionInBook)
     primitive: PrimitiveConfig = field(default_factory=LinearAttractorConfig)
     situation: str = "book_up_axis"
+    task_gain: float = 0.0
 
 
 @dataclass
@@ -320,6 +324,9 @@ def _check_part_kind(where: str, key: str, part: PrimitivePart) -> None:
     if part.situation not in SITUATIONS:
         _fail(where, f"{key}.situation", f"expected one of {list(SITUATIONS)}, "
               f"got {part.situation!r}")
+    if not part.task_gain >= 0.0:
+        _fail(where, f"{key}.task_gain", f"expected a gain >= 0 (0: the controller's "
+              f"default), got {part.task_gain!r}")
     try:
         p.validate(f"{key}.primitive")
     except ValueError as e:

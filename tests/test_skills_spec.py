@@ -1,0 +1,322 @@
+"""The skill spec (diagrams/grasp_box.yaml) and the builder's wiring, without long simulations.
+
+Expected values are written out independently: the Table I matrices from the paper's notes,
+the probabilistic OR and the g/r/p reductions by hand, the hierarchy's wiring from the
+diagram's own connection map.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from drake_hds.errors import InputError
+from drake_hds.robot import add_robot_scene, set_robot_configuration
+from drake_hds.skills import (
+    ActivationOr,
+    PrimitiveSignals,
+    add_skill_hierarchy,
+    load_skill_spec,
+)
+
+SPEC = Path(__file__).resolve().parents[1] / "diagrams" / "grasp_box.yaml"
+
+W0 = 3.6
+TABLE_I_W_I = [
+    [W0, -4, 0, -4, 0],
+    [0, W0, 0, 0, -4],
+    [0, 0, W0, -4, 0],
+    [-4, 0, 0, W0, 0],
+    [-4, 0, 0, 0, W0],
+]
+TABLE_I_W_G = [
+    [0, 0, 0, 0, 0],
+    [-0.8, 0, -0.8, 0, 0],
+    [0, 0, 0, 0, 0],
+    [0, -1.5, 0, 0, 0],
+    [0, 0, 0, -1.5, 0],
+]
+
+
+@pytest.fixture(scope="module")
+def spec():
+    return load_skill_spec(SPEC)
+
+
+def test_grasp_box_spec_holds_table_one_and_section_four(spec):
+    assert spec.root == "Grasp-Box"
+    box = spec.skills["Grasp-Box"]
+    assert box.children == ["Frontal", "Top", "Slide-and-Grasp"]
+    assert box.aggregation == "competition"
+    np.testing.assert_allclose(box.W_i, np.full((3, 3), -4.0) + np.eye(3) * (W0 + 4.0), atol=0)
+    assert (box.w_e, box.w_r, box.w_p, box.w_c) == (2.0, 1.5, 4.0, 4.0)
+    frontal = spec.skills["Frontal"]
+    assert frontal.children == ["Pre-Grasp", "Grasp", "Fingers-Open", "Fingers-Close", "Lift"]
+    np.testing.assert_allclose(frontal.W_i, TABLE_I_W_I, atol=0)
+    np.testing.assert_allclose(frontal.W_g, TABLE_I_W_G, atol=0)
+    for name in ("Frontal", "Top", "Slide-and-Grasp"):
+        s = spec.skills[name]
+        assert (s.w_e, s.w_r, s.w_p, s.w_c) == (2.0, 4.0, 4.0, 0.0)
+        assert (s.h, s.w0, s.beta) == (-1.8, 3.6, 5.0)
+        assert all(0.1 <= t <= 0.2 for t in s.tau)
+    # The finger primitives are shared by the three sequence skills.
+    assert spec.parents()["Fingers-Open"] == ["Frontal", "Top", "Slide-and-Grasp"]
+    assert spec.parents()["Fingers-Close"] == ["Frontal", "Top", "Slide-and-Grasp"]
+    order = spec.skill_order()
+    assert order[0] == "Grasp-Box" and set(order[1:]) == {"Frontal", "Top", "Slide-and-Grasp"}
+
+
+def _write(tmp_path, text, name="bad.yaml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _edited(old, new, count=1):
+    text = SPEC.read_text()
+    assert text.count(old) >= count, old
+    return text.replace(old, new, count)
+
+
+BAD_SPECS = [
+    (
+        ("children: [Pre-Grasp, Grasp, Fingers-Open, Fingers-Close, Lift]",
+         "children: [Pre-Grasp, Grasp, Fingers-Open, Fingers-Clos, Lift]"),
+        "bad.yaml: skills.Frontal.children[3]: unknown primitive or skill 'Fingers-Clos'",
+    ),
+    (
+        ("    W_i: [[3.6, -4.0, 0.0, -4.0, 0.0],\n          [0.0, 3.6, 0.0, 0.0, -4.0],\n",
+         "    W_i: [[3.6, -4.0, 0.0, -4.0, 0.0],\n"),
+        "bad.yaml: skills.Frontal.W_i: expected an 5x5 matrix (one row and column per name), "
+        "got shape (4, 5)",
+    ),
+    (
+        ("    W_g: [[0.0, 0.0, 0.0, 0.0, 0.0],\n          [-0.8, 0.0, -0.8, 0.0, 0.0],",
+         "    W_g: [[0.0, 0.0, 0.0, 0.0, 0.0],\n          [-0.8, .nan, -0.8, 0.0, 0.0],"),
+        "bad.yaml: skills.Frontal.W_g[1][1]: expected a number, got NaN",
+    ),
+    (
+        ("    W_i: [[3.6, -4.0, 0.0, -4.0, 0.0],", "    W_i: [[3.0, -4.0, 0.0, -4.0, 0.0],"),
+        "bad.yaml: skills.Frontal.W_i[0][0]: the diagonal of W_i is the self-excitation and "
+        "must equal w0 = 3.6, got 3.0",
+    ),
+    (
+        ("root: Grasp-Box", "root: Grasp-Box\ncolour: red"),
+        "bad.yaml: colour: unknown key (expected one of [",
+    ),
+    (
+        ("    aggregation: competition", "    aggregation: competition\n    gain: 3"),
+        "bad.yaml: skills.Grasp-Box.gain: unknown key",
+    ),
+    (
+        ("root: Grasp-Box", "root: Grasp-Bx"),
+        "bad.yaml: root: expected one of the skills ['Frontal', 'Grasp-Box', 'Slide-and-Grasp', "
+        "'Top'], got 'Grasp-Bx'",
+    ),
+    (
+        ("children: [Top-Pre-Grasp, Top-Grasp, Fingers-Open, Fingers-Close, Top-Lift]",
+         "children: [Top-Pre-Grasp, Top-Grasp, Fingers-Open, Fingers-Close, Frontal]"),
+        "bad.yaml: primitives.Top-Lift: not used by any skill",
+    ),
+    (
+        ("      coordinate: !HandOrientationInBook {reference_rpy_deg: [90.0, -90.0, 90.0]}",
+         "      coordinate: !HandPositionInBook {}"),
+        "bad.yaml: primitives.Pre-Grasp.parts[1].primitive: expected a position, height or "
+        "joint primitive (not an !OrientationAttractorConfig)",
+    ),
+    (
+        ("        goal: [-0.12, 0.0, 0.0]", "        goal: [-0.12, 0.0]"),
+        "bad.yaml: primitives.Pre-Grasp.parts[0].primitive.goal: expected 3 numbers (the size "
+        "of the !HandPositionInBook coordinate), got 2",
+    ),
+    (
+        ("        max_speed: 0.15\n", "        max_speed: -0.15\n"),
+        "bad.yaml: primitives.Pre-Grasp.parts[0].primitive.max_speed: expected a finite "
+        "number > 0, got -0.15",
+    ),
+    (
+        ("    - name: position\n", "    - name: orientation\n"),
+        "bad.yaml: primitives.Pre-Grasp.parts[1].name: expected a name unique within "
+        "Pre-Grasp, 'orientation' repeats",
+    ),
+    (
+        ("      situation: book_position\n", "      situation: book_colour\n"),
+        "bad.yaml: primitives.Pre-Grasp.parts[0].situation: expected one of ['book_up_axis', "
+        "'book_position'], got 'book_colour'",
+    ),
+]
+
+
+@pytest.mark.parametrize("edit, message", BAD_SPECS)
+def test_bad_spec_fails_with_the_file_key_and_expectation(tmp_path, edit, message):
+    path = _write(tmp_path, _edited(*edit))
+    with pytest.raises(InputError) as info:
+        load_skill_spec(path)
+    assert str(info.value).startswith(str(tmp_path / "bad.yaml")), str(info.value)
+    assert message.replace("bad.yaml", str(path).split("/")[-1]) in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+CYCLE = """
+root: A
+primitives:
+  M:
+    parts:
+    - name: fingers
+      coordinate: !FingerJoints {}
+      primitive: !FingersOpenConfig {goal: [0.0, 0.6, 0.6, 0.0]}
+skills:
+  A: {children: [B], W_i: [[3.6]], W_g: [[0.0]]}
+  B: {children: [C, M], W_i: [[3.6, 0.0], [0.0, 3.6]], W_g: [[0.0, 0.0], [0.0, 0.0]]}
+  C: {children: [B], W_i: [[3.6]], W_g: [[0.0]]}
+"""
+
+
+def test_cycle_of_skills_is_rejected(tmp_path):
+    path = _write(tmp_path, CYCLE)
+    with pytest.raises(InputError, match=r"bad.yaml: skills: expected a hierarchy without "
+                                         r"cycles, got B -> C -> B"):
+        load_skill_spec(path)
+    # Without the back edge the same file loads.
+    fixed = CYCLE.replace("C: {children: [B], W_i: [[3.6]], W_g: [[0.0]]}",
+                          "C: {children: [M], W_i: [[3.6]], W_g: [[0.0]]}")
+    assert load_skill_spec(_write(tmp_path, fixed, "ok.yaml")).skill_order() == ["A", "B", "C"]
+
+
+def test_unknown_hand_joint_is_rejected_by_the_builder(tmp_path):
+    path = _write(
+        tmp_path,
+        _edited(
+            "      coordinate: !FingerJoints {}\n      primitive: !FingersOpenConfig",
+            "      coordinate: !FingerJoints {joints: [bh_j11, bh_j12, bh_j22, bh_j99]}\n"
+            "      primitive: !FingersOpenConfig",
+        ),
+    )
+    spec = load_skill_spec(path)
+    builder = DiagramBuilder()
+    scene = add_robot_scene(builder, scene="book_upright")
+    with pytest.raises(InputError, match=r"primitives.Fingers-Open.parts\[0\].coordinate."
+                                         r"joints\[3\]: unknown hand joint 'bh_j99'"):
+        add_skill_hierarchy(builder, spec=spec, scene=scene)
+
+
+@pytest.fixture(scope="module")
+def built(spec):
+    builder = DiagramBuilder()
+    scene = add_robot_scene(builder, scene="book_upright")
+    hierarchy = add_skill_hierarchy(builder, spec=spec, scene=scene)
+    root = builder.AddSystem(ConstantVectorSource([1.0]))
+    builder.Connect(root.get_output_port(), hierarchy.root_activation_input)
+    diagram = builder.Build()
+    return diagram, hierarchy
+
+
+def test_every_part_is_its_own_controller_task_named_after_the_spec(spec, built):
+    _, hierarchy = built
+    expected = []
+    for mp, entry in spec.primitives.items():
+        if len(entry.parts) == 1:
+            expected.append(mp)
+        else:
+            expected += [f"{mp}.{p.name}" for p in entry.parts]
+    assert [t.name for t in hierarchy.controller.tasks] == expected
+    assert "Pre-Grasp.position" in expected and "Grasp.position" in expected
+    assert set(hierarchy.activation_dynamics) == set(spec.skills)
+    for name, ad in hierarchy.activation_dynamics.items():
+        assert ad.get_name() == name
+        assert ad.names == spec.skills[name].children
+    assert [mp.get_name() for mp in hierarchy.primitives["Pre-Grasp"]] == [
+        "Pre-Grasp.position", "Pre-Grasp.orientation"
+    ]
+
+
+def test_wiring_follows_fig_3(built):
+    diagram, hierarchy = built
+    # Connection map: (sink system, sink port) -> (source system, source port), from Drake.
+    links = {}
+    for (src_sys, src_port), (dst_sys, dst_port) in diagram.connection_map().items():
+        links[(src_sys.get_name(), diagram.GetSubsystemByName(src_sys.get_name())
+               .get_input_port(src_port).get_name())] = (
+            dst_sys.get_name(),
+            diagram.GetSubsystemByName(dst_sys.get_name()).get_output_port(dst_port).get_name(),
+        )
+    # Frontal's activation comes from the Grasp Box's first child activation.
+    assert links[("Frontal", "activation")] == ("Grasp-Box.child_activations", "y0")
+    assert links[("Slide-and-Grasp", "activation")] == ("Grasp-Box.child_activations", "y2")
+    # An MP of one parent: its parts read that parent's activation directly.
+    assert links[("Pre-Grasp.position", "activation")] == ("Frontal.child_activations", "y0")
+    assert links[("Pre-Grasp.orientation", "activation")] == ("Frontal.child_activations", "y0")
+    # A shared MP: the OR of its three parents' activations.
+    assert links[("Fingers-Open", "activation")] == ("Fingers-Open.activation_or", "activation")
+    assert links[("Fingers-Open.activation_or", "Frontal.activation")] == (
+        "Frontal.child_activations", "y2")
+    assert links[("Fingers-Open.activation_or", "Top.activation")] == (
+        "Top.child_activations", "y2")
+    assert links[("Fingers-Open.activation_or", "Slide-and-Grasp.activation")] == (
+        "Slide-and-Grasp.child_activations", "y3")
+    # A child AD reports g upwards like an MP.
+    assert links[("Grasp-Box.child_goal_distances", "u1")] == ("Top", "goal_distance")
+    assert links[("Frontal.child_goal_distances", "u0")] == ("Pre-Grasp.signals", "goal_distance")
+    # Each part commands its own controller task, weighted by its activation.
+    assert links[("task_space_controller", "Grasp.position.task_command")] == (
+        "Grasp.position", "task_command")
+    assert links[("task_space_controller", "Grasp.position.activation")] == (
+        "Grasp.position", "command_weight")
+
+
+def test_activation_or_and_part_signals_against_hand_computed_values():
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 3):
+        a = rng.uniform(0, 1, n)
+        system = ActivationOr(name="x", parents=[f"p{k}" for k in range(n)])
+        context = system.CreateDefaultContext()
+        for k in range(n):
+            system.get_parent_input_port(k).FixValue(context, [a[k]])
+        expected = 1.0 - np.prod(1.0 - a)
+        np.testing.assert_allclose(
+            system.get_activation_output_port().Eval(context), [expected], atol=1e-15
+        )
+    # One active parent passes through unchanged; inputs outside [0, 1] are clipped.
+    system = ActivationOr(name="x", parents=["a", "b"])
+    context = system.CreateDefaultContext()
+    system.get_parent_input_port(0).FixValue(context, [0.37])
+    system.get_parent_input_port(1).FixValue(context, [-0.2])
+    np.testing.assert_allclose(system.get_activation_output_port().Eval(context), [0.37], atol=0)
+    signals = PrimitiveSignals(name="mp", parts=["a", "b", "c"])
+    context = signals.CreateDefaultContext()
+    values = {"goal_distance": [0.2, 0.7, 0.1], "responsibility": [0.9, 0.4, 1.0],
+              "prediction_error": [0.0, 0.3, 0.05]}
+    for kind, v in values.items():
+        for k, x in enumerate(v):
+            signals.get_part_input_port(k, kind).FixValue(context, [x])
+    np.testing.assert_allclose(signals.get_signal_output_port("goal_distance").Eval(context),
+                               [0.7], atol=0)
+    np.testing.assert_allclose(signals.get_signal_output_port("responsibility").Eval(context),
+                               [0.4], atol=0)
+    np.testing.assert_allclose(signals.get_signal_output_port("prediction_error").Eval(context),
+                               [0.3], atol=0)
+    with pytest.raises(ValueError, match="ActivationOr.parents: expected at least one parent"):
+        ActivationOr(name="x", parents=[])
+
+
+def test_situation_and_responsibilities_at_the_start(built):
+    diagram, hierarchy = built
+    context = diagram.CreateDefaultContext()
+    scene = hierarchy.scene
+    set_robot_configuration(scene, scene.plant.GetMyMutableContextFromRoot(context))
+    situation_context = hierarchy.situation.GetMyContextFromRoot(context)
+    up = hierarchy.situation.get_output("book_up_axis").Eval(situation_context)
+    X_WB = scene.book_body.EvalPoseInWorld(scene.plant.GetMyContextFromRoot(context))
+    np.testing.assert_allclose(up, X_WB.rotation().matrix()[:, 2], atol=1e-12)
+    position = hierarchy.situation.get_output("book_position").Eval(situation_context)
+    np.testing.assert_allclose(position, X_WB.translation(), atol=1e-12)
+
+    def r(name):
+        port = hierarchy.signals[name][1]
+        return port.Eval(port.get_system().GetMyContextFromRoot(context))[0]
+
+    # Upright book: Frontal responsible, the flat-book skills not.
+    assert r("Frontal") > 0.95
+    assert r("Top") < 0.05 and r("Slide-and-Grasp") < 0.05
