@@ -215,8 +215,9 @@ primitives:
           steepness: 15.0
 
   # ---------------------------------------------------------------- shared hand primitives
-  # Fingers-Open: the pre-shape (spread 0, each flexion 0.6 rad) that passes both sides of the
-  # book.  goal_range = |pre-shape - closed-at-0| so that g starts at 1 from the flat hand.
+  # Fingers-Open: the pre-shape that passes both sides of the book: spread 0, F1 and F2 at
+  # 0.6 rad, F3 straight (0), so that under Close's straight-line command in joint space F3
+  # (1.44 rad to travel) and F1/F2 (0.84 rad) reach the book at about the same time.
   Fingers-Open:
     parts:
     - name: fingers
@@ -226,8 +227,10 @@ primitives:
         gain: 4.0
         max_speed: 0.5
         goal_range: 0.85
-  # Fingers-Close: towards 2.3 rad (beyond the ~1.44 rad contact on the 0.03 m book), so the
-  # blocked fingers squeeze; at goal with 15 N of grasping force.
+  # Fingers-Close: towards 1.9 / 1.9 / 2.36 rad, beyond the ~1.44 rad contact on the 0.03 m
+  # book, so the blocked fingers squeeze; F3's overshoot is twice F1's and F2's, so that its
+  # torque balances theirs (the hand's torque grows with the commanded velocity when blocked).
+  # At goal with 15 N of grasping force (sum of contact force magnitudes).
   Fingers-Close:
     parts:
     - name: fingers
