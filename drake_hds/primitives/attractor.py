@@ -51,34 +51,55 @@ class LinearAttractorPrimitive(MovementPrimitive):
             goal=config.goal,
             prediction=config.prediction,
             responsibility=config.responsibility,
+            command_uses_state=False,
             **kwargs,
         )
 
     def _calc_ydot_des(self, context, y, xc) -> np.ndarray:
         v = self._K * (self._goal(context) - y)
-        speed = float(np.sqrt(v @ v))
+        speed = math.sqrt(v @ v)
         if speed > self._v_max:
             v *= self._v_max / speed
         return v
 
     def _calc_goal_distance(self, context, y, xc) -> float:
         e = self._goal(context) - y
-        return float(np.sqrt(e @ e)) * self._inv_goal_range
+        return math.sqrt(e @ e) * self._inv_goal_range
 
 
-def _quaternion_product(q: np.ndarray, p: np.ndarray) -> np.ndarray:
+def _quaternion_product(q, p) -> np.ndarray:
     """q p for quaternions (w, x, y, z)."""
+    return np.array(_quaternion_product_scalars(*q, *p))
+
+
+def _quaternion_product_scalars(w1, x1, y1, z1, w2, x2, y2, z2) -> tuple:
     # Written out in scalars: np.cross costs more than the whole product.
-    w1, x1, y1, z1 = q
-    w2, x2, y2, z2 = p
-    return np.array(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + w2 * x1 + y1 * z2 - z1 * y2,
-            w1 * y2 + w2 * y1 + z1 * x2 - x1 * z2,
-            w1 * z2 + w2 * z1 + x1 * y2 - y1 * x2,
-        ]
+    return (
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + w2 * x1 + y1 * z2 - z1 * y2,
+        w1 * y2 + w2 * y1 + z1 * x2 - x1 * z2,
+        w1 * z2 + w2 * z1 + x1 * y2 - y1 * x2,
     )
+
+
+def _rotation_vector_scalars(q_from, q_to) -> tuple[float, float, float, float]:
+    """(x, y, z, norm) of :func:`rotation_vector_between`, in Python floats."""
+    w1, x1, y1, z1 = q_to
+    w2, x2, y2, z2 = q_from
+    # d = q_to conj(q_from).
+    d0 = w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2
+    d1 = -w1 * x2 + w2 * x1 - y1 * z2 + z1 * y2
+    d2 = -w1 * y2 + w2 * y1 - z1 * x2 + x1 * z2
+    d3 = -w1 * z2 + w2 * z1 - x1 * y2 + y1 * x2
+    if d0 < 0.0:
+        d0, d1, d2, d3 = -d0, -d1, -d2, -d3
+    s = math.sqrt(d1 * d1 + d2 * d2 + d3 * d3)
+    if s < 1e-12:
+        k = 2.0 / max(d0, 1e-300)
+    else:
+        k = 2.0 * math.atan2(s, d0) / s
+    vx, vy, vz = k * d1, k * d2, k * d3
+    return vx, vy, vz, math.sqrt(vx * vx + vy * vy + vz * vz)
 
 
 def _conjugate(q: np.ndarray) -> np.ndarray:
@@ -90,14 +111,9 @@ def rotation_vector_between(q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
 
     Quaternions (w, x, y, z), not necessarily normalised.
     """
-    d = _quaternion_product(q_to, _conjugate(q_from))
-    if d[0] < 0.0:
-        d = -d
-    v = d[1:]
-    s = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    if s < 1e-12:
-        return 2.0 * v / max(d[0], 1e-300)
-    return (2.0 * math.atan2(s, d[0]) / s) * v
+    q_from = np.asarray(q_from, dtype=float).tolist()
+    q_to = np.asarray(q_to, dtype=float).tolist()
+    return np.array(_rotation_vector_scalars(q_from, q_to)[:3])
 
 
 class OrientationAttractorPrimitive(MovementPrimitive):
@@ -141,23 +157,36 @@ class OrientationAttractorPrimitive(MovementPrimitive):
             goal=goal / np.linalg.norm(goal),
             prediction=config.prediction,
             responsibility=config.responsibility,
+            command_uses_state=False,
             num_ydot=3,
         )
 
     def _calc_ydot_des(self, context, y, xc) -> np.ndarray:
-        v = self._K * rotation_vector_between(y, self._goal(context))
-        speed = float(np.sqrt(v @ v))
+        ex, ey, ez, angle = _rotation_vector_scalars(y.tolist(), self._goal(context).tolist())
+        K = self._K
+        speed = K * angle
         if speed > self._w_max:
-            v *= self._w_max / speed
-        return v
+            K *= self._w_max / speed
+        return np.array([K * ex, K * ey, K * ez])
 
     def _calc_goal_distance(self, context, y, xc) -> float:
-        e = rotation_vector_between(y, self._goal(context))
-        return float(np.sqrt(e @ e)) * self._inv_goal_range
+        return (
+            _rotation_vector_scalars(y.tolist(), self._goal(context).tolist())[3]
+            * self._inv_goal_range
+        )
 
     def _prediction_rate(self, y_hat, v) -> np.ndarray:
-        return 0.5 * _quaternion_product((0.0, v[0], v[1], v[2]), y_hat)
+        w, x, y, z = y_hat.tolist()
+        vx, vy, vz = v.tolist()
+        # 1/2 (0, v) y_hat.
+        return np.array(
+            [
+                -0.5 * (vx * x + vy * y + vz * z),
+                0.5 * (vx * w + vy * z - vz * y),
+                0.5 * (vy * w + vz * x - vx * z),
+                0.5 * (vz * w + vx * y - vy * x),
+            ]
+        )
 
     def _prediction_distance(self, y, y_hat) -> float:
-        e = rotation_vector_between(y_hat, y)
-        return float(np.sqrt(e @ e))
+        return _rotation_vector_scalars(y_hat.tolist(), y.tolist())[3]

@@ -11,7 +11,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, OutputPort
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import (
+    BasicVector,
+    DiagramBuilder,
+    LeafSystem,
+    OutputPort,
+    ValueProducer,
+)
 from pydrake.systems.primitives import Multiplexer
 
 from drake_hds.errors import SimulationDivergedError
@@ -97,6 +104,7 @@ class MovementPrimitive(LeafSystem):
         responsibility: ResponsibilityConfig,
         ds_initial_state: Sequence[float] = (),
         command_uses_task_state: bool = True,
+        command_uses_state: bool = True,
         extra_inputs: Sequence[tuple[str, int]] = (),
         prediction_uses_extra_inputs: bool = False,
         num_ydot: int | None = None,
@@ -112,6 +120,8 @@ class MovementPrimitive(LeafSystem):
                 continuous state (empty for a memoryless DS such as the linear attractor).
             command_uses_task_state: False if ydot_des depends on the MP's state only (a DMP),
                 which lets the command feed a kinematic plant without an algebraic loop.
+            command_uses_state: False if ydot_des does not read the continuous state (the
+                attractors): the command then stays cached while only the state changes.
             extra_inputs: (name, size) of further vector inputs that g (and p, if
                 prediction_uses_extra_inputs) may read; never the activation.
             prediction_uses_extra_inputs: whether p reads the extra inputs.
@@ -156,9 +166,24 @@ class MovementPrimitive(LeafSystem):
         task = self._task_state.ticket()
         params = self.all_parameters_ticket()
         extra = {port.ticket() for port in self._extra_inputs.values()}
-        command_prereqs = {xc, params} | ({task} if command_uses_task_state else set())
+        command_prereqs = (
+            {params}
+            | ({xc} if command_uses_state else set())
+            | ({task} if command_uses_task_state else set())
+        )
+        # ydot_des once per context: the derivatives and the task_command output share it.
+        self._command_cache = self.DeclareCacheEntry(
+            description="ydot_des",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros(m)), calc=self._calc_command_cache
+            ),
+            prerequisites_of_calc=command_prereqs,
+        )
         self._task_command = self.DeclareVectorOutputPort(
-            "task_command", m, self._calc_task_command, prerequisites_of_calc=command_prereqs
+            "task_command",
+            m,
+            self._calc_task_command,
+            prerequisites_of_calc={self._command_cache.ticket()},
         )
         self._command_weight = self.DeclareVectorOutputPort(
             "command_weight",
@@ -314,7 +339,7 @@ class MovementPrimitive(LeafSystem):
         a = min(1.0, max(0.0, self._activation.Eval(context)[0]))
         y = task[:n]
         ydot = task[n:]
-        ydot_des = self._calc_ydot_des(context, y, xc)
+        ydot_des = self._command_cache.Eval(context)
         y_hat = xc[:n]
         yhat_dot = (
             self._prediction_rate(y_hat, a * ydot_des + (1.0 - a) * ydot) + (y - y_hat) / self._T_p
@@ -323,17 +348,20 @@ class MovementPrimitive(LeafSystem):
             xdot = np.concatenate([yhat_dot, self._calc_ds_derivatives(context, y, ydot, xc, a)])
         else:
             xdot = yhat_dot
-        if not np.all(np.isfinite(xdot)):
+        if not np.isfinite(xdot).all():
             raise SimulationDivergedError(
                 f"t = {context.get_time():.6g} s: movement primitive '{self.get_name()}' "
                 f"has a non-finite state derivative (task_state = {task}, state = {xc})"
             )
-        derivatives.get_mutable_vector().SetFromVector(xdot)
+        derivatives.SetFromVector(xdot)
 
-    def _calc_task_command(self, context, output) -> None:
+    def _calc_command_cache(self, context, abstract_value) -> None:
         xc = context.get_continuous_state_vector().value()
         y = self._task_state.Eval(context)[: self._n] if self._command_uses_task_state else None
-        output.SetFromVector(self._calc_ydot_des(context, y, xc))
+        abstract_value.set_value(self._calc_ydot_des(context, y, xc))
+
+    def _calc_task_command(self, context, output) -> None:
+        output.SetFromVector(self._command_cache.Eval(context))
 
     def _calc_command_weight(self, context, output) -> None:
         a = self._activation.Eval(context)[0]

@@ -24,10 +24,11 @@ from collections.abc import Sequence
 
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
+from pydrake.common.value import AbstractValue
 from pydrake.math import RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable, Joint, RigidBody
-from pydrake.systems.framework import BasicVector, Context, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
 from drake_hds.errors import SimulationDivergedError
 
@@ -326,7 +327,18 @@ class TaskCoordinateSystem(LeafSystem):
         self._nx = plant.num_positions() + plant.num_velocities()
         self.set_name(f"{coordinate.name}.task_coordinate")
         self._plant_state = self.DeclareVectorInputPort(name="plant_state", size=self._nx)
-        tickets = {self.input_port_ticket(self._plant_state.get_index())}
+        # y and ydot from one update of the scratch context per plant state.
+        self._y_ydot_cache = self.DeclareCacheEntry(
+            description="y and ydot",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(
+                    (np.zeros(coordinate.num_y), np.zeros(coordinate.num_ydot))
+                ),
+                calc=self._calc_y_ydot,
+            ),
+            prerequisites_of_calc={self._plant_state.ticket()},
+        )
+        tickets = {self._y_ydot_cache.ticket()}
         self._y = self.DeclareVectorOutputPort(
             name="y",
             size=coordinate.num_y,
@@ -355,17 +367,22 @@ class TaskCoordinateSystem(LeafSystem):
 
     def _update_plant_context(self, context: Context) -> None:
         x = self._plant_state.Eval(context)
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             raise SimulationDivergedError(
                 f"t = {context.get_time():.6g} s, system '{self.get_name()}': the plant_state "
                 f"input is not finite"
             )
         self._plant.SetPositionsAndVelocities(self._plant_context, x)
 
-    def _calc_y(self, context: Context, output: BasicVector) -> None:
+    def _calc_y_ydot(self, context: Context, abstract_value) -> None:
         self._update_plant_context(context)
-        output.SetFromVector(self._coordinate.CalcY(self._plant, self._plant_context))
+        plant, plant_context, coordinate = self._plant, self._plant_context, self._coordinate
+        abstract_value.set_value(
+            (coordinate.CalcY(plant, plant_context), coordinate.CalcYdot(plant, plant_context))
+        )
+
+    def _calc_y(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._y_ydot_cache.Eval(context)[0])
 
     def _calc_ydot(self, context: Context, output: BasicVector) -> None:
-        self._update_plant_context(context)
-        output.SetFromVector(self._coordinate.CalcYdot(self._plant, self._plant_context))
+        output.SetFromVector(self._y_ydot_cache.Eval(context)[1])
