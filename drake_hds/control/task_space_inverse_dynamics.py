@@ -468,6 +468,26 @@ class TaskSpaceInverseDynamics(LeafSystem):
             self._activation_ports[task.name] = self.DeclareVectorInputPort(
                 name=f"{task.name}.activation", size=1
             )
+        # Per task: (rows of the stacked task vectors, command port, activation port).
+        self._task_rows = []
+        row = 0
+        for task in tasks:
+            self._task_rows.append(
+                (
+                    task,
+                    slice(row, row + task.num_ydot),
+                    self._command_ports[task.name],
+                    self._activation_ports[task.name],
+                )
+            )
+            row += task.num_ydot
+        self._num_rows = row
+        self._row_sizes = np.array([t.num_ydot for t in tasks], dtype=int)
+        # Scratch buffers for the stacked J (rows x nv), Jdot v and ydot_des; overwritten on
+        # every evaluation, never returned.
+        self._J_all = np.zeros((row, nv))
+        self._bias_all = np.zeros(row)
+        self._ydot_des_all = np.zeros(row)
         self._torque_cache = self.DeclareCacheEntry(
             description="saturated and unsaturated torques",
             value_producer=self._make_value_producer(),
@@ -553,24 +573,23 @@ class TaskSpaceInverseDynamics(LeafSystem):
         )
 
     def _read_inputs(self, context: Context):
+        """(x, ydot_des per task, activation per task as a float), checked."""
         x = self._plant_state.Eval(context)
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             raise SimulationDivergedError(
                 f"t = {context.get_time():.6g} s, system '{self.get_name()}': the plant_state "
                 f"input is not finite"
             )
         commands, activations = [], []
-        for task in self._tasks:
-            port = self._command_ports[task.name]
-            ydot_des = port.Eval(context)
-            if not np.all(np.isfinite(ydot_des)):
-                self._fail_input(context, port, "must be finite", ydot_des)
+        for _, _, command_port, activation_port in self._task_rows:
+            ydot_des = command_port.Eval(context)
+            if not np.isfinite(ydot_des).all():
+                self._fail_input(context, command_port, "must be finite", ydot_des)
             commands.append(ydot_des)
-            port = self._activation_ports[task.name]
-            a = float(port.Eval(context)[0])
+            a = float(activation_port.Eval(context)[0])
             if not (0.0 <= a <= 1.0):
-                self._fail_input(context, port, "must be in [0, 1]", [a])
-            activations.append(np.full(task.num_ydot, a))
+                self._fail_input(context, activation_port, "must be in [0, 1]", [a])
+            activations.append(a)
         return x, commands, activations
 
     def CalcDesiredAcceleration(self, context: Context) -> np.ndarray:
@@ -584,16 +603,14 @@ class TaskSpaceInverseDynamics(LeafSystem):
         q, v = x[: self._nq], x[self._nq :]
         q_R, v_R = q[self._q_R], v[self._v_R]
         if self._tasks:
-            J_rows, b_rows, e_rows = [], [], []
-            for task, ydot_des in zip(self._tasks, commands, strict=True):
-                J = task.CalcJacobian(plant, pc)
-                J_rows.append(J @ self._G)
-                b_rows.append(task.CalcBias(plant, pc))
-                e_rows.append(J @ v - ydot_des)
-            J_R = np.vstack(J_rows)
-            bias = np.concatenate(b_rows)
-            a_y = -self._row_gain * np.concatenate(e_rows)
-            a = np.concatenate(activations)
+            J_all, bias, ydot_des = self._J_all, self._bias_all, self._ydot_des_all
+            for (task, rows, _, _), command in zip(self._task_rows, commands, strict=True):
+                J_all[rows] = task.CalcJacobian(plant, pc)
+                bias[rows] = task.CalcBias(plant, pc)
+                ydot_des[rows] = command
+            J_R = J_all @ self._G
+            a_y = -self._row_gain * (J_all @ v - ydot_des)
+            a = np.repeat(activations, self._row_sizes)
         else:
             J_R = np.zeros((0, self._n_R))
             bias = a_y = a = np.zeros(0)

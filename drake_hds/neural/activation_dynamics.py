@@ -381,6 +381,9 @@ def ActivationDynamics_(T):
             self._calc_time_derivatives(context, derivatives)
 
         def _calc_time_derivatives_impl(self, context, derivatives):
+            if self._is_float:
+                self._calc_time_derivatives_float(context, derivatives)
+                return
             p = self._params
             u, c = self._state(context)
             s = self._terms(context).total()
@@ -398,6 +401,32 @@ def ActivationDynamics_(T):
                     f"predicted_cost)"
                 )
             derivatives.get_mutable_vector().SetFromVector(xdot)
+
+        def _calc_time_derivatives_float(self, context, derivatives):
+            """The same equations as for the other scalar types, on float arrays only."""
+            p, v, n = self._params, self._valid, self._n
+            x = context.get_continuous_state_vector().CopyToVector()
+            u, c = x[:n], x[n:]
+            o = 0.5 + 0.5 * np.tanh((0.5 * p.beta) * u)
+            s = (
+                p.w_e * self._activation.Eval(context)[0]
+                + v.W_i_offdiag @ o
+                + v.W_g @ self._child_goal_distance.Eval(context)
+                - p.w_r * (1.0 - self._child_responsibility.Eval(context))
+                - p.w_p * self._child_prediction_error.Eval(context)
+                - p.w_c * c
+            )
+            du = (-u - p.kappa * u**3 + p.h + p.w0 * o + s) / v.tau
+            target = o * self._cost(context)
+            dc = np.maximum(target - c, 0.0) / p.cost_rise_time - c / p.cost_decay_time
+            xdot = np.concatenate([du, dc])
+            if not np.isfinite(xdot).all():
+                raise SimulationDivergedError(
+                    f"t = {context.get_time():.6g} s: non-finite time derivative in activation "
+                    f"dynamics '{self.get_name()}' (check its inputs: activation, child g, r, p, "
+                    f"predicted_cost)"
+                )
+            derivatives.SetFromVector(xdot)
 
         # --- outputs ----------------------------------------------------------------------
 
