@@ -24,6 +24,7 @@ from pydrake.systems.primitives import Multiplexer
 from drake_hds.errors import SimulationDivergedError
 from drake_hds.primitives.config import PredictionConfig, ResponsibilityConfig
 from drake_hds.primitives.responsibility import ResponsibilityModel
+from drake_hds.primitives.task_coordinates import TaskCoordinateSystem
 
 
 class MovementPrimitive(LeafSystem):
@@ -404,11 +405,15 @@ def connect_task_state(
     y: OutputPort,
     ydot: OutputPort,
     primitive: MovementPrimitive,
-) -> Multiplexer:
+) -> Multiplexer | None:
     """Connects a task coordinate's ``y`` and ``ydot`` outputs to an MP's ``task_state``.
 
-    Adds (and returns) a Multiplexer that stacks [y; ydot]. Raises ValueError if the sizes do
-    not match the MP's y.
+    If ``y`` and ``ydot`` are the outputs of one
+    :class:`~drake_hds.primitives.task_coordinates.TaskCoordinateSystem`, its ``task_state``
+    output ([y; ydot], which depends on the plant state only) is connected and None is
+    returned. Otherwise a Multiplexer that stacks [y; ydot] is added and returned (its output
+    also depends on the time, so the MP's caches are refreshed at every step). Raises
+    ValueError if the sizes do not match the MP's y.
     """
     n, m = primitive.num_y, primitive.num_ydot
     if y.size() != n or ydot.size() != m:
@@ -417,6 +422,17 @@ def connect_task_state(
             f"connect_task_state: primitive '{primitive.get_name()}' expects y and ydot of size "
             f"{sizes}, got y of size {y.size()} and ydot of size {ydot.size()}"
         )
+    source = y.get_system()
+    if (
+        isinstance(source, TaskCoordinateSystem)
+        and ydot.get_system() is source
+        and y.get_index() == source.get_y_output_port().get_index()
+        and ydot.get_index() == source.get_ydot_output_port().get_index()
+    ):
+        builder.Connect(
+            source.get_task_state_output_port(), primitive.get_task_state_input_port()
+        )
+        return None
     mux = builder.AddSystem(Multiplexer([n, m]))
     mux.set_name(f"{primitive.get_name()}.task_state_mux")
     builder.Connect(y, mux.get_input_port(0))

@@ -303,11 +303,15 @@ class TaskCoordinateSystem(LeafSystem):
         output_ports:
         - y
         - ydot
+        - task_state
 
     ``plant_state`` is the plant's full state [q; v] (size nq + nv), for instance the plant's
-    ``state`` output port. ``y`` has size num_y and ``ydot`` size num_ydot. Both depend on
-    the input only (no state of their own), so an MP wired to them forms no algebraic loop
-    with a discrete plant, whose state output has no direct feedthrough.
+    ``state`` output port. ``y`` has size num_y and ``ydot`` size num_ydot; ``task_state`` is
+    [y; ydot] (num_y + num_ydot), what a movement primitive's ``task_state`` input takes
+    (:func:`~drake_hds.primitives.movement_primitive.connect_task_state` uses it). All three
+    depend on the input only (no state of their own, not the time), so an MP wired to them
+    forms no algebraic loop with a discrete plant, whose state output has no direct
+    feedthrough, and its caches stay valid while the plant state does not change.
 
     The system evaluates the coordinate on a scratch context of the plant that it holds: that
     context carries no state of its own (it is overwritten with the input on every
@@ -351,6 +355,12 @@ class TaskCoordinateSystem(LeafSystem):
             calc=self._calc_ydot,
             prerequisites_of_calc=tickets,
         )
+        self._task_state = self.DeclareVectorOutputPort(
+            name="task_state",
+            size=coordinate.num_y + coordinate.num_ydot,
+            calc=self._calc_task_state,
+            prerequisites_of_calc=tickets,
+        )
 
     @property
     def coordinate(self) -> TaskCoordinate:
@@ -364,6 +374,9 @@ class TaskCoordinateSystem(LeafSystem):
 
     def get_ydot_output_port(self):
         return self._ydot
+
+    def get_task_state_output_port(self):
+        return self._task_state
 
     def _update_plant_context(self, context: Context) -> None:
         x = self._plant_state.Eval(context)
@@ -386,3 +399,7 @@ class TaskCoordinateSystem(LeafSystem):
 
     def _calc_ydot(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._y_ydot_cache.Eval(context)[1])
+
+    def _calc_task_state(self, context: Context, output: BasicVector) -> None:
+        y, ydot = self._y_ydot_cache.Eval(context)
+        output.SetFromVector(np.concatenate([y, ydot]))
