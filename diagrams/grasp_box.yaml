@@ -190,10 +190,10 @@ primitives:
     - name: position
       coordinate: !HandPositionInTable {}
       situation: book_position
-      task_gain: 80.0
+      task_gain: 600.0
       primitive: !LinearAttractorConfig
         goal: [0.29, -0.4, 0.30]
-        gain: 2.0
+        gain: 4.0
         max_speed: 0.12
         goal_range: 0.18
         prediction: {time_constant: 0.05, error_scale: 0.08}
@@ -202,7 +202,7 @@ primitives:
           widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
     - name: orientation
       coordinate: !HandOrientationInTable {reference_rpy_deg: [90.0, -90.0, 90.0]}
-      task_gain: 80.0
+      task_gain: 600.0
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
         gain: 2.0
@@ -306,6 +306,7 @@ primitives:
     parts:
     - name: height
       coordinate: !HandHeightAboveTable {}
+      task_gain: 600.0
       primitive: !LinearAttractorConfig
         goal: [0.25]
         gain: 2.0
@@ -314,6 +315,7 @@ primitives:
         prediction: {time_constant: 0.05, error_scale: 0.05}
     - name: orientation
       coordinate: !HandOrientationInTable {reference_rpy_deg: [180.0, 0.0, -90.0]}
+      task_gain: 600.0
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
         gain: 2.0
@@ -431,6 +433,7 @@ primitives:
     parts:
     - name: height
       coordinate: !HandHeightAboveTable {}
+      task_gain: 600.0
       primitive: !LinearAttractorConfig
         goal: [0.20]
         gain: 2.0
@@ -439,6 +442,7 @@ primitives:
         prediction: {time_constant: 0.05, error_scale: 0.05}
     - name: orientation
       coordinate: !HandOrientationInTable {reference_rpy_deg: [-90.0, 0.0, 0.0]}
+      task_gain: 600.0
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
         gain: 2.0

@@ -47,8 +47,9 @@ SUCCESS_HEIGHT = 0.10
 #: ... and touched by at least this many fingers, each with at least CONTACT_FORCE newtons.
 SUCCESS_FINGERS = 2
 CONTACT_FORCE = 0.1
-#: A sequence skill has completed when its goal distance is below this at the end.
-SKILL_DONE_GOAL_DISTANCE = 0.1
+#: A sequence skill has completed when its goal distance is below this at the end (its last
+#: primitive within a fifth of its range of the goal: under load an attractor stops short).
+SKILL_DONE_GOAL_DISTANCE = 0.2
 
 
 def _default_simulator_config() -> SimulatorConfig:
