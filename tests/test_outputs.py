@@ -16,7 +16,7 @@ def test_crossing_events_are_the_first_samples_past_the_threshold():
     t = np.linspace(0.0, 4.0, 401)
     values = 0.5 + 0.6 * np.sin(np.pi * (t - 0.305))
     events = crossing_events(t, values)
-    # Crossings at 0.305, 1.305, 2.305, 3.305 s; samples every 0.01 s, the first one past is reported.
+    # Crossings at 0.305, 1.305, 2.305, 3.305 s; samples every 0.01 s: the first one past counts.
     np.testing.assert_allclose(events["on"], [0.31, 2.31], atol=1e-9)
     np.testing.assert_allclose(events["off"], [1.31, 3.31], atol=1e-9)
     step = crossing_events(np.array([0.0, 0.5, 1.0]), np.array([0.0, 1.0, 1.0]))

@@ -4,8 +4,9 @@
   :func:`load_skill_spec`.
 - :mod:`drake_hds.skills.builder`: :func:`add_skill_hierarchy`, which turns a spec and a robot
   scene into task coordinates, primitives, activation dynamics and the Eq. 2 controller.
-- :mod:`drake_hds.skills.grasp`: :func:`build_grasp_diagram` / :func:`run_grasp`, the smallest
-  complete run (scene, hierarchy, a step of the root activation, loggers).
+
+A complete run (scene, hierarchy, the root activation, loggers, simulation and results) is
+:mod:`drake_hds.scenario`.
 """
 
 from drake_hds.skills.builder import (
@@ -14,12 +15,6 @@ from drake_hds.skills.builder import (
     PrimitiveSignals,
     SkillHierarchy,
     add_skill_hierarchy,
-)
-from drake_hds.skills.grasp import (
-    GraspRun,
-    build_grasp_diagram,
-    default_simulator_config,
-    run_grasp,
 )
 from drake_hds.skills.spec import (
     PrimitivePart,
@@ -33,7 +28,6 @@ from drake_hds.skills.spec import (
 __all__ = [
     "ActivationOr",
     "BookSituation",
-    "GraspRun",
     "PrimitivePart",
     "PrimitiveSignals",
     "PrimitiveSpec",
@@ -41,9 +35,6 @@ __all__ = [
     "SkillHierarchy",
     "SkillSpec",
     "add_skill_hierarchy",
-    "build_grasp_diagram",
-    "default_simulator_config",
     "load_skill_spec",
-    "run_grasp",
     "validate_skill_spec",
 ]

@@ -1,0 +1,104 @@
+"""'drake-hds simulate': the Grasp Box hierarchy grasps the book under physics (paper Fig. 5).
+
+Each scenario runs once per module, through the command line as a user runs it. The only
+time-based input of the hierarchy is the root skill's activation step at 0.5 s; the order in
+which primitives switch on and off is read from the logged activations.
+"""
+
+import json
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+FRONTAL = ["Pre-Grasp", "Grasp", "Fingers-Open", "Fingers-Close", "Lift"]
+
+
+def _simulate(out, *overrides):
+    args = [sys.executable, "-m", "drake_hds.cli", "simulate", "undisturbed", "--out", str(out),
+            "--no-progress"]
+    for override in overrides:
+        args += ["--set", override]
+    result = subprocess.run(args, capture_output=True, text=True, check=False, timeout=1500)
+    summary = json.loads((out / "summary.json").read_text())
+    signals = dict(np.load(out / "signals.npz"))
+    return result, summary, signals
+
+
+@pytest.fixture(scope="module")
+def upright(tmp_path_factory):
+    return _simulate(tmp_path_factory.mktemp("upright"))
+
+
+@pytest.fixture(scope="module")
+def flat(tmp_path_factory):
+    return _simulate(tmp_path_factory.mktemp("flat"), "scene=book_flat", "duration=10")
+
+
+def first_on(summary, name):
+    on = summary["events"][name]["on"]
+    assert on, f"{name} never came on"
+    return on[0]
+
+
+@pytest.mark.slow
+def test_undisturbed_grasp_succeeds_by_contact_forces(upright):
+    result, summary, signals = upright
+    assert result.returncode == 0, result.stderr
+    assert summary["success"] is True
+    assert summary["skill"] == "Frontal"
+    assert summary["final_object_height"] >= 0.10
+    assert len(summary["fingers_in_contact"]) >= 2
+    # The book stood on the table until Lift came on, and rose only after.
+    t, height = signals["t"], signals["book.height"]
+    t_lift = first_on(summary, "Lift")
+    np.testing.assert_allclose(height[t < t_lift], 0.0, atol=2e-3)
+    assert summary["lift_time"] is not None and summary["lift_time"] > t_lift
+    # Held to the end: the last second stays above 10 cm.
+    assert height[t > t[-1] - 1.0].min() >= 0.10
+
+
+@pytest.mark.slow
+def test_undisturbed_events_emerge_in_table_one_order(upright):
+    _, summary, _ = upright
+    events = summary["events"]
+    assert events["Grasp-Box"]["on"] == [pytest.approx(0.5)]
+    for name in FRONTAL + ["Frontal"]:
+        assert len(events[name]["on"]) == 1, (name, events[name])
+    on = {name: first_on(summary, name) for name in FRONTAL}
+    # Pre-Grasp and Open first (together), then Grasp, then Close, then Lift.
+    assert abs(on["Pre-Grasp"] - on["Fingers-Open"]) < 0.05
+    assert max(on["Pre-Grasp"], on["Fingers-Open"]) < on["Grasp"] < on["Fingers-Close"]
+    assert on["Fingers-Close"] < on["Lift"]
+    # Pre-Grasp goes off after Grasp comes on; Grasp and Close overlap.
+    assert events["Pre-Grasp"]["off"][0] > on["Grasp"]
+    assert events["Grasp"]["off"][0] > on["Fingers-Close"] + 0.1
+    # The competing skills stay off: the upright book makes Frontal responsible.
+    assert events["Top"]["on"] == [] and events["Slide-and-Grasp"]["on"] == []
+
+
+@pytest.mark.slow
+def test_undisturbed_run_writes_every_result(upright, tmp_path_factory):
+    result, summary, signals = upright
+    out = next(p for p in tmp_path_factory.getbasetemp().glob("upright*"))
+    for name in ("summary.json", "signals.npz", "replay.html", "diagram.dot", "Frontal.png",
+                 "Grasp-Box.png"):
+        assert (out / name).stat().st_size > 0, name
+    assert (out / "diagram.svg").exists() == (shutil.which("dot") is not None)
+    assert "<html" in (out / "replay.html").read_text()[:2000].lower()
+    assert signals["Frontal.stimulus_terms"].shape == (6, 5, len(signals["t"]))
+    assert summary["real_time_factor"] > 0
+
+
+@pytest.mark.slow
+def test_flat_book_selects_a_flat_grasp_by_responsibility(flat):
+    _, summary, _ = flat
+    events = summary["events"]
+    chosen = [s for s in ("Top", "Slide-and-Grasp") if events[s]["on"]]
+    assert chosen == ["Slide-and-Grasp"]
+    assert events["Frontal"]["on"] == []
+    assert 0.5 < first_on(summary, "Slide-and-Grasp") < 1.0
+    # Its sequence starts with the approach over the book.
+    assert first_on(summary, "Slide-Approach") < first_on(summary, "Slide-Push")
