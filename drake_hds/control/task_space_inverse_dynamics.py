@@ -156,7 +156,7 @@ def joint_limit_barrier_gradient(s: np.ndarray) -> np.ndarray:
     """
     s = np.asarray(s, dtype=float)
     c = LIMIT_BARRIER_CAP
-    inside = np.clip(s, 0.0, c)
+    inside = np.minimum(np.maximum(s, 0.0), c)
     grad = inside / (1.0 - inside)
     return grad + np.maximum(s - c, 0.0) / (1.0 - c) ** 2
 
@@ -382,6 +382,12 @@ class TaskSpaceInverseDynamics(LeafSystem):
         self._effort_limit = np.array(limit, dtype=float)
         self._q_lower = np.array(lower, dtype=float)
         self._q_upper = np.array(upper, dtype=float)
+        # The joint-limit zones that exist (infinite limits have none), precomputed.
+        m = float(config.joint_limit_margin)
+        self._upper_index = np.flatnonzero(np.isfinite(self._q_upper))
+        self._lower_index = np.flatnonzero(np.isfinite(self._q_lower))
+        self._upper_zone_start = self._q_upper[self._upper_index] - m
+        self._lower_zone_start = self._q_lower[self._lower_index] + m
         self._n_arm = len(arm_joints)
         self._n_R = len(v_index)
         # G (nv x n_R): v = G v_R on the robot, with coupled joints following their leaders.
@@ -625,9 +631,15 @@ class TaskSpaceInverseDynamics(LeafSystem):
 
     def _limit_gradient(self, q_R: np.ndarray) -> np.ndarray:
         m = self._config.joint_limit_margin
-        above = joint_limit_barrier_gradient((q_R - (self._q_upper - m)) / m) * m
-        below = joint_limit_barrier_gradient(((self._q_lower + m) - q_R) / m) * m
-        return np.nan_to_num(above - below, nan=0.0, posinf=0.0, neginf=0.0)
+        upper, lower = self._upper_index, self._lower_index
+        s = np.concatenate(
+            [(q_R[upper] - self._upper_zone_start) / m, (self._lower_zone_start - q_R[lower]) / m]
+        )
+        g = joint_limit_barrier_gradient(s) * m
+        grad = np.zeros(self._n_R)
+        grad[upper] += g[: upper.size]
+        grad[lower] -= g[upper.size :]
+        return grad
 
     def CalcTorques(self, context: Context) -> tuple[np.ndarray, np.ndarray]:
         """Returns (u_saturated, u_commanded), both in the order of the plant's actuation."""
@@ -649,7 +661,7 @@ class TaskSpaceInverseDynamics(LeafSystem):
         u = np.zeros(self._nu)
         u[self._u_R] = T_R
         u_sat = u.copy()
-        u_sat[self._u_R] = np.clip(T_R, -self._effort_limit, self._effort_limit)
+        u_sat[self._u_R] = np.minimum(np.maximum(T_R, -self._effort_limit), self._effort_limit)
         return u_sat, u
 
     def _calc_actuation(self, context: Context, output: BasicVector) -> None:

@@ -355,11 +355,13 @@ class TaskCoordinateSystem(LeafSystem):
             calc=self._calc_ydot,
             prerequisites_of_calc=tickets,
         )
+        # Computed on its own, not from the cache: an MP reads only this port, so each
+        # evaluation is one callback.
         self._task_state = self.DeclareVectorOutputPort(
             name="task_state",
             size=coordinate.num_y + coordinate.num_ydot,
             calc=self._calc_task_state,
-            prerequisites_of_calc=tickets,
+            prerequisites_of_calc={self._plant_state.ticket()},
         )
 
     @property
@@ -401,5 +403,10 @@ class TaskCoordinateSystem(LeafSystem):
         output.SetFromVector(self._y_ydot_cache.Eval(context)[1])
 
     def _calc_task_state(self, context: Context, output: BasicVector) -> None:
-        y, ydot = self._y_ydot_cache.Eval(context)
-        output.SetFromVector(np.concatenate([y, ydot]))
+        self._update_plant_context(context)
+        plant, plant_context, coordinate = self._plant, self._plant_context, self._coordinate
+        output.SetFromVector(
+            np.concatenate(
+                [coordinate.CalcY(plant, plant_context), coordinate.CalcYdot(plant, plant_context)]
+            )
+        )
