@@ -34,7 +34,7 @@ def upright(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def flat(tmp_path_factory):
-    return _simulate(tmp_path_factory.mktemp("flat"), "scene=book_flat", "duration=10")
+    return _simulate(tmp_path_factory.mktemp("flat"), "scene=book_flat", "duration=5")
 
 
 def first_on(summary, name):
