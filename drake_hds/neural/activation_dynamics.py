@@ -403,20 +403,27 @@ def ActivationDynamics_(T):
             derivatives.get_mutable_vector().SetFromVector(xdot)
 
         def _calc_time_derivatives_float(self, context, derivatives):
-            """The same equations as for the other scalar types, on float arrays only."""
+            """The same equations as for the other scalar types, on float arrays only.
+
+            Regrouped: W_i (with w0 on its diagonal) gives the recurrent stimulus and the
+            self-excitation in one product, and the constants h - w_r are summed once.
+            """
             p, v, n = self._params, self._valid, self._n
             x = context.get_continuous_state_vector().CopyToVector()
             u, c = x[:n], x[n:]
             o = 0.5 + 0.5 * np.tanh((0.5 * p.beta) * u)
-            s = (
-                p.w_e * self._activation.Eval(context)[0]
-                + v.W_i_offdiag @ o
+            rate = (
+                v.W_i @ o
                 + v.W_g @ self._child_goal_distance.Eval(context)
-                - p.w_r * (1.0 - self._child_responsibility.Eval(context))
+                + p.w_r * self._child_responsibility.Eval(context)
                 - p.w_p * self._child_prediction_error.Eval(context)
                 - p.w_c * c
+                - u
+                + (p.h - p.w_r + p.w_e * self._activation.Eval(context)[0])
             )
-            du = (-u - p.kappa * u**3 + p.h + p.w0 * o + s) / v.tau
+            if p.kappa:
+                rate -= p.kappa * u**3
+            du = rate / v.tau
             target = o * self._cost(context)
             dc = np.maximum(target - c, 0.0) / p.cost_rise_time - c / p.cost_decay_time
             xdot = np.concatenate([du, dc])

@@ -8,6 +8,7 @@ their DS; the base class owns the ports, the prediction y_hat and p, r, and the 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -138,6 +139,8 @@ class MovementPrimitive(LeafSystem):
         self._n = n
         self._m = m
         self._T_p = float(prediction.time_constant)
+        # A subclass that keeps v as the rate (vector coordinates) skips the call.
+        self._rate_is_velocity = type(self)._prediction_rate is MovementPrimitive._prediction_rate
         self._inv_error_scale = 1.0 / float(prediction.error_scale)
         self._responsibility_model = ResponsibilityModel(responsibility)
         self._ds_initial_state = np.asarray(ds_initial_state, dtype=float)
@@ -342,14 +345,17 @@ class MovementPrimitive(LeafSystem):
         ydot = task[n:]
         ydot_des = self._command_cache.Eval(context)
         y_hat = xc[:n]
-        yhat_dot = (
-            self._prediction_rate(y_hat, a * ydot_des + (1.0 - a) * ydot) + (y - y_hat) / self._T_p
-        )
+        v_expected = a * ydot_des + (1.0 - a) * ydot
+        if not self._rate_is_velocity:
+            v_expected = self._prediction_rate(y_hat, v_expected)
+        yhat_dot = v_expected + (y - y_hat) / self._T_p
         if self._num_ds:
             xdot = np.concatenate([yhat_dot, self._calc_ds_derivatives(context, y, ydot, xc, a)])
         else:
             xdot = yhat_dot
-        if not np.isfinite(xdot).all():
+        # A finite sum means every element is finite (inf and nan propagate through sums);
+        # only otherwise is each element checked.
+        if not math.isfinite(sum(xdot.tolist())) and not np.isfinite(xdot).all():
             raise SimulationDivergedError(
                 f"t = {context.get_time():.6g} s: movement primitive '{self.get_name()}' "
                 f"has a non-finite state derivative (task_state = {task}, state = {xc})"
