@@ -12,14 +12,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import (
-    BasicVector,
-    DiagramBuilder,
-    LeafSystem,
-    OutputPort,
-    ValueProducer,
-)
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import Multiplexer
 
 from drake_hds.errors import SimulationDivergedError
@@ -175,19 +168,9 @@ class MovementPrimitive(LeafSystem):
             | ({xc} if command_uses_state else set())
             | ({task} if command_uses_task_state else set())
         )
-        # ydot_des once per context: the derivatives and the task_command output share it.
-        self._command_cache = self.DeclareCacheEntry(
-            description="ydot_des",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(np.zeros(m)), calc=self._calc_command_cache
-            ),
-            prerequisites_of_calc=command_prereqs,
-        )
+        # ydot_des once per context: the derivatives read the (cached) task_command output.
         self._task_command = self.DeclareVectorOutputPort(
-            "task_command",
-            m,
-            self._calc_task_command,
-            prerequisites_of_calc={self._command_cache.ticket()},
+            "task_command", m, self._calc_task_command, prerequisites_of_calc=command_prereqs
         )
         self._command_weight = self.DeclareVectorOutputPort(
             "command_weight",
@@ -343,7 +326,7 @@ class MovementPrimitive(LeafSystem):
         a = min(1.0, max(0.0, self._activation.Eval(context)[0]))
         y = task[:n]
         ydot = task[n:]
-        ydot_des = self._command_cache.Eval(context)
+        ydot_des = self._task_command.Eval(context)
         y_hat = xc[:n]
         v_expected = a * ydot_des + (1.0 - a) * ydot
         if not self._rate_is_velocity:
@@ -362,13 +345,10 @@ class MovementPrimitive(LeafSystem):
             )
         derivatives.SetFromVector(xdot)
 
-    def _calc_command_cache(self, context, abstract_value) -> None:
+    def _calc_task_command(self, context, output) -> None:
         xc = context.get_continuous_state_vector().value()
         y = self._task_state.Eval(context)[: self._n] if self._command_uses_task_state else None
-        abstract_value.set_value(self._calc_ydot_des(context, y, xc))
-
-    def _calc_task_command(self, context, output) -> None:
-        output.SetFromVector(self._command_cache.Eval(context))
+        output.SetFromVector(self._calc_ydot_des(context, y, xc))
 
     def _calc_command_weight(self, context, output) -> None:
         a = self._activation.Eval(context)[0]
