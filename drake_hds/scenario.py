@@ -394,9 +394,12 @@ def simulate(
     except SimulationDivergedError as e:
         error = e
     except RuntimeError as e:
-        message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        # Drake's own failures (e.g. the SAP solver meeting NaN) come as RuntimeError; their
+        # first sentence says what failed.
+        text = str(e).strip() or type(e).__name__
+        message = text.splitlines()[0].split(". ")[0].rstrip(".")
         error = SimulationDivergedError(
-            f"t = {context.get_time():.4f} s: the simulation failed: {message}"
+            f"t = {context.get_time():.4f} s: the simulation stopped in Drake: {message}"
         )
     return simulator, time.perf_counter() - start, error
 

@@ -135,20 +135,19 @@ def test_render_writes_the_diagram_graph_named_after_the_spec(tmp_path):
     assert (tmp_path / "g.svg").exists() == ("hint: install Graphviz" not in result.stderr)
 
 
-def test_simulate_writes_every_result_and_stops_on_divergence(tmp_path):
-    # A short run whose book is pushed with an absurd force: the plant diverges or the run
-    # completes; either way every file is written whole and the summary says what happened.
+def test_simulate_writes_every_result(tmp_path):
     out = tmp_path / "out"
     result = _drake_hds(
         "simulate", "undisturbed", "--set", "duration=0.3", "--out", out, "--no-progress",
     )
-    assert result.returncode in (0, 1), result.stderr
+    # 0.3 s is too short to grasp: the run completes without success.
+    assert result.returncode == 1, result.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary) >= {"scenario", "success", "skill", "events", "lift_time",
                             "final_object_height", "sim_time", "wall_time", "real_time_factor"}
+    assert summary["success"] is False and summary["lift_time"] is None
     assert summary["sim_time"] == pytest.approx(0.3)
-    assert summary["events"]["Grasp-Box"]["on"] == [pytest.approx(0.5)] or summary[
-        "events"]["Grasp-Box"]["on"] == []
+    assert summary["events"]["Grasp-Box"] == {"on": [], "off": []}
     signals = np.load(out / "signals.npz")
     assert signals["t"][-1] == pytest.approx(0.3)
     for key in ("Frontal.potential", "Frontal.stimulus_terms", "Pre-Grasp.g", "book.pose",
@@ -157,3 +156,21 @@ def test_simulate_writes_every_result_and_stops_on_divergence(tmp_path):
     assert signals["Frontal.stimulus_terms"].shape[:2] == (6, 5)
     for name in ("replay.html", "diagram.dot", "Frontal.png", "Grasp-Box.png"):
         assert (out / name).stat().st_size > 0, name
+
+
+def test_diverging_run_stops_with_its_time_and_keeps_what_was_logged(tmp_path):
+    out = tmp_path / "out"
+    push = "disturbances=[{body: book, start: 0.05, duration: 0.05, force: [0, 0, 1e300]}]"
+    result = _drake_hds(
+        "simulate", "undisturbed", "--set", "duration=0.3", "--set", push, "--out", out,
+        "--no-progress",
+    )
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("drake-hds: error: t = 0.05"), lines
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["success"] is False
+    assert summary["error"].startswith("t = 0.05")
+    assert summary["sim_time"] == pytest.approx(0.05, abs=2e-3)
+    signals = np.load(out / "signals.npz")
+    assert 0.04 < signals["t"][-1] <= 0.051
