@@ -98,10 +98,10 @@ def _run_simulate(args) -> int:
         f"{scenario.name}: {'success' if summary['success'] else 'no success'}; "
         f"skill {summary['skill']}; lift at "
         f"{'-' if lift is None else f'{lift:.2f} s'}; book "
-        f"{summary['final_object_height'] * 100:.1f} cm above the table; "
+        f"{abs(round(summary['final_object_height'] * 100, 1)):.1f} cm above the table; "
         f"real-time factor {summary['real_time_factor']:.2f}"
     )
-    print(f"first on: {events}")
+    print(f"first on: {events or 'none'}")
     print(f"wrote {out_dir}/")
     return 0 if summary["success"] else 1
 
