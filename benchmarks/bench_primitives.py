@@ -1,9 +1,13 @@
 """Cost of the movement primitives: derivative and output evaluation per MP, in microseconds.
 
 Each figure is the median over repeats of the mean over N evaluations, with the context's
-continuous state changed before every evaluation so that Drake's caches recompute. The
-baseline is a trivial Python LeafSystem (xdot = u), measured in the same run, so that the
-ratios do not depend on the machine.
+continuous state changed before every evaluation so that Drake's caches recompute (the
+attractors' task_command depends on the task state, not on the MP's state, so for them that
+figure is a cache hit). ``step_us`` is what one simulation step costs an MP: the state and
+the ``task_state`` input both change, then the derivatives and every output the hierarchy
+reads (task_command, command_weight, goal_distance, responsibility, prediction_error) are
+evaluated. The baseline is a trivial Python LeafSystem (xdot = u), measured in the same run,
+so that the ratios do not depend on the machine.
 
     python3 benchmarks/bench_primitives.py [--n 2000] [--repeats 5] [--json]
 """
@@ -63,6 +67,40 @@ def _time_per_call(context, x0, fn, n, repeats):
     return 1e6 * (float(np.median(means)) - overhead)
 
 
+def _time_per_step(mp, context, x0, task_state0, n, repeats):
+    """Mean cost of one step's evaluations, with the state and the task state changed."""
+    rng = np.random.default_rng(1)
+    dx = 1e-6 * rng.standard_normal((n, x0.size))
+    dtask = 1e-6 * rng.standard_normal((n, task_state0.size))
+    task_port = mp.get_task_state_input_port()
+    ports = [
+        mp.get_task_command_output_port(),
+        mp.get_command_weight_output_port(),
+        mp.get_goal_distance_output_port(),
+        mp.get_responsibility_output_port(),
+        mp.get_prediction_error_output_port(),
+    ]
+
+    def setters(k):
+        context.SetContinuousState(x0 + dx[k])
+        task_port.FixValue(context, task_state0 + dtask[k])
+
+    means = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for k in range(n):
+            setters(k)
+            mp.EvalTimeDerivatives(context)
+            for port in ports:
+                port.Eval(context)
+        means.append((time.perf_counter() - start) / n)
+    start = time.perf_counter()
+    for k in range(n):
+        setters(k)
+    overhead = (time.perf_counter() - start) / n
+    return 1e6 * (float(np.median(means)) - overhead)
+
+
 def _primitives():
     n = 3
     attractor = LinearAttractorPrimitive(LinearAttractorConfig(name="attractor", goal=[0.1] * n))
@@ -99,7 +137,8 @@ def run(n: int, repeats: int) -> dict:
         context = mp.CreateDefaultContext()
         mp.get_activation_input_port().FixValue(context, [0.7])
         y = np.array([1.0, 0.0, 0.0, 0.0]) if mp.num_y == 4 else np.zeros(mp.num_y)
-        mp.get_task_state_input_port().FixValue(context, np.r_[y, 0.1 * np.ones(mp.num_ydot)])
+        task_state0 = np.r_[y, 0.1 * np.ones(mp.num_ydot)]
+        mp.get_task_state_input_port().FixValue(context, task_state0)
         if isinstance(mp, FingersClosePrimitive):
             mp.get_grasp_force_input_port().FixValue(context, [2.0])
         x0 = context.get_continuous_state_vector().CopyToVector()
@@ -117,7 +156,9 @@ def run(n: int, repeats: int) -> dict:
             entry[f"{port.get_name()}_us"] = _time_per_call(
                 context, x0, lambda p=port, c=context: p.Eval(c), n, repeats
             )
+        entry["step_us"] = _time_per_step(mp, context, x0, task_state0, n, repeats)
         entry["derivatives_vs_baseline"] = entry["derivatives_us"] / base_deriv
+        entry["step_vs_baseline"] = entry["step_us"] / base_deriv
         results[name] = entry
     return results
 
@@ -138,9 +179,10 @@ def main() -> None:
         f"output {base['output_us']:.2f} us"
     )
     keys = list(results["linear_attractor"])
-    print(f"{'primitive':<18}" + "".join(f"{k:>24}" for k in keys))
+    width = max(len(k) for k in keys) + 2
+    print(f"{'primitive':<18}" + "".join(f"{k:>{width}}" for k in keys))
     for name, entry in results.items():
-        print(f"{name:<18}" + "".join(f"{entry[k]:>24.2f}" for k in keys))
+        print(f"{name:<18}" + "".join(f"{entry[k]:>{width}.2f}" for k in keys))
 
 
 if __name__ == "__main__":
