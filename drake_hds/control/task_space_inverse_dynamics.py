@@ -474,14 +474,23 @@ class TaskSpaceInverseDynamics(LeafSystem):
             self._activation_ports[task.name] = self.DeclareVectorInputPort(
                 name=f"{task.name}.activation", size=1
             )
-        # Per task: (rows of the stacked task vectors, command port, activation port).
+        # Per task: (task, rows of the stacked task vectors, rows of an equivalent task
+        # evaluated before it or None, command port, activation port). Equivalent
+        # coordinates (same EquivalenceKey) share one evaluation of J and Jdot v.
         self._task_rows = []
+        first_rows = {}
         row = 0
         for task in tasks:
+            rows = slice(row, row + task.num_ydot)
+            key = task.EquivalenceKey()
+            same_as = first_rows.get(key) if key is not None else None
+            if key is not None and same_as is None:
+                first_rows[key] = rows
             self._task_rows.append(
                 (
                     task,
-                    slice(row, row + task.num_ydot),
+                    rows,
+                    same_as,
                     self._command_ports[task.name],
                     self._activation_ports[task.name],
                 )
@@ -587,7 +596,7 @@ class TaskSpaceInverseDynamics(LeafSystem):
                 f"input is not finite"
             )
         commands, activations = [], []
-        for _, _, command_port, activation_port in self._task_rows:
+        for _, _, _, command_port, activation_port in self._task_rows:
             ydot_des = command_port.Eval(context)
             if not np.isfinite(ydot_des).all():
                 self._fail_input(context, command_port, "must be finite", ydot_des)
@@ -610,9 +619,15 @@ class TaskSpaceInverseDynamics(LeafSystem):
         q_R, v_R = q[self._q_R], v[self._v_R]
         if self._tasks:
             J_all, bias, ydot_des = self._J_all, self._bias_all, self._ydot_des_all
-            for (task, rows, _, _), command in zip(self._task_rows, commands, strict=True):
-                J_all[rows] = task.CalcJacobian(plant, pc)
-                bias[rows] = task.CalcBias(plant, pc)
+            for (task, rows, same_as, _, _), command in zip(
+                self._task_rows, commands, strict=True
+            ):
+                if same_as is None:
+                    J_all[rows] = task.CalcJacobian(plant, pc)
+                    bias[rows] = task.CalcBias(plant, pc)
+                else:
+                    J_all[rows] = J_all[same_as]
+                    bias[rows] = bias[same_as]
                 ydot_des[rows] = command
             J_R = J_all @ self._G
             a_y = -self._row_gain * (J_all @ v - ydot_des)

@@ -86,6 +86,16 @@ class TaskCoordinate(abc.ABC):
         """Returns ydot = J v, shape (num_ydot,)."""
         return self.CalcJacobian(plant, plant_context) @ plant.GetVelocities(plant_context)
 
+    def EquivalenceKey(self):
+        """A hashable value that two coordinates share only if they always give the same y, J
+        and Jdot v (same class, plant, frames and points), or None: never shared.
+
+        A consumer of several coordinates (the task-space controller) evaluates equivalent
+        ones once. Each class here returns a key for its own exact type only, so that a
+        subclass with further parameters is never taken for its base.
+        """
+        return None
+
 
 class RelativePosition(TaskCoordinate):
     """Position of a point Q of frame B measured and expressed in frame A: y = p_AQ_A (3,).
@@ -115,6 +125,17 @@ class RelativePosition(TaskCoordinate):
         self._p_BQ_B = p.reshape(3, 1)
         self.num_y = 3
         self.num_ydot = 3
+
+    def EquivalenceKey(self):
+        if type(self) is not RelativePosition:
+            return None
+        return (
+            RelativePosition,
+            id(self._plant),
+            int(self._frame_A.index()),
+            int(self._frame_B.index()),
+            tuple(self._p_BQ_B.ravel().tolist()),
+        )
 
     def CalcY(self, plant, plant_context):
         return plant.CalcPointsPositions(
@@ -151,6 +172,16 @@ class RelativeOrientation(TaskCoordinate):
         self._frame_B = _check_frame(where, "frame_B", plant, frame_B)
         self.num_y = 4
         self.num_ydot = 3
+
+    def EquivalenceKey(self):
+        if type(self) is not RelativeOrientation:
+            return None
+        return (
+            RelativeOrientation,
+            id(self._plant),
+            int(self._frame_A.index()),
+            int(self._frame_B.index()),
+        )
 
     def CalcY(self, plant, plant_context):
         R_AB = self._frame_B.CalcRotationMatrix(plant_context, self._frame_A)
@@ -216,6 +247,11 @@ class JointPositions(TaskCoordinate):
         self._J = np.zeros((self.num_ydot, plant.num_velocities()))
         self._J[np.arange(self.num_ydot), self.velocity_indices] = 1.0
 
+    def EquivalenceKey(self):
+        if type(self) is not JointPositions:
+            return None
+        return (JointPositions, id(self._plant), tuple(self.velocity_indices.tolist()))
+
     def CalcY(self, plant, plant_context):
         return plant.GetPositions(plant_context)[self._q_index]
 
@@ -264,6 +300,17 @@ class HeightAboveTable(TaskCoordinate):
         self._table_top_height = h
         self.num_y = 1
         self.num_ydot = 1
+
+    def EquivalenceKey(self):
+        if type(self) is not HeightAboveTable:
+            return None
+        return (
+            HeightAboveTable,
+            id(self._plant),
+            int(self._frame_B.index()),
+            self._table_top_height,
+            tuple(self._p_BQ_B.T.ravel().tolist()),
+        )
 
     def _lowest(self, plant, plant_context) -> tuple[int, float]:
         z = plant.CalcPointsPositions(
