@@ -327,18 +327,24 @@ class MovementPrimitive(LeafSystem):
         y = task[:n]
         ydot = task[n:]
         ydot_des = self._task_command.Eval(context)
-        y_hat = xc[:n]
-        v_expected = a * ydot_des + (1.0 - a) * ydot
-        if not self._rate_is_velocity:
-            v_expected = self._prediction_rate(y_hat, v_expected)
-        yhat_dot = v_expected + (y - y_hat) / self._T_p
+        T_p = self._T_p
+        if self._rate_is_velocity:
+            # The same operations as below, on Python floats (n is small).
+            t, y_hat, v_des = task.tolist(), xc.tolist(), ydot_des.tolist()
+            b = 1.0 - a
+            yhat_dot = [a * v_des[i] + b * t[n + i] + (t[i] - y_hat[i]) / T_p for i in range(n)]
+        else:
+            y_hat = xc[:n]
+            v_expected = self._prediction_rate(y_hat, a * ydot_des + (1.0 - a) * ydot)
+            yhat_dot = v_expected + (y - y_hat) / T_p
         if self._num_ds:
             xdot = np.concatenate([yhat_dot, self._calc_ds_derivatives(context, y, ydot, xc, a)])
         else:
             xdot = yhat_dot
+        total = sum(xdot) if isinstance(xdot, list) else sum(xdot.tolist())
         # A finite sum means every element is finite (inf and nan propagate through sums);
         # only otherwise is each element checked.
-        if not math.isfinite(sum(xdot.tolist())) and not np.isfinite(xdot).all():
+        if not math.isfinite(total) and not np.isfinite(xdot).all():
             raise SimulationDivergedError(
                 f"t = {context.get_time():.6g} s: movement primitive '{self.get_name()}' "
                 f"has a non-finite state derivative (task_state = {task}, state = {xc})"
