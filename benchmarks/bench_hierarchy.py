@@ -8,7 +8,11 @@ process CPU time, which other jobs on a shared machine disturb less than the wal
 (``--sort cumulative``) or own time.
 
     python3 benchmarks/bench_hierarchy.py [--scenario undisturbed] [--duration 0.5]
-        [--repeats 3] [--profile 0] [--sort tottime] [--json]
+        [--repeats 3] [--profile 0] [--sort tottime] [--json] [--simulate-only]
+
+``--simulate-only`` builds the hierarchy and simulates ``--duration`` once, printing nothing:
+for a deterministic instruction count that the machine's load does not disturb, e.g. the
+difference of two durations under ``valgrind --tool=callgrind`` (per 100 steps of 1 ms).
 """
 
 import argparse
@@ -59,6 +63,7 @@ def main() -> None:
     parser.add_argument("--profile", type=int, default=0)
     parser.add_argument("--sort", default="tottime", choices=("tottime", "cumulative"))
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--simulate-only", action="store_true")
     args = parser.parse_args()
     if args.repeats < 1:
         parser.error("--repeats: expected an integer >= 1")
@@ -66,6 +71,9 @@ def main() -> None:
         parser.error("--duration: expected a number > 0")
 
     scenario = load_scenario(args.scenario)
+    if args.simulate_only:
+        _hierarchy_cpu_time(scenario, args.duration)
+        return
     runs, cpu_times = [], []
     for _ in range(args.repeats):
         runs.append(run_bench(scenario, duration=args.duration))
