@@ -359,14 +359,16 @@ primitives:
           threshold: 0.3
           steepness: -15.0
   # Slide-Push: the palm pressed onto the book (goal 1 cm into its top) and moved 15 cm
-  # towards the -y edge, so that the book overhangs it by about 7 cm.
+  # towards the -y edge, so that the book overhangs it by about 7 cm.  Palm down with the
+  # fingers at flexion 0, the hand's lowest collision point is 0.9 cm above the grasp frame
+  # (not the 5.5 cm of the bare palm), so the grasp frame goes to 1.2 cm above the table.
   Slide-Push:
     parts:
     - name: position
       coordinate: !HandPositionInTable {}
       situation: book_position
       primitive: !LinearAttractorConfig
-        goal: [0.35, -0.50, 0.07]
+        goal: [0.35, -0.50, 0.012]
         gain: 2.0
         max_speed: 0.1
         goal_range: 0.15
