@@ -162,7 +162,7 @@ def _run_bench(args) -> int:
                         profile=args.profile)
     plant, full = figures["plant_alone"], figures["hierarchy"]
     print(f"{figures['scenario']}, {figures['sim_time']:g} s simulated")
-    print(f"  plant alone (constant gravity torque): real-time factor "
+    print(f"  plant alone (C++ joint PD + gravity torque): real-time factor "
           f"{plant['real_time_factor']:.2f} ({plant['wall_time']:.1f} s wall)")
     print(f"  full hierarchy ({figures['num_python_systems']} Python systems): real-time "
           f"factor {full['real_time_factor']:.2f} ({full['wall_time']:.1f} s wall)")
