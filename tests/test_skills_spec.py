@@ -259,6 +259,13 @@ def test_wiring_follows_fig_3(built):
     # A child AD reports g upwards like an MP.
     assert links[("Grasp-Box.child_goal_distances", "u1")] == ("Top", "goal_distance")
     assert links[("Frontal.child_goal_distances", "u0")] == ("Pre-Grasp.signals", "goal_distance")
+    # Parts on the same coordinate read one task-coordinate system, named after its kind.
+    assert links[("Pre-Grasp.position", "task_state")] == ("HandPositionInBook", "task_state")
+    assert links[("Grasp.position", "task_state")] == ("HandPositionInBook", "task_state")
+    assert links[("Pre-Grasp.orientation", "task_state")] == (
+        "HandOrientationInBook", "task_state")
+    # Different reference frames are different coordinates.
+    assert links[("Top-Pre-Grasp.orientation", "task_state")][0] == "HandOrientationInBook#2"
     # Each part commands its own controller task, weighted by its activation.
     assert links[("task_space_controller", "Grasp.position.task_command")] == (
         "Grasp.position", "task_command")

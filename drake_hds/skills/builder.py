@@ -94,6 +94,15 @@ class OrientationInReference(TaskCoordinate):
         self._R_RA = R_AR.inverse()
         self._R_RA_matrix = self._R_RA.matrix()
 
+    def EquivalenceKey(self):
+        if type(self) is not OrientationInReference:
+            return None
+        return (
+            OrientationInReference,
+            self._relative.EquivalenceKey(),
+            tuple(np.round(self._R_RA_matrix, 12).ravel()),
+        )
+
     def CalcY(self, plant, plant_context):
         R_AB = self._frame_B.CalcRotationMatrix(plant_context, self._frame_A)
         q = (self._R_RA @ R_AB).ToQuaternion().wxyz()
@@ -324,6 +333,28 @@ def _coordinate(scene: RobotScene, name: str, part: PrimitivePart, where: str) -
     raise InputError(f"{where}.coordinate: unsupported coordinate {c!r}")  # pragma: no cover
 
 
+def _coordinate_system(
+    builder: DiagramBuilder,
+    plant,
+    coordinate: TaskCoordinate,
+    *,
+    kind: str,
+    shared: dict[object, TaskCoordinateSystem],
+) -> TaskCoordinateSystem:
+    """The TaskCoordinateSystem of ``coordinate``: an existing one for an equivalent
+    coordinate (same EquivalenceKey), else a new one wired to the plant state and named
+    ``kind`` (``kind#2``, ... for further coordinates of the same kind)."""
+    key = coordinate.EquivalenceKey()
+    if key is not None and key in shared:
+        return shared[key]
+    system = builder.AddSystem(TaskCoordinateSystem(plant, coordinate))
+    same_kind = sum(1 for s in shared.values() if s.get_name().split("#")[0] == kind)
+    system.set_name(kind if same_kind == 0 else f"{kind}#{same_kind + 1}")
+    builder.Connect(plant.get_state_output_port(), system.get_plant_state_input_port())
+    shared[key if key is not None else object()] = system
+    return system
+
+
 def _primitive(name: str, part: PrimitivePart) -> MovementPrimitive:
     config = dataclasses.replace(part.primitive, name=name)
     if isinstance(config, FingersCloseConfig):
@@ -383,7 +414,10 @@ def add_skill_hierarchy(
             plant.get_contact_results_output_port(), grasp_force.get_contact_results_input_port()
         )
 
-    # Primitives: one task coordinate and one MP system per part.
+    # Primitives: one task coordinate and one MP system per part; parts on equivalent
+    # coordinates (Pre-Grasp and Grasp on the hand position in the book frame) read one
+    # coordinate system, named after its kind like the task-coordinate boxes of Fig. 3.
+    coordinate_systems: dict[object, TaskCoordinateSystem] = {}
     coordinates: dict[str, TaskCoordinate] = {}
     primitives: dict[str, list[MovementPrimitive]] = {}
     signals: dict[str, tuple[OutputPort, OutputPort, OutputPort]] = {}
@@ -395,9 +429,9 @@ def add_skill_hierarchy(
             name = mp_name if single else f"{mp_name}.{part.name}"
             key = f"{where}: primitives.{mp_name}.parts[{k}]"
             coordinate = _coordinate(scene, name, part, key)
-            coordinate_system = builder.AddSystem(TaskCoordinateSystem(plant, coordinate))
-            builder.Connect(
-                plant.get_state_output_port(), coordinate_system.get_plant_state_input_port()
+            coordinate_system = _coordinate_system(
+                builder, plant, coordinate, kind=type(part.coordinate).__name__,
+                shared=coordinate_systems,
             )
             mp = builder.AddSystem(_primitive(name, part))
             connect_task_state(
