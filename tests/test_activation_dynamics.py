@@ -43,7 +43,7 @@ TABLE_I_W_G = [
 
 def table_i_params(**kwargs) -> ActivationDynamicsParams:
     return ActivationDynamicsParams(
-        names=list(TABLE_I_NAMES), W_i=TABLE_I_W_I, W_g=TABLE_I_W_G,
+        children=list(TABLE_I_NAMES), W_i=TABLE_I_W_I, W_g=TABLE_I_W_G,
         tau=[0.1, 0.15, 0.1, 0.2, 0.15], **kwargs
     )
 
@@ -57,7 +57,7 @@ def _random_inputs(rng, n):
 
 def _expected_derivatives(params, x, inp):
     """Eq. 3-12 and the continuous Eq. 11, written out neuron by neuron."""
-    n = len(params.names)
+    n = len(params.children)
     u, c = x[:n], x[n:]
     f = [1.0 / (1.0 + math.exp(-params.beta * ui)) for ui in u]
     tau = params.tau if len(params.tau) == n else params.tau * n
@@ -171,7 +171,7 @@ def test_simulation_through_the_bifurcation():
     neuron = NeuronParams()
     s_lower, s_upper = bifurcation_stimuli(neuron)
     params = ActivationDynamicsParams(
-        names=["n"], W_i=[[W0]], W_g=[[0.0]], tau=[0.1], w_e=1.0, w_r=0.0, w_p=0.0
+        children=["n"], W_i=[[W0]], W_g=[[0.0]], tau=[0.1], w_e=1.0, w_r=0.0, w_p=0.0
     )
     def at(s):
         return dict(a_AD=s, g=0.0, r=1.0, p=0.0)
@@ -195,7 +195,7 @@ def test_simulation_through_the_bifurcation():
 def test_hysteresis_responsibility_switches_on_and_the_neuron_stays_on():
     # Paper Section III-A: a_AD = 1, w_e = 2, w_r = 2: on for r > ~0.5, sustained at r = 0.
     params = ActivationDynamicsParams(
-        names=["n"], W_i=[[W0]], W_g=[[0.0]], tau=[0.1], w_e=2.0, w_r=2.0, w_p=0.0
+        children=["n"], W_i=[[W0]], W_g=[[0.0]], tau=[0.1], w_e=2.0, w_r=2.0, w_p=0.0
     )
     def with_r(r):
         return dict(a_AD=1.0, g=0.0, r=r, p=0.0)
@@ -212,7 +212,7 @@ def test_hysteresis_responsibility_switches_on_and_the_neuron_stays_on():
 
 def test_cost_inhibition_rises_to_the_target_and_decays_with_its_time_constant():
     params = ActivationDynamicsParams(
-        names=["n"], W_i=[[W0]], W_g=[[0.0]], tau=[0.1], w_c=0.0,
+        children=["n"], W_i=[[W0]], W_g=[[0.0]], tau=[0.1], w_c=0.0,
         cost_decay_time=0.5, cost_rise_time=0.01,
     )
     system = ActivationDynamics(params)
@@ -388,7 +388,7 @@ def test_network_fixed_points_and_linearize():
 
 def test_decoupled_network_fixed_points_are_products_of_neuron_fixed_points():
     params = ActivationDynamicsParams(
-        names=["a", "b"], W_i=[[W0, 0], [0, W0]], W_g=[[0, 0], [0, 0]], tau=[0.1, 0.2],
+        children=["a", "b"], W_i=[[W0, 0], [0, W0]], W_g=[[0, 0], [0, 0]], tau=[0.1, 0.2],
         w_e=1.0, w_r=0.0, w_p=0.0,
     )
     system = ActivationDynamics(params)
@@ -404,15 +404,15 @@ def test_decoupled_network_fixed_points_are_products_of_neuron_fixed_points():
 
 
 BAD_PARAMS = [
-    (dict(names=[]), "names: expected at least one neuron name"),
-    (dict(names=["a", "a", "b", "c", "d"]), r"names: expected unique names, \['a'\] repeat"),
-    (dict(W_i=[[W0, 0], [0, W0]]), r"W_i: expected an 5x5 matrix .* got shape \(2, 2\)"),
-    (dict(W_g=[[0] * 5] * 4), r"W_g: expected an 5x5 matrix .* got shape \(4, 5\)"),
+    (dict(children=[]), "children: expected at least one child"),
+    (dict(children=["a", "a", "b", "c", "d"]), r"children: expected unique names, \['a'\] repeat"),
+    (dict(W_i=[[W0, 0], [0, W0]]), r"W_i: expected a 5x5 matrix .* got shape \(2, 2\)"),
+    (dict(W_g=[[0] * 5] * 4), r"W_g: expected a 5x5 matrix .* got shape \(4, 5\)"),
     (dict(W_g=[[0, 0, float("nan"), 0, 0]] + [[0] * 5] * 4),
      r"W_g\[0\]\[2\]: expected a finite number, got nan"),
     (dict(W_i=[[1.0 if i == j == 2 else TABLE_I_W_I[i][j] for j in range(5)] for i in range(5)]),
      r"W_i\[2\]\[2\]: the diagonal of W_i is the self-excitation and must equal w0"),
-    (dict(W_i=[["x"] * 5] * 5), "W_i: expected an 5x5 matrix of numbers"),
+    (dict(W_i=[["x"] * 5] * 5), "W_i: expected a 5x5 matrix of numbers"),
     (dict(tau=[0.1, 0.1]), "tau: expected 1 or 5 time constants"),
     (dict(tau=[0.1, 0.1, -0.1, 0.1, 0.1]), "tau: expected finite values > 0 s"),
     (dict(tau=[float("inf")]), "tau: expected finite values > 0 s"),

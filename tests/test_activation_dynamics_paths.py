@@ -15,7 +15,7 @@ def _params(rng, n, kappa):
     W_i = rng.normal(size=(n, n))
     np.fill_diagonal(W_i, 3.6)
     return ActivationDynamicsParams(
-        names=[f"c{i}" for i in range(n)],
+        children=[f"c{i}" for i in range(n)],
         W_i=W_i.tolist(),
         W_g=rng.normal(size=(n, n)).tolist(),
         tau=list(rng.uniform(0.05, 0.2, n)),

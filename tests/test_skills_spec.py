@@ -89,7 +89,7 @@ BAD_SPECS = [
     (
         ("    W_i: [[3.6, -4.0, 0.0, -4.0, 0.0],\n          [0.0, 3.6, 0.0, 0.0, -4.0],\n",
          "    W_i: [[3.6, -4.0, 0.0, -4.0, 0.0],\n"),
-        "bad.yaml: skills.Frontal.W_i: expected an 5x5 matrix (one row and column per name), "
+        "bad.yaml: skills.Frontal.W_i: expected a 5x5 matrix (one row and column per child), "
         "got shape (4, 5)",
     ),
     (

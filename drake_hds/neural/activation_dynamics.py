@@ -1,6 +1,5 @@
 """The activation dynamics (AD): a recurrent network of bistable neurons (paper Eq. 3-12)."""
 
-from __future__ import annotations
 
 import dataclasses
 import math
@@ -33,7 +32,8 @@ class ActivationDynamicsParams:
     ``pydrake.common.yaml.yaml_load_typed``. Call :meth:`validated` for checked numpy arrays.
 
     Attributes:
-        names: the N children (MPs or lower ADs), in the row/column order of ``W_i`` and ``W_g``.
+        children: the names of the N children (MPs or lower ADs), one neuron each, in the
+            row/column order of ``W_i`` and ``W_g``.
         W_i: (N, N) recurrent weights, row i receives. The diagonal is the self-excitation and
             must equal ``w0`` (paper Eq. 12); negative off-diagonal entries inhibit.
         W_g: (N, N) goal-distance weights, row i receives ``W_g[i, j] g_j`` (negative: neuron i
@@ -54,7 +54,7 @@ class ActivationDynamicsParams:
             ``"competition"``; see :class:`ActivationDynamics`.
     """
 
-    names: list[str] = field(default_factory=list)
+    children: list[str] = field(default_factory=list)
     W_i: list[list[float]] = field(default_factory=list)
     W_g: list[list[float]] = field(default_factory=list)
     tau: list[float] = field(default_factory=lambda: [0.1])
@@ -72,9 +72,9 @@ class ActivationDynamicsParams:
 
     @property
     def num_neurons(self) -> int:
-        return len(self.names)
+        return len(self.children)
 
-    def validated(self) -> _ValidParams:
+    def validated(self) -> "_ValidParams":
         """Checks every field and returns the parameters as numpy arrays.
 
         Raises:
@@ -97,12 +97,12 @@ def _matrix(name: str, value, n: int) -> np.ndarray:
     try:
         M = np.array(value, dtype=float)
     except (TypeError, ValueError) as e:
-        raise ValueError(f"ActivationDynamicsParams.{name}: expected an {n}x{n} matrix of numbers "
+        raise ValueError(f"ActivationDynamicsParams.{name}: expected a {n}x{n} matrix of numbers "
                          f"({e})") from None
     if M.shape != (n, n):
         raise ValueError(
-            f"ActivationDynamicsParams.{name}: expected an {n}x{n} matrix (one row and column "
-            f"per name), got shape {M.shape}"
+            f"ActivationDynamicsParams.{name}: expected a {n}x{n} matrix (one row and column "
+            f"per child), got shape {M.shape}"
         )
     bad = np.argwhere(~np.isfinite(M))
     if bad.size:
@@ -114,12 +114,14 @@ def _matrix(name: str, value, n: int) -> np.ndarray:
 
 
 def _validate(p: ActivationDynamicsParams) -> _ValidParams:
-    n = len(p.names)
+    n = len(p.children)
     if n == 0:
-        raise ValueError("ActivationDynamicsParams.names: expected at least one neuron name")
-    if len(set(p.names)) != n:
-        dup = sorted({x for x in p.names if p.names.count(x) > 1})
-        raise ValueError(f"ActivationDynamicsParams.names: expected unique names, {dup} repeat")
+        raise ValueError("ActivationDynamicsParams.children: expected at least one child")
+    if len(set(p.children)) != n:
+        dup = sorted({x for x in p.children if p.children.count(x) > 1})
+        raise ValueError(
+            f"ActivationDynamicsParams.children: expected unique names, {dup} repeat"
+        )
     for name in ("h", "w0", "beta", "kappa", "w_e", "w_r", "w_p", "w_c", "cost_decay_time",
                  "cost_rise_time"):
         value = getattr(p, name)
@@ -160,7 +162,7 @@ def _validate(p: ActivationDynamicsParams) -> _ValidParams:
         tau = np.full(n, tau[0])
     if tau.size != n:
         raise ValueError(
-            f"ActivationDynamicsParams.tau: expected 1 or {n} time constants (one per name), "
+            f"ActivationDynamicsParams.tau: expected 1 or {n} time constants (one per child), "
             f"got {tau.size}"
         )
     if not np.all(np.isfinite(tau)) or np.any(tau <= 0):
@@ -243,7 +245,7 @@ def ActivationDynamics_(T):
             # Keep our own copy: later changes to the caller's dataclass have no effect.
             self._params = dataclasses.replace(
                 params,
-                names=list(params.names),
+                children=list(params.children),
                 W_i=[list(row) for row in params.W_i],
                 W_g=[list(row) for row in params.W_g],
                 tau=list(params.tau),
@@ -316,7 +318,7 @@ def ActivationDynamics_(T):
         @property
         def names(self) -> list[str]:
             """The children, in neuron order."""
-            return list(self._params.names)
+            return list(self._params.children)
 
         def get_activation_input_port(self):
             return self._activation

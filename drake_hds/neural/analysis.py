@@ -84,7 +84,7 @@ def neuron_system(neuron: NeuronParams) -> ActivationDynamics:
     """
     system = ActivationDynamics(
         ActivationDynamicsParams(
-            names=["neuron"],
+            children=["neuron"],
             W_i=[[neuron.w0]],
             W_g=[[0.0]],
             tau=[neuron.tau],

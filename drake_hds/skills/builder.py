@@ -486,7 +486,7 @@ def add_skill_hierarchy(
     # Skills: one AD each; its children's g, r, p gathered by multiplexers.
     ads: dict[str, ActivationDynamics] = {}
     for skill_name, entry in spec.skills.items():
-        ad = builder.AddSystem(ActivationDynamics(entry.to_params()))
+        ad = builder.AddSystem(ActivationDynamics(entry))
         ad.set_name(skill_name)
         ads[skill_name] = ad
         signals[skill_name] = (

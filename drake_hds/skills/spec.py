@@ -188,32 +188,9 @@ class PrimitiveSpec:
     parts: list[PrimitivePart] = field(default_factory=list)
 
 
-@dataclass
-class SkillEntry:
-    """One skill: an activation dynamics over ``children`` (see
-    :class:`~drake_hds.neural.ActivationDynamicsParams` for the meaning of every field)."""
-
-    children: list[str] = field(default_factory=list)
-    W_i: list[list[float]] = field(default_factory=list)
-    W_g: list[list[float]] = field(default_factory=list)
-    tau: list[float] = field(default_factory=lambda: [0.1])
-    h: float = -1.8
-    w0: float = 3.6
-    beta: float = 5.0
-    kappa: float = 0.0
-    w_e: float = 2.0
-    w_r: float = 4.0
-    w_p: float = 4.0
-    w_c: float = 0.0
-    cost_decay_time: float = 1.0
-    cost_rise_time: float = 0.01
-    aggregation: str = "sequence"
-
-    def to_params(self) -> ActivationDynamicsParams:
-        """The ActivationDynamicsParams of this skill (children as neuron names)."""
-        values = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-        values["names"] = list(values.pop("children"))
-        return ActivationDynamicsParams(**values)
+#: One skill: an activation dynamics over its ``children`` (primitive or skill names, in neuron
+#: order), with every field of :class:`~drake_hds.neural.ActivationDynamicsParams`.
+SkillEntry = ActivationDynamicsParams
 
 
 @dataclass
@@ -372,10 +349,9 @@ def validate_skill_spec(spec: SkillSpec) -> None:
         if spec.root in skill.children:
             _fail(where, f"skills.{name}.children", f"the root {spec.root!r} cannot be a child")
         try:
-            skill.to_params().validated()
+            skill.validated()
         except ValueError as e:
-            message = str(e).replace("ActivationDynamicsParams.names", "children")
-            message = message.replace("ActivationDynamicsParams.", "")
+            message = str(e).replace("ActivationDynamicsParams.", "")
             raise InputError(f"{where}: skills.{name}.{message}") from None
     cycle = _find_cycle(spec)
     if cycle:
