@@ -26,7 +26,7 @@ def crossing_events(t: np.ndarray, values: np.ndarray, threshold: float = 0.5) -
     above = values > threshold
     events = {"on": [], "off": []}
     for k in np.flatnonzero(above[1:] != above[:-1]) + 1:
-        events["on" if above[k] else "off"].append(float(t[k]))
+        events["on" if above[k] else "off"].append(round(float(t[k]), 9))
     return events
 
 
