@@ -34,7 +34,7 @@ def upright(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def flat(tmp_path_factory):
-    return _simulate(tmp_path_factory.mktemp("flat"), "scene=book_flat", "duration=5")
+    return _simulate(tmp_path_factory.mktemp("flat"), "scene=book_flat", "duration=11")
 
 
 def first_on(summary, name):
@@ -101,4 +101,32 @@ def test_flat_book_selects_a_flat_grasp_by_responsibility(flat):
     assert events["Frontal"]["on"] == []
     assert 0.5 < first_on(summary, "Slide-and-Grasp") < 1.0
     # Its sequence starts with the approach over the book.
-    assert first_on(summary, "Slide-Approach") < first_on(summary, "Slide-Push")
+    assert first_on(summary, "Slide-Approach") < first_on(summary, "Slide-Grasp")
+
+
+@pytest.mark.slow
+def test_flat_book_slide_and_grasp_completes_by_contact_forces(flat):
+    result, summary, signals = flat
+    assert result.returncode == 0, result.stderr
+    assert summary["success"] is True
+    assert summary["skill"] == "Slide-and-Grasp"
+    assert summary["final_object_height"] >= 0.10
+    assert len(summary["fingers_in_contact"]) >= 2
+    # The chain of Slide-and-Grasp, each primitive after its predecessor, each on once.
+    order = ["Slide-Approach", "Slide-Grasp", "Fingers-Close", "Slide-Push", "Slide-Lift"]
+    on = [first_on(summary, name) for name in order]
+    assert on == sorted(on), dict(zip(order, on, strict=True))
+    for name in order:
+        assert len(summary["events"][name]["on"]) == 1, (name, summary["events"][name])
+    # The book stayed on the table until the lift came on: it slid towards the robot (-x)
+    # while held, by contact only (no weld: its height stays 0 while it slides).
+    t, height, pose = signals["t"], signals["book.height"], signals["book.pose"]
+    t_push, t_lift = first_on(summary, "Slide-Push"), first_on(summary, "Slide-Lift")
+    np.testing.assert_allclose(height[t < t_lift], 0.0, atol=5e-3)
+    x_before = pose[4, t < t_push][-1]
+    x_at_lift = pose[4, t < t_lift][-1]
+    np.testing.assert_allclose(x_before, 0.8, atol=5e-3)
+    assert x_before - x_at_lift > 0.05, (x_before, x_at_lift)
+    assert summary["lift_time"] is not None and summary["lift_time"] > t_lift
+    # Held to the end: the last second stays above 10 cm.
+    assert height[t > t[-1] - 1.0].min() >= 0.10
