@@ -61,8 +61,9 @@ def test_grasp_box_spec_holds_table_one_and_section_four(spec):
         assert (s.w_e, s.w_r, s.w_p, s.w_c) == (2.0, 4.0, 4.0, 0.0)
         assert (s.h, s.w0, s.beta) == (-1.8, 3.6, 5.0)
         assert all(0.1 <= t <= 0.2 for t in s.tau)
-    # The finger primitives are shared by the three sequence skills.
-    assert spec.parents()["Fingers-Open"] == ["Frontal", "Top", "Slide-and-Grasp"]
+    # Fingers-Close is shared by the three sequence skills; the flat-book skills pre-shape
+    # the fingers in their own primitives, so Fingers-Open belongs to Frontal alone.
+    assert spec.parents()["Fingers-Open"] == ["Frontal"]
     assert spec.parents()["Fingers-Close"] == ["Frontal", "Top", "Slide-and-Grasp"]
     order = spec.skill_order()
     assert order[0] == "Grasp-Box" and set(order[1:]) == {"Frontal", "Top", "Slide-and-Grasp"}
@@ -116,8 +117,8 @@ BAD_SPECS = [
         "'Top'], got 'Grasp-Bx'",
     ),
     (
-        ("children: [Top-Pre-Grasp, Top-Grasp, Fingers-Open, Fingers-Close, Top-Lift]",
-         "children: [Top-Pre-Grasp, Top-Grasp, Fingers-Open, Fingers-Close, Frontal]"),
+        ("children: [Top-Pre-Grasp, Top-Grasp, Fingers-Close, Top-Lift]",
+         "children: [Top-Pre-Grasp, Top-Grasp, Fingers-Close, Frontal]"),
         "bad.yaml: primitives.Top-Lift: not used by any skill",
     ),
     (
@@ -248,14 +249,17 @@ def test_wiring_follows_fig_3(built):
     # An MP of one parent: its parts read that parent's activation directly.
     assert links[("Pre-Grasp.position", "activation")] == ("Frontal.child_activations", "y0")
     assert links[("Pre-Grasp.orientation", "activation")] == ("Frontal.child_activations", "y0")
+    # An MP of one parent is wired straight to it, also when it has a single part.
+    assert links[("Fingers-Open", "activation")] == ("Frontal.child_activations", "y2")
     # A shared MP: the OR of its three parents' activations.
-    assert links[("Fingers-Open", "activation")] == ("Fingers-Open.activation_or", "activation")
-    assert links[("Fingers-Open.activation_or", "Frontal.activation")] == (
-        "Frontal.child_activations", "y2")
-    assert links[("Fingers-Open.activation_or", "Top.activation")] == (
+    assert links[("Fingers-Close", "activation")] == (
+        "Fingers-Close.activation_or", "activation")
+    assert links[("Fingers-Close.activation_or", "Frontal.activation")] == (
+        "Frontal.child_activations", "y3")
+    assert links[("Fingers-Close.activation_or", "Top.activation")] == (
         "Top.child_activations", "y2")
-    assert links[("Fingers-Open.activation_or", "Slide-and-Grasp.activation")] == (
-        "Slide-and-Grasp.child_activations", "y3")
+    assert links[("Fingers-Close.activation_or", "Slide-and-Grasp.activation")] == (
+        "Slide-and-Grasp.child_activations", "y2")
     # A child AD reports g upwards like an MP.
     assert links[("Grasp-Box.child_goal_distances", "u1")] == ("Top", "goal_distance")
     assert links[("Frontal.child_goal_distances", "u0")] == ("Pre-Grasp.signals", "goal_distance")
