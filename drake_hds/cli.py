@@ -90,9 +90,8 @@ def _run_simulate(args) -> int:
         print(f"Meshcat: {meshcat.web_url()}")
     summary = run_scenario(scenario, out_dir=out_dir, meshcat=meshcat,
                            progress=not args.no_progress)
-    events = ", ".join(
-        f"{name} {ev['on'][0]:.2f}" for name, ev in summary["events"].items() if ev["on"]
-    )
+    first_on = sorted((ev["on"][0], name) for name, ev in summary["events"].items() if ev["on"])
+    events = ", ".join(f"{name} {t:.2f}" for t, name in first_on)
     lift = summary["lift_time"]
     print(
         f"{scenario.name}: {'success' if summary['success'] else 'no success'}; "
