@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from paper_table_i import TABLE_I_W_G, TABLE_I_W_I, W0
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.symbolic import Evaluate, Variable
 from pydrake.systems.analysis import Simulator
@@ -22,28 +23,16 @@ from drake_hds.neural.analysis import (
     neuron_fixed_points,
 )
 
-W0 = 3.6
 #: Table I, Frontal Grasp Box: Pre-Grasp, Grasp, Fingers Open, Fingers Close, Lift.
 TABLE_I_NAMES = ["pre_grasp", "grasp", "open", "close", "lift"]
-TABLE_I_W_I = [
-    [W0, -4, 0, -4, 0],
-    [0, W0, 0, 0, -4],
-    [0, 0, W0, -4, 0],
-    [-4, 0, 0, W0, 0],
-    [-4, 0, 0, 0, W0],
-]
-TABLE_I_W_G = [
-    [0.0, 0.0, 0.0, 0.0, 0.0],
-    [-0.8, 0.0, -0.8, 0.0, 0.0],
-    [0.0, 0.0, 0.0, 0.0, 0.0],
-    [0.0, -1.5, 0.0, 0.0, 0.0],
-    [0.0, 0.0, 0.0, -1.5, 0.0],
-]
 
 
 def table_i_params(**kwargs) -> ActivationDynamicsParams:
     return ActivationDynamicsParams(
-        children=list(TABLE_I_NAMES), W_i=TABLE_I_W_I, W_g=TABLE_I_W_G,
+        # Copies: a test below changes the caller's matrices after construction.
+        children=list(TABLE_I_NAMES),
+        W_i=[list(r) for r in TABLE_I_W_I],
+        W_g=[list(r) for r in TABLE_I_W_G],
         tau=[0.1, 0.15, 0.1, 0.2, 0.15], **kwargs
     )
 

@@ -19,6 +19,7 @@ from test_control_models import (
     ARM_JOINTS,
     HAND_JOINTS,
     hand_frame,
+    limit_gradient,
     make_test_diagram_plant,
     make_test_plant,
     random_state,
@@ -87,24 +88,6 @@ def _rcs_weight(a, row, lam):
     return a * (0.01 * lam) ** (1.0 - a) + lam * a / max(row @ row, 1e-12)
 
 
-def _barrier(s):
-    """The joint-limit barrier gradient per unit margin, written out scalar by scalar."""
-    if s <= 0.0:
-        return 0.0
-    if s <= 0.95:
-        return s / (1.0 - s)
-    return 0.95 / 0.05 + (s - 0.95) / 0.05**2
-
-
-def _limit_gradient(q, lower, upper, m):
-    return np.array(
-        [
-            m * _barrier((qi - (hi - m)) / m) - m * _barrier(((lo + m) - qi) / m)
-            for qi, lo, hi in zip(q, lower, upper, strict=True)
-        ]
-    )
-
-
 def _expected_torque(plant, box, x, commands, activations, cfg: TaskSpaceControllerConfig):
     """Eq. 2 written out with quantities taken from the plant directly."""
     context = plant.CreateDefaultContext()
@@ -152,7 +135,7 @@ def _expected_torque(plant, box, x, commands, activations, cfg: TaskSpaceControl
     N = np.eye(len(R)) - _regularized_pinv(J_R, w_N, cfg.null_space_regularization) @ J_R
     lo = np.array([j.position_lower_limits()[0] for j in arm + hand])
     hi = np.array([j.position_upper_limits()[0] for j in arm + hand])
-    grad = _limit_gradient(q[qR], lo, hi, cfg.joint_limit_margin)
+    grad = limit_gradient(q[qR], lo, hi, cfg.joint_limit_margin)
     xi = cfg.joint_damping * v[R] + cfg.joint_limit_gain * grad
     vdot_R = J_pinv @ (a_y - bias) - N @ xi
     M = plant.CalcMassMatrix(context)

@@ -131,3 +131,22 @@ def test_model_has_expected_structure():
     np.testing.assert_allclose(limits, [j[7] for j in _JOINTS], rtol=0, atol=0)
     damping = [plant.GetJointByName(j[0]).default_damping() for j in _JOINTS]
     np.testing.assert_allclose(damping, [j[8] for j in _JOINTS], rtol=0, atol=0)
+
+
+def _barrier(s):
+    """The joint-limit barrier gradient per unit margin, written out scalar by scalar."""
+    if s <= 0.0:
+        return 0.0
+    if s <= 0.95:
+        return s / (1.0 - s)
+    return 0.95 / 0.05 + (s - 0.95) / 0.05**2
+
+
+def limit_gradient(q, lower, upper, m):
+    """The joint-limit gradient of the controller's null space, written out independently."""
+    return np.array(
+        [
+            m * _barrier((qi - (hi - m)) / m) - m * _barrier(((lo + m) - qi) / m)
+            for qi, lo, hi in zip(q, lower, upper, strict=True)
+        ]
+    )

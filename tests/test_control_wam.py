@@ -13,6 +13,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
+from test_control_models import limit_gradient
 
 from drake_hds.control import AddTaskSpaceController, TaskSpaceControllerConfig
 from drake_hds.primitives.task_coordinates import JointPositions, RelativePosition
@@ -32,24 +33,6 @@ def _couplings(scene):
         (plant.GetJointByName(f, scene.hand), plant.GetJointByName(leader, scene.hand), r)
         for f, (leader, r) in HAND_COUPLINGS.items()
     ]
-
-
-def _barrier(s):
-    """The joint-limit barrier gradient per unit margin, written out scalar by scalar."""
-    if s <= 0.0:
-        return 0.0
-    if s <= 0.95:
-        return s / (1.0 - s)
-    return 0.95 / 0.05 + (s - 0.95) / 0.05**2
-
-
-def _limit_gradient(q, lower, upper, m):
-    return np.array(
-        [
-            m * _barrier((qi - (hi - m)) / m) - m * _barrier(((lo + m) - qi) / m)
-            for qi, lo, hi in zip(q, lower, upper, strict=True)
-        ]
-    )
 
 
 def _build(commands, activations, config=None, disturbance=None):
@@ -144,7 +127,7 @@ def test_wam_torque_matches_independent_formula(seed):
     q_act = x[scene.actuated_position_indices]
     lo = np.array([j.position_lower_limits()[0] for j in scene.actuated_joints])
     hi = np.array([j.position_upper_limits()[0] for j in scene.actuated_joints])
-    grad = _limit_gradient(q_act, lo, hi, cfg.joint_limit_margin)
+    grad = limit_gradient(q_act, lo, hi, cfg.joint_limit_margin)
     v_act = v[scene.actuated_velocity_indices]
     xi = cfg.joint_damping * v_act + cfg.joint_limit_gain * grad
     vdot_act = J_pinv @ (a_y - bias) - N @ xi

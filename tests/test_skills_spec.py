@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from paper_table_i import TABLE_I_W_G, TABLE_I_W_I, W0
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
@@ -23,21 +24,6 @@ from drake_hds.skills import (
 
 SPEC = Path(__file__).resolve().parents[1] / "diagrams" / "grasp_box.yaml"
 
-W0 = 3.6
-TABLE_I_W_I = [
-    [W0, -4, 0, -4, 0],
-    [0, W0, 0, 0, -4],
-    [0, 0, W0, -4, 0],
-    [-4, 0, 0, W0, 0],
-    [-4, 0, 0, 0, W0],
-]
-TABLE_I_W_G = [
-    [0, 0, 0, 0, 0],
-    [-0.8, 0, -0.8, 0, 0],
-    [0, 0, 0, 0, 0],
-    [0, -1.5, 0, 0, 0],
-    [0, 0, 0, -1.5, 0],
-]
 
 
 @pytest.fixture(scope="module")
