@@ -5,25 +5,39 @@
 # Rows and columns of W_i and W_g follow `children`; row i is the neuron that receives.
 # The diagonal of W_i is the self-excitation w0 = 3.6 (Section IV); negative entries inhibit.
 #
-# Coordinates.  The book frame B is at the book's centre: x along its 0.17 m width (the spine on
-# the -x side, facing the robot when upright), y along its 0.03 m thickness, z along its 0.24 m
-# height.  The hand frame H is the palm's grasp centre: +z out of the palm, F3 on its +y side.
-# Orientations are measured in a reference frame R fixed to the book (or table) at the grasp
-# orientation, so that every orientation goal is the identity quaternion.
+# Frames are named "<model>::<frame>" of the plant: the hand's grasp centre H
+# (hand::bh_grasp_frame: +z out of the palm, +y from the F1/F2 side towards F3, the closing
+# direction), the book B (book::book, at its centre: x along its 0.17 m width, y along its
+# 0.03 m thickness, z along its 0.24 m height; the spine on its -x side) and the table top T
+# (table::table_top, the world's axes).
 #
-# Responsibility (the situation input is the book's up axis, its z axis in the world, and the
-# book's position): Frontal's position primitives are responsible when the book stands upright
-# (up-axis z component above 0.7); Top's and Slide-and-Grasp's when it lies flat (below 0.3);
-# every hand-position primitive also needs the book within the arm's workspace (a two-component
-# Gaussian mixture on the book position whose sum saturates at r = 1 inside ~0.3 m of the
-# table region in front of the robot).  Among the flat-book skills Slide-and-Grasp is preferred
-# (its workspace mixture saturates at 1, Top's peaks at 0.8): the flat book of book_flat lies at
-# the edge of the arm's reach (its centre 0.89 m from the base axis; a palm-down hand at its
-# centre, 6 cm above the table, is 3.7 cm out of reach), so the preferred skill grasps it with a
-# tilted hand and slides it towards the robot before lifting; Top is the fallback.
+# Where the goals are.  No goal here says where a scene puts the book.  Every goal is one of:
+# - relative to the book, in its heading frame (axes: heading): z up, x the horizontal
+#   direction of the book's x axis, so "in front of", "beside" and "above" keep their meaning
+#   when the book turns on the table, tips over, or lies on either face; with origin: top the
+#   origin is the centre of the book's top, whichever face is up.  The approach and grasp
+#   primitives use this form: they must follow the book (the paper's "DSS defined on end
+#   effector coordinates relative to the object frame").
+# - latched (goal_reference: latched): an offset from where the hand was when the primitive
+#   came on.  The primitives that move the book with the hand use it: Lift, Top-Lift and
+#   Slide-Lift ("18 cm above where the hand was"), Slide-Push ("8 cm towards the robot") and
+#   their orientations (hold the hand's orientation).  Once the fingers hold the book, a goal
+#   relative to the book would move with the hand and never be reached; in the table frame
+#   the goal stays put and the arm holds it against the fingers' squeeze.
+# - fixed joint goals for the fingers (the hand's own coordinates).
+#
+# Responsibility (situations read the book's pose: its up axis, the z axis of B in the world,
+# and its position):
+# - Frontal is responsible for an upright book (up-axis z above 0.7);
+# - Top for the book upright or flat, at 0.8 (less than Frontal for the upright book and less
+#   than Slide-and-Grasp for the flat one: it is the next best skill in both cases);
+# - Slide-and-Grasp for a flat book (up-axis z below 0.3);
+# - every hand-position primitive also needs the book within the arm's workspace (a Gaussian
+#   mixture on the book position that saturates at r = 1 over the table region in front of
+#   the robot).
 #
 # Shared primitives: Fingers-Close is a child of all three sequence skills, Fingers-Open of
-# Frontal (the flat-book skills pre-shape the fingers in their own primitives); a shared
+# Frontal (the other skills pre-shape the fingers in their own primitives); a shared
 # primitive receives the probabilistic OR of its parents' activations, a = 1 - prod_k (1 - a_k).
 
 root: Grasp-Box
@@ -67,9 +81,10 @@ skills:
     w_p: 4.0
     w_c: 0.0
 
-  # Top grasp of the flat book, in the spirit of Table I: the hand comes from above, palm
-  # down, the fingertips closing on the side faces of the book's 0.17 m width.  The fingers'
-  # pre-shape is a part of Top-Pre-Grasp and Top-Grasp, so Fingers-Open is not a child.
+  # Top grasp, in the spirit of Table I: the hand comes from above the book's top, palm down,
+  # the fingertips closing on the side faces of its 0.17 m width, near its top: over the top
+  # edge of the upright book, or around the flat one.  The fingers' pre-shape is a part of
+  # Top-Pre-Grasp and Top-Grasp, so Fingers-Open is not a child.
   # Order: Top-Pre-Grasp, Top-Grasp, Fingers-Close, Top-Lift.  Each waits for its
   # predecessor's goal (-1.5); Close and Grasp switch Pre-Grasp off, Lift switches Grasp off.
   Top:
@@ -117,28 +132,33 @@ skills:
 primitives:
   # ---------------------------------------------------------------- Frontal (upright book)
   # Pre-Grasp: the hand 12 cm in front of the book's centre (6 cm before the spine), palm
-  # facing the spine, fingers on both sides of the book's thickness.
+  # facing the spine, fingers on both sides of the book's thickness; from the ready posture,
+  # this is the reach.
   Pre-Grasp:
     parts:
     - name: position
-      coordinate: !HandPositionInBook {}
-      situation: book_position
+      coordinate: !RelativePosition
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading}
+      situation: {body: book::book, signal: position}
       task_gain: 40.0
       primitive: !LinearAttractorConfig
         goal: [-0.12, 0.0, 0.0]
         gain: 2.0
-        max_speed: 0.15
+        max_speed: 0.25
         goal_range: 0.15
         prediction: {time_constant: 0.05, error_scale: 0.05}
         responsibility: !GaussianMixtureResponsibility
           centers: [[0.7, -0.3, 0.85], [0.7, -0.3, 0.85]]
           widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
     - name: orientation
-      coordinate: !HandOrientationInBook {reference_rpy_deg: [90.0, -90.0, 90.0]}
+      coordinate: !RelativeOrientation
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading,
+         reference_rpy_deg: [90.0, -90.0, 90.0]}
+      situation: {body: book::book, signal: up_axis}
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
         gain: 2.0
-        max_speed: 0.5
+        max_speed: 0.8
         goal_range: 0.5
         prediction: {time_constant: 0.05, error_scale: 0.3}
         responsibility: !SigmoidResponsibility
@@ -151,8 +171,9 @@ primitives:
   Grasp:
     parts:
     - name: position
-      coordinate: !HandPositionInBook {}
-      situation: book_position
+      coordinate: !RelativePosition
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading}
+      situation: {body: book::book, signal: position}
       task_gain: 40.0
       primitive: !LinearAttractorConfig
         goal: [-0.06, 0.0, 0.0]
@@ -164,7 +185,10 @@ primitives:
           centers: [[0.7, -0.3, 0.85], [0.7, -0.3, 0.85]]
           widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
     - name: orientation
-      coordinate: !HandOrientationInBook {reference_rpy_deg: [90.0, -90.0, 90.0]}
+      coordinate: !RelativeOrientation
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading,
+         reference_rpy_deg: [90.0, -90.0, 90.0]}
+      situation: {body: book::book, signal: up_axis}
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
         gain: 2.0
@@ -175,20 +199,20 @@ primitives:
           direction: [0.0, 0.0, 1.0]
           threshold: 0.7
           steepness: 15.0
-  # Lift: the grasp centre 18 cm straight up, to a point of the table frame above the book's
-  # place in the book_upright scene (grasp centre at T (0.29, -0.4, 0.12)); a position in the
-  # table frame, since the arm must hold the hand's x and y against the fingers' squeeze once
-  # Grasp (which held them relative to the book) is switched off.  Its task gain is raised so
-  # that the hand's velocity lag under the book's weight stays small.  The hand's orientation
-  # is held in the table frame.
+  # Lift: the grasp centre 18 cm straight up from where it was when Lift came on (latched in
+  # the table frame: the arm must hold the hand's x and y against the fingers' squeeze once
+  # Grasp, which held them relative to the book, is off), and the hand's orientation held as
+  # it was then.  Its task gain is raised so that the hand's velocity lag under the book's
+  # weight stays small.
   Lift:
     parts:
     - name: position
-      coordinate: !HandPositionInTable {}
-      situation: book_position
+      coordinate: !RelativePosition {frame: hand::bh_grasp_frame, relative_to: table::table_top}
+      situation: {body: book::book, signal: position}
       task_gain: 600.0
       primitive: !LinearAttractorConfig
-        goal: [0.29, -0.4, 0.30]
+        goal: [0.0, 0.0, 0.18]
+        goal_reference: latched
         gain: 4.0
         max_speed: 0.12
         goal_range: 0.18
@@ -197,10 +221,14 @@ primitives:
           centers: [[0.7, -0.3, 0.85], [0.7, -0.3, 0.85]]
           widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
     - name: orientation
-      coordinate: !HandOrientationInTable {reference_rpy_deg: [90.0, -90.0, 90.0]}
+      coordinate: !RelativeOrientation
+        {frame: hand::bh_grasp_frame, relative_to: table::table_top,
+         reference_rpy_deg: [90.0, -90.0, 90.0]}
+      situation: {body: book::book, signal: up_axis}
       task_gain: 600.0
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
+        goal_reference: latched
         gain: 2.0
         max_speed: 0.5
         goal_range: 0.5
@@ -217,7 +245,7 @@ primitives:
   Fingers-Open:
     parts:
     - name: fingers
-      coordinate: !FingerJoints {}
+      coordinate: !JointPositions {}
       primitive: !FingersOpenConfig
         goal: [0.0, 0.6, 0.6, 0.0]
         gain: 4.0
@@ -226,13 +254,14 @@ primitives:
   # Fingers-Close: towards 1.9 / 1.9 / 2.36 rad, beyond the ~1.44 rad contact on the 0.03 m
   # book, so the blocked fingers squeeze; F3's overshoot is twice F1's and F2's, so that its
   # torque balances theirs (the hand's torque grows with the commanded velocity when blocked).
-  # At goal with 15 N of grasping force (sum of contact force magnitudes).
+  # At goal with 15 N of grasping force (sum of contact force magnitudes) on the book.
   Fingers-Close:
     parts:
     - name: fingers
-      coordinate: !FingerJoints {}
+      coordinate: !JointPositions {}
       task_gain: 40.0
       primitive: !FingersCloseConfig
+        grasped_body: book::book
         goal: [0.0, 1.9, 1.9, 2.36]
         gain: 5.0
         max_speed: 6.0
@@ -241,22 +270,22 @@ primitives:
         position_weight: 0.5
         prediction: {time_constant: 0.05, error_scale: 1.0}
 
-  # ---------------------------------------------------------------- Top (flat book)
-  # Hand above the book's centre (book y is up when it lies flat), palm down, F1/F2 and F3
-  # closing along the book's width x: R_BH = [-z_B, x_B, -y_B], reference rpy [45, 90, -45]
-  # (the pitch of 90 deg is forced: R_BH's bottom-left entry is -1).  The fingers at 0.3 rad
-  # hold their tips 13 cm either side of the hand axis, outside the book's width; Top-Grasp
-  # puts the grasp frame 4.4 cm above the book's centre (5.9 cm above the table), where the
-  # closing fingertips meet the book's side faces at about 0.8 rad, 1-2 cm above the table.
+  # ---------------------------------------------------------------- Top (upright or flat)
+  # Palm down above the centre of the book's top, F1/F2 and F3 closing along the book's width
+  # x: R_AhH = [y_h, x_h, -z_h] in the heading frame, reference rpy [180, 0, 90].  The fingers
+  # at 0.3 rad hold their tips 13 cm either side of the hand axis, outside the book's width;
+  # Top-Grasp puts the grasp frame 2.9 cm above the top, where the closing fingertips meet
+  # the side faces at about 0.8 rad, 1.5-2.5 cm below the top.
   Top-Pre-Grasp:
     parts:
     - name: position
-      coordinate: !HandPositionInBook {}
-      situation: book_position
+      coordinate: !RelativePosition
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading, origin: top}
+      situation: {body: book::book, signal: position}
       primitive: !LinearAttractorConfig
-        goal: [0.0, 0.15, 0.0]
+        goal: [0.0, 0.0, 0.135]
         gain: 3.0
-        max_speed: 0.2
+        max_speed: 0.25
         goal_range: 0.04
         prediction: {time_constant: 0.05, error_scale: 0.05}
         responsibility: !GaussianMixtureResponsibility
@@ -264,19 +293,17 @@ primitives:
           widths: [[0.35, 0.35, 0.35]]
           weights: [0.8]
     - name: orientation
-      coordinate: !HandOrientationInBook {reference_rpy_deg: [45.0, 90.0, -45.0]}
+      coordinate: !RelativeOrientation
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading,
+         reference_rpy_deg: [180.0, 0.0, 90.0]}
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
         gain: 3.0
         max_speed: 1.0
         goal_range: 0.15
         prediction: {time_constant: 0.05, error_scale: 0.3}
-        responsibility: !SigmoidResponsibility
-          direction: [0.0, 0.0, 1.0]
-          threshold: 0.3
-          steepness: -15.0
     - name: fingers
-      coordinate: !FingerJoints {}
+      coordinate: !JointPositions {}
       primitive: !LinearAttractorConfig
         goal: [0.0, 0.3, 0.3, 0.3]
         gain: 4.0
@@ -286,10 +313,11 @@ primitives:
   Top-Grasp:
     parts:
     - name: position
-      coordinate: !HandPositionInBook {}
-      situation: book_position
+      coordinate: !RelativePosition
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading, origin: top}
+      situation: {body: book::book, signal: position}
       primitive: !LinearAttractorConfig
-        goal: [0.0, 0.044, 0.0]
+        goal: [0.0, 0.0, 0.029]
         gain: 3.0
         max_speed: 0.2
         goal_range: 0.015
@@ -299,69 +327,65 @@ primitives:
           widths: [[0.35, 0.35, 0.35]]
           weights: [0.8]
     - name: orientation
-      coordinate: !HandOrientationInBook {reference_rpy_deg: [45.0, 90.0, -45.0]}
+      coordinate: !RelativeOrientation
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading,
+         reference_rpy_deg: [180.0, 0.0, 90.0]}
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
         gain: 3.0
         max_speed: 1.0
         goal_range: 0.15
         prediction: {time_constant: 0.05, error_scale: 0.3}
-        responsibility: !SigmoidResponsibility
-          direction: [0.0, 0.0, 1.0]
-          threshold: 0.3
-          steepness: -15.0
     - name: fingers
-      coordinate: !FingerJoints {}
+      coordinate: !JointPositions {}
       primitive: !LinearAttractorConfig
         goal: [0.0, 0.3, 0.3, 0.3]
         gain: 4.0
         max_speed: 1.5
         goal_range: 1.0
         prediction: {time_constant: 0.05, error_scale: 1.0}
-  # Top-Lift: the grasp centre 25 cm above the table, at the book's place in book_flat, held in
-  # the table frame with raised task gains (as Lift).
+  # Top-Lift: 18 cm up from where the hand was, its orientation held (latched, as Lift).
   Top-Lift:
     parts:
     - name: position
-      coordinate: !HandPositionInTable {}
+      coordinate: !RelativePosition {frame: hand::bh_grasp_frame, relative_to: table::table_top}
       task_gain: 600.0
       primitive: !LinearAttractorConfig
-        goal: [0.35, -0.40, 0.25]
+        goal: [0.0, 0.0, 0.18]
+        goal_reference: latched
         gain: 3.0
         max_speed: 0.12
         goal_range: 0.18
         prediction: {time_constant: 0.05, error_scale: 0.08}
     - name: orientation
-      coordinate: !HandOrientationInTable {reference_rpy_deg: [180.0, 0.0, 90.0]}
+      coordinate: !RelativeOrientation
+        {frame: hand::bh_grasp_frame, relative_to: table::table_top,
+         reference_rpy_deg: [180.0, 0.0, 90.0]}
       task_gain: 600.0
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
+        goal_reference: latched
         gain: 2.0
         max_speed: 0.5
         goal_range: 0.5
         prediction: {time_constant: 0.05, error_scale: 0.3}
-        responsibility: !SigmoidResponsibility
-          direction: [0.0, 0.0, 1.0]
-          threshold: 0.3
-          steepness: -15.0
 
   # ---------------------------------------------------------------- Slide-and-Grasp (flat)
-  # Table frame T: origin on the top surface at world (0.45, 0, 0.75).  The flat book of
-  # book_flat lies at T (0.35, -0.4, 0.015), its centre 0.89 m from the arm's base axis.
-  # Every Slide primitive holds the same hand orientation: palm down, F1/F2 on the -x side and
-  # F3 on the +x side (hand y along world x), tilted 30 deg about x so that the palm faces
-  # slightly towards -y (reference rpy [180, 30, 90]): the wrist then sits 9.5 cm closer to the
-  # robot than above the grasp frame, which brings the book's centre within reach (untilted,
-  # the arm misses it by 3.7 cm).
-  # Slide-Approach: the grasp frame 13 cm above the book's centre, fingers pre-shaped at 0.3 rad
-  # (tips 13 cm either side of the hand axis, outside the book's width).
+  # Every approach and grasp primitive holds the same hand orientation in the book's heading
+  # frame: palm down, F1/F2 on the book's -x side and F3 on its +x side, tilted 30 deg about
+  # the heading x axis so that the palm faces slightly towards -y (reference rpy
+  # [180, 30, 90]): the wrist then sits 9.5 cm closer to the robot than above the grasp frame,
+  # which brings a book at the edge of the arm's reach within it.
+  # Slide-Approach: the grasp frame 11.5 cm above the centre of the book's top, fingers
+  # pre-shaped at 0.3 rad (tips 13 cm either side of the hand axis, outside the book's width).
   Slide-Approach:
     parts:
     - name: position
-      coordinate: !HandPositionInTable {}
-      situation: book_position
+      coordinate: !RelativePosition
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading, origin: top}
+      situation: {body: book::book, signal: position}
       primitive: !LinearAttractorConfig
-        goal: [0.35, -0.40, 0.13]
+        goal: [0.0, 0.0, 0.115]
         gain: 3.0
         max_speed: 0.25
         goal_range: 0.03
@@ -370,7 +394,10 @@ primitives:
           centers: [[0.7, -0.3, 0.8], [0.7, -0.3, 0.8]]
           widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
     - name: orientation
-      coordinate: !HandOrientationInTable {reference_rpy_deg: [180.0, 30.0, 90.0]}
+      coordinate: !RelativeOrientation
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading,
+         reference_rpy_deg: [180.0, 30.0, 90.0]}
+      situation: {body: book::book, signal: up_axis}
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
         gain: 3.0
@@ -382,55 +409,24 @@ primitives:
           threshold: 0.3
           steepness: -15.0
     - name: fingers
-      coordinate: !FingerJoints {}
+      coordinate: !JointPositions {}
       primitive: !LinearAttractorConfig
         goal: [0.0, 0.3, 0.3, 0.3]
         gain: 4.0
         max_speed: 1.5
         goal_range: 1.0
         prediction: {time_constant: 0.05, error_scale: 1.0}
-  # Slide-Push: with Fingers-Close holding the book, the hand moves 8 cm towards -x at the
-  # grasp height; the book slides with it (book-table friction 0.62 x 5.9 N = 3.6 N), about 8 cm
-  # in the diagnostic runs, so that the lift starts 0.82 m instead of 0.89 m from the base axis.
-  # goal_range 2 cm: the lift starts once the hand is within 1.3 cm of the goal.
-  Slide-Push:
-    parts:
-    - name: position
-      coordinate: !HandPositionInTable {}
-      situation: book_position
-      task_gain: 300.0
-      primitive: !LinearAttractorConfig
-        goal: [0.27, -0.40, 0.062]
-        gain: 3.0
-        max_speed: 0.1
-        goal_range: 0.02
-        prediction: {time_constant: 0.05, error_scale: 0.1}
-        responsibility: !GaussianMixtureResponsibility
-          centers: [[0.7, -0.3, 0.8], [0.7, -0.3, 0.8]]
-          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
-    - name: orientation
-      coordinate: !HandOrientationInTable {reference_rpy_deg: [180.0, 30.0, 90.0]}
-      task_gain: 300.0
-      primitive: !OrientationAttractorConfig
-        goal: [1.0, 0.0, 0.0, 0.0]
-        gain: 3.0
-        max_speed: 1.0
-        goal_range: 0.15
-        prediction: {time_constant: 0.05, error_scale: 0.3}
-        responsibility: !SigmoidResponsibility
-          direction: [0.0, 0.0, 1.0]
-          threshold: 0.3
-          steepness: -15.0
-  # Slide-Grasp: the grasp frame 4.7 cm above the book's centre (6.2 cm above the table,
-  # relative to the book), fingers still at 0.3 rad; goal_range 1.5 cm: Fingers-Close starts
-  # within 1 cm, and its fingertips close on the side faces 1-2 cm above the table.
+  # Slide-Grasp: the grasp frame 3.2 cm above the book's top, fingers still at 0.3 rad;
+  # goal_range 1.5 cm: Fingers-Close starts within 1 cm, and its fingertips close on the side
+  # faces 1-2 cm above the table.
   Slide-Grasp:
     parts:
     - name: position
-      coordinate: !HandPositionInBook {}
-      situation: book_position
+      coordinate: !RelativePosition
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading, origin: top}
+      situation: {body: book::book, signal: position}
       primitive: !LinearAttractorConfig
-        goal: [0.0, 0.047, 0.0]
+        goal: [0.0, 0.0, 0.032]
         gain: 3.0
         max_speed: 0.15
         goal_range: 0.015
@@ -439,7 +435,10 @@ primitives:
           centers: [[0.7, -0.3, 0.8], [0.7, -0.3, 0.8]]
           widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
     - name: orientation
-      coordinate: !HandOrientationInTable {reference_rpy_deg: [180.0, 30.0, 90.0]}
+      coordinate: !RelativeOrientation
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading,
+         reference_rpy_deg: [180.0, 30.0, 90.0]}
+      situation: {body: book::book, signal: up_axis}
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
         gain: 3.0
@@ -451,37 +450,78 @@ primitives:
           threshold: 0.3
           steepness: -15.0
     - name: fingers
-      coordinate: !FingerJoints {}
+      coordinate: !JointPositions {}
       primitive: !LinearAttractorConfig
         goal: [0.0, 0.3, 0.3, 0.3]
         gain: 4.0
         max_speed: 1.5
         goal_range: 1.0
         prediction: {time_constant: 0.05, error_scale: 1.0}
-  # Slide-Lift: the grasp centre 25 cm above the table, above the book's place after the push,
-  # in the table frame with raised task gains (as Lift); Fingers-Close keeps squeezing.
-  Slide-Lift:
+  # Slide-Push: with Fingers-Close holding the book, the hand moves 8 cm towards the robot
+  # (-x of the table) from where it was when the push came on (latched), its orientation
+  # held; the book slides with it (book-table friction 0.62 x 5.9 N = 3.6 N), so that the
+  # lift starts 7-8 cm closer to the arm's base.  goal_range 2 cm: the lift starts once the
+  # hand is within 1.3 cm of the goal.
+  Slide-Push:
     parts:
     - name: position
-      coordinate: !HandPositionInTable {}
-      situation: book_position
-      task_gain: 600.0
+      coordinate: !RelativePosition {frame: hand::bh_grasp_frame, relative_to: table::table_top}
+      situation: {body: book::book, signal: position}
+      task_gain: 300.0
       primitive: !LinearAttractorConfig
-        goal: [0.27, -0.40, 0.25]
+        goal: [-0.08, 0.0, 0.0]
+        goal_reference: latched
         gain: 3.0
-        max_speed: 0.12
-        goal_range: 0.18
-        prediction: {time_constant: 0.05, error_scale: 0.08}
+        max_speed: 0.1
+        goal_range: 0.02
+        prediction: {time_constant: 0.05, error_scale: 0.1}
+        responsibility: !GaussianMixtureResponsibility
+          centers: [[0.7, -0.3, 0.8], [0.7, -0.3, 0.8]]
+          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
     - name: orientation
-      coordinate: !HandOrientationInTable {reference_rpy_deg: [180.0, 30.0, 90.0]}
-      task_gain: 600.0
+      coordinate: !RelativeOrientation
+        {frame: hand::bh_grasp_frame, relative_to: table::table_top,
+         reference_rpy_deg: [180.0, 30.0, 90.0]}
+      situation: {body: book::book, signal: up_axis}
+      task_gain: 300.0
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
-        gain: 2.0
-        max_speed: 0.5
-        goal_range: 0.5
+        goal_reference: latched
+        gain: 3.0
+        max_speed: 1.0
+        goal_range: 0.15
         prediction: {time_constant: 0.05, error_scale: 0.3}
         responsibility: !SigmoidResponsibility
           direction: [0.0, 0.0, 1.0]
           threshold: 0.3
           steepness: -15.0
+  # Slide-Lift: 18 cm up from where the hand was after the push, orientation held (latched,
+  # as Lift); Fingers-Close keeps squeezing.
+  Slide-Lift:
+    parts:
+    - name: position
+      coordinate: !RelativePosition {frame: hand::bh_grasp_frame, relative_to: table::table_top}
+      situation: {body: book::book, signal: position}
+      task_gain: 600.0
+      primitive: !LinearAttractorConfig
+        goal: [0.0, 0.0, 0.18]
+        goal_reference: latched
+        gain: 3.0
+        max_speed: 0.12
+        goal_range: 0.18
+        prediction: {time_constant: 0.05, error_scale: 0.08}
+        responsibility: !GaussianMixtureResponsibility
+          centers: [[0.7, -0.3, 0.8], [0.7, -0.3, 0.8]]
+          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
+    - name: orientation
+      coordinate: !RelativeOrientation
+        {frame: hand::bh_grasp_frame, relative_to: table::table_top,
+         reference_rpy_deg: [180.0, 30.0, 90.0]}
+      task_gain: 600.0
+      primitive: !OrientationAttractorConfig
+        goal: [1.0, 0.0, 0.0, 0.0]
+        goal_reference: latched
+        gain: 2.0
+        max_speed: 0.5
+        goal_range: 0.5
+        prediction: {time_constant: 0.05, error_scale: 0.3}

@@ -519,3 +519,68 @@ def test_connect_task_state_rejects_size_mismatch():
         connect_task_state(
             builder, y=source.get_output_port(), ydot=source.get_output_port(), primitive=mp
         )
+
+
+class _Ramp(LeafSystem):
+    """Test source: activation 0 before t_on, 1 after; task state y = v t (so ydot = v)."""
+
+    def __init__(self, t_on, v):
+        super().__init__()
+        self._t_on, self._v = t_on, np.asarray(v, float)
+        self.DeclareVectorOutputPort("activation", 1, self._calc_a)
+        self.DeclareVectorOutputPort("task_state", 2 * len(v), self._calc_task)
+
+    def _calc_a(self, context, output):
+        output.SetAtIndex(0, 1.0 if context.get_time() >= self._t_on else 0.0)
+
+    def _calc_task(self, context, output):
+        t = context.get_time()
+        output.SetFromVector(np.concatenate([self._v * t, self._v]))
+
+
+def test_latched_goal_is_an_offset_from_where_y_was_when_the_activation_rose():
+    """y moves at v; the activation steps to 1 at t_on: the goal freezes at y(t_on) + offset
+    (to within v T_L, the latch's lag), and before t_on it moves with y."""
+    v = np.array([0.1, -0.05])
+    offset = np.array([0.0, 0.18])
+    T_L = 0.02
+    t_on = 0.6
+    config = reach_config(goal=offset.tolist(), goal_reference="latched",
+                          latch_time_constant=T_L, goal_range=0.5)
+    builder = DiagramBuilder()
+    mp = builder.AddSystem(LinearAttractorPrimitive(config))
+    source = builder.AddSystem(_Ramp(t_on, v))
+    builder.Connect(source.GetOutputPort("activation"), mp.get_activation_input_port())
+    builder.Connect(source.GetOutputPort("task_state"), mp.get_task_state_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    mp_context = mp.GetMyContextFromRoot(context)
+
+    def y_L():
+        return mp.get_state_output_port().Eval(mp_context)[2:]
+
+    simulator.AdvanceTo(0.5)
+    # While off, the latch follows y with the lag v T_L.
+    np.testing.assert_allclose(y_L(), v * 0.5 - v * T_L, atol=1e-4)
+    g_off = mp.get_goal_distance_output_port().Eval(mp_context)[0]
+    np.testing.assert_allclose(g_off, np.linalg.norm(offset - v * T_L) / 0.5, atol=1e-3)
+    simulator.AdvanceTo(1.5)
+    latched = y_L()
+    np.testing.assert_allclose(latched, v * t_on - v * T_L, atol=2e-4)
+    # Frozen while on.
+    simulator.AdvanceTo(2.0)
+    np.testing.assert_allclose(y_L(), latched, atol=1e-12)
+    y = v * 2.0
+    expected = 2.0 * (latched + offset - y)  # reach_config's gain, below its speed limit.
+    speed = np.linalg.norm(expected)
+    if speed > config.max_speed:
+        expected *= config.max_speed / speed
+    np.testing.assert_allclose(
+        mp.get_task_command_output_port().Eval(mp_context), expected, atol=1e-9
+    )
+
+
+def test_fixed_goal_has_no_latch_state():
+    mp = LinearAttractorPrimitive(reach_config())
+    assert mp.get_state_output_port().size() == mp.num_y

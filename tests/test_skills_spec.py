@@ -108,20 +108,30 @@ BAD_SPECS = [
         "bad.yaml: primitives.Top-Lift: not used by any skill",
     ),
     (
-        ("      coordinate: !HandOrientationInBook {reference_rpy_deg: [90.0, -90.0, 90.0]}",
-         "      coordinate: !HandPositionInBook {}"),
+        ("      coordinate: !RelativeOrientation\n"
+         "        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading,\n"
+         "         reference_rpy_deg: [90.0, -90.0, 90.0]}",
+         "      coordinate: !RelativePosition {frame: hand::bh_grasp_frame, relative_to: "
+         "book::book}"),
         "bad.yaml: primitives.Pre-Grasp.parts[1].primitive: expected a position, height or "
         "joint primitive (not an !OrientationAttractorConfig)",
     ),
     (
         ("        goal: [-0.12, 0.0, 0.0]", "        goal: [-0.12, 0.0]"),
         "bad.yaml: primitives.Pre-Grasp.parts[0].primitive.goal: expected 3 numbers (the size "
-        "of the !HandPositionInBook coordinate), got 2",
+        "of the !RelativePosition coordinate), got 2",
     ),
     (
-        ("        max_speed: 0.15\n", "        max_speed: -0.15\n"),
+        ("        goal: [0.0, 0.0, 0.18]\n        goal_reference: latched\n        gain: 4.0",
+         "        goal: [0.0, 0.0, 0.18]\n        goal_reference: later\n        gain: 4.0"),
+        "bad.yaml: primitives.Lift.parts[0].primitive.goal_reference: expected 'fixed' or "
+        "'latched', got 'later'",
+    ),
+    (
+        ("        max_speed: 0.25\n        goal_range: 0.15\n",
+         "        max_speed: -0.25\n        goal_range: 0.15\n"),
         "bad.yaml: primitives.Pre-Grasp.parts[0].primitive.max_speed: expected a finite "
-        "number > 0, got -0.15",
+        "number > 0, got -0.25",
     ),
     (
         ("    - name: position\n", "    - name: orientation\n"),
@@ -129,9 +139,26 @@ BAD_SPECS = [
         "Pre-Grasp, 'orientation' repeats",
     ),
     (
-        ("      situation: book_position\n", "      situation: book_colour\n"),
-        "bad.yaml: primitives.Pre-Grasp.parts[0].situation: expected one of ['book_up_axis', "
-        "'book_position'], got 'book_colour'",
+        ("      situation: {body: book::book, signal: position}\n",
+         "      situation: {body: book::book, signal: colour}\n"),
+        "bad.yaml: primitives.Pre-Grasp.parts[0].situation.signal: expected one of "
+        "['position', 'up_axis'], got 'colour'",
+    ),
+    (
+        ("      situation: {body: book::book, signal: position}\n", ""),
+        "bad.yaml: primitives.Pre-Grasp.parts[0].situation: expected {body: '<model>::<body>', "
+        "signal: ...} for the responsibility model !GaussianMixtureResponsibility, got none",
+    ),
+    (
+        ("{frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading}",
+         "{frame: hand::bh_grasp_frame, relative_to: book::book, axes: sideways}"),
+        "bad.yaml: primitives.Pre-Grasp.parts[0].coordinate.axes: expected 'frame', 'heading' "
+        "or 'world', got 'sideways'",
+    ),
+    (
+        ("        grasped_body: book::book\n", ""),
+        "bad.yaml: primitives.Fingers-Close.parts[0].primitive.grasped_body: expected the body "
+        "the fingers grasp",
     ),
 ]
 
@@ -152,7 +179,7 @@ primitives:
   M:
     parts:
     - name: fingers
-      coordinate: !FingerJoints {}
+      coordinate: !JointPositions {}
       primitive: !FingersOpenConfig {goal: [0.0, 0.6, 0.6, 0.0]}
 skills:
   A: {children: [B], W_i: [[3.6]], W_g: [[0.0]]}
@@ -172,21 +199,67 @@ def test_cycle_of_skills_is_rejected(tmp_path):
     assert load_skill_spec(_write(tmp_path, fixed, "ok.yaml")).skill_order() == ["A", "B", "C"]
 
 
-def test_unknown_hand_joint_is_rejected_by_the_builder(tmp_path):
-    path = _write(
-        tmp_path,
-        _edited(
-            "      coordinate: !FingerJoints {}\n      primitive: !FingersOpenConfig",
-            "      coordinate: !FingerJoints {joints: [bh_j11, bh_j12, bh_j22, bh_j99]}\n"
-            "      primitive: !FingersOpenConfig",
-        ),
-    )
+def _build(path):
     spec = load_skill_spec(path)
     builder = DiagramBuilder()
     scene = add_robot_scene(builder, scene="book_upright")
-    with pytest.raises(InputError, match=r"primitives.Fingers-Open.parts\[0\].coordinate."
-                                         r"joints\[3\]: unknown hand joint 'bh_j99'"):
-        add_skill_hierarchy(builder, spec=spec, scene=scene)
+    return lambda: add_skill_hierarchy(builder, spec=spec, scene=scene)
+
+
+BAD_PLANT_NAMES = [
+    (
+        ("      coordinate: !JointPositions {}\n      primitive: !FingersOpenConfig",
+         "      coordinate: !JointPositions {joints: [hand::bh_j11, hand::bh_j12, "
+         "hand::bh_j22, hand::bh_j99]}\n      primitive: !FingersOpenConfig"),
+        r"bad.yaml: primitives.Fingers-Open.parts\[0\].coordinate.joints\[3\]: unknown joint "
+        r"'hand::bh_j99', expected one of \[.*'hand::bh_j11'",
+    ),
+    (
+        ("      coordinate: !JointPositions {}\n      primitive: !FingersOpenConfig",
+         "      coordinate: !JointPositions {joints: [arm::wam_joint1, hand::bh_j12, "
+         "hand::bh_j22, hand::bh_j32]}\n"
+         "      primitive: !FingersOpenConfig"),
+        r"bad.yaml: primitives.Fingers-Open.parts\[0\].coordinate.joints\[0\]: expected an "
+        r"actuated hand joint",
+    ),
+    (
+        ("{frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading}",
+         "{frame: hand::bh_grasp_frme, relative_to: book::book, axes: heading}"),
+        r"bad.yaml: primitives.Pre-Grasp.parts\[0\].coordinate.frame: unknown frame "
+        r"'hand::bh_grasp_frme', expected one of \[.*'hand::bh_grasp_frame'",
+    ),
+    (
+        ("{frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading}",
+         "{frame: hand::bh_grasp_frame, relative_to: cup::cup, axes: heading}"),
+        r"bad.yaml: primitives.Pre-Grasp.parts\[0\].coordinate.relative_to: unknown model "
+        r"'cup' in 'cup::cup', expected one of \[.*'book'",
+    ),
+    (
+        ("{frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading}",
+         "{frame: bh_grasp_frame, relative_to: book::book, axes: heading}"),
+        r"bad.yaml: primitives.Pre-Grasp.parts\[0\].coordinate.frame: expected a frame named "
+        r"'<model>::<frame>', got 'bh_grasp_frame'",
+    ),
+    (
+        ("      situation: {body: book::book, signal: position}\n",
+         "      situation: {body: book::cover, signal: position}\n"),
+        r"bad.yaml: primitives.Pre-Grasp.parts\[0\].situation.body: unknown body "
+        r"'book::cover', expected one of \['book::book'\]",
+    ),
+    (
+        ("        grasped_body: book::book\n", "        grasped_body: table::leg\n"),
+        r"bad.yaml: primitives.Fingers-Close.parts\[0\].primitive.grasped_body: unknown body "
+        r"'table::leg'",
+    ),
+]
+
+
+@pytest.mark.parametrize("edit, message", BAD_PLANT_NAMES)
+def test_names_the_plant_lacks_are_rejected_by_the_builder(tmp_path, edit, message):
+    build = _build(_write(tmp_path, _edited(*edit)))
+    with pytest.raises(InputError, match=message) as info:
+        build()
+    assert "\n" not in str(info.value)
 
 
 @pytest.fixture(scope="module")
@@ -250,12 +323,14 @@ def test_wiring_follows_fig_3(built):
     assert links[("Grasp-Box.child_goal_distances", "u1")] == ("Top", "goal_distance")
     assert links[("Frontal.child_goal_distances", "u0")] == ("Pre-Grasp.signals", "goal_distance")
     # Parts on the same coordinate read one task-coordinate system, named after its kind.
-    assert links[("Pre-Grasp.position", "task_state")] == ("HandPositionInBook", "task_state")
-    assert links[("Grasp.position", "task_state")] == ("HandPositionInBook", "task_state")
+    assert links[("Pre-Grasp.position", "task_state")] == ("RelativePosition", "task_state")
+    assert links[("Grasp.position", "task_state")] == ("RelativePosition", "task_state")
     assert links[("Pre-Grasp.orientation", "task_state")] == (
-        "HandOrientationInBook", "task_state")
+        "RelativeOrientation", "task_state")
     # Different reference frames are different coordinates.
-    assert links[("Top-Pre-Grasp.orientation", "task_state")][0] == "HandOrientationInBook#2"
+    assert links[("Top-Pre-Grasp.orientation", "task_state")][0] == "RelativeOrientation#3"
+    # The situation reads the book, named by its frame.
+    assert links[("Pre-Grasp.position", "situation")] == ("situation", "book::book.position")
     # Each part commands its own controller task, weighted by its activation.
     assert links[("task_space_controller", "Grasp.position.task_command")] == (
         "Grasp.position", "task_command")
@@ -304,16 +379,19 @@ def test_situation_and_responsibilities_at_the_start(built):
     scene = hierarchy.scene
     set_robot_configuration(scene, scene.plant.GetMyMutableContextFromRoot(context))
     situation_context = hierarchy.situation.GetMyContextFromRoot(context)
-    up = hierarchy.situation.get_output("book_up_axis").Eval(situation_context)
-    X_WB = scene.book_body.EvalPoseInWorld(scene.plant.GetMyContextFromRoot(context))
+    book = scene.book_body
+    up = hierarchy.situation.get_signal_output_port(book, "up_axis").Eval(situation_context)
+    X_WB = book.EvalPoseInWorld(scene.plant.GetMyContextFromRoot(context))
     np.testing.assert_allclose(up, X_WB.rotation().matrix()[:, 2], atol=1e-12)
-    position = hierarchy.situation.get_output("book_position").Eval(situation_context)
+    position = hierarchy.situation.get_signal_output_port(book, "position").Eval(
+        situation_context)
     np.testing.assert_allclose(position, X_WB.translation(), atol=1e-12)
 
     def r(name):
         port = hierarchy.signals[name][1]
         return port.Eval(port.get_system().GetMyContextFromRoot(context))[0]
 
-    # Upright book: Frontal responsible, the flat-book skills not.
+    # Upright book: Frontal responsible, Top less (the next best), Slide-and-Grasp not.
     assert r("Frontal") > 0.95
-    assert r("Top") < 0.05 and r("Slide-and-Grasp") < 0.05
+    assert 0.7 < r("Top") < 0.85
+    assert r("Slide-and-Grasp") < 0.05

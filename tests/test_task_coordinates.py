@@ -17,8 +17,11 @@ from pydrake.systems.primitives import ConstantVectorSource
 from test_control_models import HAND_JOINTS, hand_frame, make_test_plant, random_state
 
 from drake_hds.primitives.task_coordinates import (
+    HeightAboveSurface,
     HeightAboveTable,
     JointPositions,
+    OrientationInHeadingFrame,
+    PositionInHeadingFrame,
     RelativeOrientation,
     RelativePosition,
     TaskCoordinateSystem,
@@ -282,3 +285,114 @@ def test_bad_inputs_raise():
     unfinalized = type(plant)(0.0)
     with pytest.raises(ValueError, match="RelativePosition.plant: expected a finalized"):
         RelativePosition(unfinalized, name="p", frame_A=A, frame_B=H)
+
+
+def _heading_coordinates(plant, box):
+    box_frame = box.body_frame()
+    H = hand_frame(plant)
+    return [
+        PositionInHeadingFrame(plant, name="above_top", frame_A=box_frame, frame_B=H,
+                               p_BQ_B=[0.01, 0.0, 0.05], p_AP_A=BOX_CORNERS),
+        PositionInHeadingFrame(plant, name="world_axes", frame_A=box_frame, frame_B=H,
+                               axes="world"),
+        HeightAboveSurface(plant, name="height", frame_S=box_frame, frame_B=H),
+    ]
+
+
+def _box_at_rest(plant, x, box):
+    """x with the box's velocity zero (Jdot v of the heading coordinates is exact then)."""
+    x = x.copy()
+    start = plant.num_positions() + box.floating_velocities_start_in_v()
+    x[start : start + 6] = 0.0
+    return x
+
+
+@pytest.mark.parametrize("seed", [10, 11, 12])
+def test_heading_coordinates_match_finite_differences(seed):
+    """ydot = J v for any motion of the robot and the object; J vdot + Jdot v while the object
+    is at rest (it does not accelerate either)."""
+    plant, _, box = make_test_plant()
+    rng = np.random.default_rng(seed)
+    x_moving = random_state(plant, rng)
+    nq = plant.num_positions()
+    vdot = rng.normal(size=plant.num_velocities())
+    for coordinate in _heading_coordinates(plant, box):
+        y0, context0 = _y_at(plant, coordinate, x_moving, vdot, 0.0)
+        J = coordinate.CalcJacobian(plant, context0)
+        h1 = 1e-5
+        ydot_fd = (
+            _y_at(plant, coordinate, x_moving, vdot, h1)[0]
+            - _y_at(plant, coordinate, x_moving, vdot, -h1)[0]
+        ) / (2 * h1)
+        np.testing.assert_allclose(J @ x_moving[nq:], ydot_fd, rtol=1e-5, atol=1e-6)
+    x_rest = _box_at_rest(plant, x_moving, box)
+    vdot_rest = _box_at_rest(plant, np.concatenate([np.zeros(nq), vdot]), box)[nq:]
+    for coordinate in _heading_coordinates(plant, box):
+        y0, context0 = _y_at(plant, coordinate, x_rest, vdot_rest, 0.0)
+        J = coordinate.CalcJacobian(plant, context0)
+        bias = coordinate.CalcBias(plant, context0)
+        h2 = 2e-3
+        y_p, _ = _y_at(plant, coordinate, x_rest, vdot_rest, h2)
+        y_m, _ = _y_at(plant, coordinate, x_rest, vdot_rest, -h2)
+        np.testing.assert_allclose(
+            J @ vdot_rest + bias, (y_p - 2 * y0 + y_m) / h2**2, rtol=1e-4, atol=1e-4
+        )
+
+
+def test_heading_frame_keeps_above_and_in_front_when_the_object_tips():
+    """The hand 10 cm above the object's top: y is (0, 0, 0.1) whether the box stands on its
+    end or lies on either face, turned by any heading."""
+    plant, _, box = make_test_plant()
+    H = hand_frame(plant)
+    coordinate = PositionInHeadingFrame(
+        plant, name="above_top", frame_A=box.body_frame(), frame_B=H, p_AP_A=BOX_CORNERS
+    )
+    context = plant.CreateDefaultContext()
+    p_WH = H.CalcPoseInWorld(context).translation()
+    for rpy, top in (([0, 0, 0.3], 0.11), ([np.pi / 2, 0, -0.4], 0.075),
+                     ([-np.pi / 2, 0, 0.2], 0.075)):
+        p_WB = p_WH - np.array([0.0, 0.0, top + 0.1])
+        plant.SetFreeBodyPose(context, box, RigidTransform(RollPitchYaw(rpy), p_WB))
+        np.testing.assert_allclose(coordinate.CalcY(plant, context), [0, 0, 0.1], atol=1e-12)
+    # In front of the object along its heading: the box turned by yaw 0.3 about the world z.
+    plant.SetFreeBodyPose(context, box, RigidTransform(RollPitchYaw(0, 0, 0.3), [0, 0, 0]))
+    p_WH = H.CalcPoseInWorld(context).translation()
+    c, s = np.cos(0.3), np.sin(0.3)
+    expected = np.array([c * p_WH[0] + s * p_WH[1], -s * p_WH[0] + c * p_WH[1], p_WH[2] - 0.11])
+    np.testing.assert_allclose(coordinate.CalcY(plant, context), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", [13, 14])
+def test_heading_orientation_matches_finite_differences(seed):
+    plant, _, box = make_test_plant()
+    rng = np.random.default_rng(seed)
+    x0 = random_state(plant, rng)
+    nq = plant.num_positions()
+    vdot = rng.normal(size=plant.num_velocities())
+    R_AhR = RotationMatrix(RollPitchYaw(0.4, -0.2, 1.0))
+    coordinate = OrientationInHeadingFrame(
+        plant, name="o", frame_A=box.body_frame(), frame_B=hand_frame(plant), R_AhR=R_AhR
+    )
+    y0, context0 = _y_at(plant, coordinate, x0, vdot, 0.0)
+    # y against R_RH from the world poses and the heading built by hand.
+    x_W = plant.EvalBodyPoseInWorld(context0, box).rotation().matrix()[:, 0]
+    R_WAh = RotationMatrix.MakeZRotation(np.arctan2(x_W[1], x_W[0]))
+    R_WH = hand_frame(plant).CalcRotationMatrixInWorld(context0)
+    R_RH = R_AhR.inverse() @ R_WAh.inverse() @ R_WH
+    np.testing.assert_allclose(
+        RotationMatrix(Quaternion(y0)).matrix(), R_RH.matrix(), rtol=0, atol=1e-12
+    )
+    J = coordinate.CalcJacobian(plant, context0)
+    w_fd = _angular_velocity_fd(plant, coordinate, x0, vdot, 0.0, 1e-5)
+    np.testing.assert_allclose(J @ x0[nq:], w_fd, rtol=1e-5, atol=1e-5)
+    x_rest = _box_at_rest(plant, x0, box)
+    vdot_rest = _box_at_rest(plant, np.concatenate([np.zeros(nq), vdot]), box)[nq:]
+    _, context0 = _y_at(plant, coordinate, x_rest, vdot_rest, 0.0)
+    J = coordinate.CalcJacobian(plant, context0)
+    bias = coordinate.CalcBias(plant, context0)
+    h2 = 1e-3
+    alpha_fd = (
+        _angular_velocity_fd(plant, coordinate, x_rest, vdot_rest, h2, 1e-5)
+        - _angular_velocity_fd(plant, coordinate, x_rest, vdot_rest, -h2, 1e-5)
+    ) / (2 * h2)
+    np.testing.assert_allclose(J @ vdot_rest + bias, alpha_fd, rtol=1e-4, atol=1e-4)

@@ -6,7 +6,9 @@
 - :class:`DmpPrimitive` and :func:`fit_dmp`: discrete dynamic movement primitive.
 - :class:`FingersOpenPrimitive`, :class:`FingersClosePrimitive`, :class:`GraspForceSensor`.
 - Task coordinates (:mod:`drake_hds.primitives.task_coordinates`): :class:`RelativePosition`,
-  :class:`RelativeOrientation`, :class:`JointPositions`, :class:`HeightAboveTable`, and
+  :class:`RelativeOrientation`, :class:`OrientationInReference`, the object-heading forms
+  :class:`PositionInHeadingFrame` and :class:`OrientationInHeadingFrame`,
+  :class:`JointPositions`, :class:`HeightAboveSurface`, :class:`HeightAboveTable`, and
   :class:`TaskCoordinateSystem` with outputs ``y`` and ``ydot``.
 - Configs: :class:`LinearAttractorConfig`, :class:`DmpConfig`, :class:`FingersConfig`,
   :class:`PredictionConfig` and the responsibility models.
@@ -32,8 +34,12 @@ from drake_hds.primitives.hand import (
 )
 from drake_hds.primitives.movement_primitive import MovementPrimitive, connect_task_state
 from drake_hds.primitives.task_coordinates import (
+    HeightAboveSurface,
     HeightAboveTable,
     JointPositions,
+    OrientationInHeadingFrame,
+    OrientationInReference,
+    PositionInHeadingFrame,
     RelativeOrientation,
     RelativePosition,
     TaskCoordinate,
@@ -49,6 +55,7 @@ __all__ = [
     "FingersOpenPrimitive",
     "GaussianMixtureResponsibility",
     "GraspForceSensor",
+    "HeightAboveSurface",
     "HeightAboveTable",
     "JointPositions",
     "LinearAttractorConfig",
@@ -56,6 +63,9 @@ __all__ = [
     "MovementPrimitive",
     "OrientationAttractorConfig",
     "OrientationAttractorPrimitive",
+    "OrientationInHeadingFrame",
+    "OrientationInReference",
+    "PositionInHeadingFrame",
     "PredictionConfig",
     "RelativeOrientation",
     "RelativePosition",

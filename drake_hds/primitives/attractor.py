@@ -46,25 +46,48 @@ class LinearAttractorPrimitive(MovementPrimitive):
         self._K = float(config.gain)
         self._v_max = float(config.max_speed)
         self._inv_goal_range = 1.0 / float(config.goal_range)
+        self._latched = config.goal_reference == "latched"
+        self._inv_T_L = 1.0 / float(config.latch_time_constant)
+        if self._latched:
+            if "ds_initial_state" in kwargs:
+                raise ValueError(f"{config.name}: a latched goal needs the DS state of its own")
+            # The DS state is y_L (n): the command reads it.
+            kwargs = dict(kwargs, ds_initial_state=np.zeros(len(config.goal)))
         super().__init__(
             name=config.name,
             goal=config.goal,
             prediction=config.prediction,
             responsibility=config.responsibility,
-            command_uses_state=False,
+            command_uses_state=self._latched,
             **kwargs,
         )
 
+    def _target(self, context, xc) -> np.ndarray:
+        """y*: the goal parameter, plus y_L for a latched goal."""
+        if self._latched:
+            return self._goal(context) + xc[self._n :]
+        return self._goal(context)
+
     def _calc_ydot_des(self, context, y, xc) -> np.ndarray:
-        v = self._K * (self._goal(context) - y)
+        v = self._K * (self._target(context, xc) - y)
         speed = math.sqrt(v @ v)
         if speed > self._v_max:
             v *= self._v_max / speed
         return v
 
     def _calc_goal_distance(self, context, y, xc) -> float:
-        e = self._goal(context) - y
+        e = self._target(context, xc) - y
         return math.sqrt(e @ e) * self._inv_goal_range
+
+    def _calc_ds_derivatives(self, context, y, ydot, xc, a) -> np.ndarray:
+        if not self._latched:
+            return super()._calc_ds_derivatives(context, y, ydot, xc, a)
+        return (1.0 - a) * self._inv_T_L * (y - xc[self._n :])
+
+    def _initialize_ds_state(self, context, y) -> np.ndarray:
+        if not self._latched:
+            return super()._initialize_ds_state(context, y)
+        return np.array(y, dtype=float)
 
 
 def _quaternion_product(q, p) -> np.ndarray:
@@ -151,18 +174,31 @@ class OrientationAttractorPrimitive(MovementPrimitive):
         self._K = float(config.gain)
         self._w_max = float(config.max_speed)
         self._inv_goal_range = 1.0 / float(config.goal_range)
+        self._latched = config.goal_reference == "latched"
+        self._inv_T_L = 1.0 / float(config.latch_time_constant)
         goal = np.asarray(config.goal, dtype=float)
         super().__init__(
             name=config.name,
             goal=goal / np.linalg.norm(goal),
             prediction=config.prediction,
             responsibility=config.responsibility,
-            command_uses_state=False,
+            # A latched goal keeps q_L (4) as DS state, and the command reads it.
+            ds_initial_state=np.array([1.0, 0.0, 0.0, 0.0]) if self._latched else (),
+            command_uses_state=self._latched,
             num_ydot=3,
         )
 
+    def _target(self, context, xc) -> list[float]:
+        """The goal quaternion: the parameter, or the parameter times q_L (latched)."""
+        goal = self._goal(context).tolist()
+        if not self._latched:
+            return goal
+        w, x, y, z = xc[4:8].tolist()
+        n = math.sqrt(w * w + x * x + y * y + z * z)
+        return list(_quaternion_product_scalars(*goal, w / n, x / n, y / n, z / n))
+
     def _calc_ydot_des(self, context, y, xc) -> np.ndarray:
-        ex, ey, ez, angle = _rotation_vector_scalars(y.tolist(), self._goal(context).tolist())
+        ex, ey, ez, angle = _rotation_vector_scalars(y.tolist(), self._target(context, xc))
         K = self._K
         speed = K * angle
         if speed > self._w_max:
@@ -171,9 +207,21 @@ class OrientationAttractorPrimitive(MovementPrimitive):
 
     def _calc_goal_distance(self, context, y, xc) -> float:
         return (
-            _rotation_vector_scalars(y.tolist(), self._goal(context).tolist())[3]
+            _rotation_vector_scalars(y.tolist(), self._target(context, xc))[3]
             * self._inv_goal_range
         )
+
+    def _calc_ds_derivatives(self, context, y, ydot, xc, a) -> np.ndarray:
+        if not self._latched:
+            return super()._calc_ds_derivatives(context, y, ydot, xc, a)
+        q_L = xc[4:8]
+        y_near = y if y @ q_L >= 0.0 else -y
+        return (1.0 - a) * self._inv_T_L * (y_near - q_L)
+
+    def _initialize_ds_state(self, context, y) -> np.ndarray:
+        if not self._latched:
+            return super()._initialize_ds_state(context, y)
+        return np.array(y, dtype=float)
 
     def _prediction_rate(self, y_hat, v) -> np.ndarray:
         w, x, y, z = y_hat.tolist()

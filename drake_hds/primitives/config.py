@@ -192,6 +192,12 @@ def _check_responsibility(where: str, responsibility) -> None:
     responsibility.validate(f"{where}.responsibility")
 
 
+def _check_goal_reference(where: str, config) -> None:
+    if config.goal_reference not in ("fixed", "latched"):
+        _fail(where, "goal_reference", "'fixed' or 'latched'", config.goal_reference)
+    _check_positive(where, "latch_time_constant", config.latch_time_constant)
+
+
 def _check_common(where: str, config, num_y: int) -> None:
     if not isinstance(config.name, str) or not config.name:
         _fail(where, "name", "a non-empty string", config.name)
@@ -220,9 +226,20 @@ class LinearAttractorConfig:
 
     ydot_des = K (y* - y) * min(1, v_max / |K (y* - y)|),  g = min(1, |y* - y| / goal_range).
 
+    The goal is either fixed in the task coordinate (``goal_reference: fixed``, y* = ``goal``;
+    for a coordinate relative to an object it follows the object), or latched
+    (``goal_reference: latched``, y* = y_L + ``goal``): y_L is the value of y when the
+    activation rises. It is continuous state that tracks y while the MP is off and freezes as
+    it comes on, dy_L/dt = (1 - a) (y - y_L) / latch_time_constant; the hand moves a little
+    during the activation's rise (about a ramp time times the speed, 1-2 cm for Lift), and
+    y_L takes part of that. "18 cm above where the hand was when Lift came on" is a latched
+    goal (0, 0, 0.18) on the hand position in the table frame.
+
     Attributes:
         name: the system's name.
-        goal: y*, the attractor's goal (units of y).
+        goal: y* (``fixed``) or the offset y* - y_L (``latched``), units of y.
+        goal_reference: ``"fixed"`` or ``"latched"``.
+        latch_time_constant: T_L [s] of the latch (``latched`` only).
         gain: K [1/s].
         max_speed: v_max, bound on |ydot_des| (units of y per second).
         goal_range: |y* - y| at which g = 1 (for a reaching MP: the reaching range).
@@ -232,6 +249,8 @@ class LinearAttractorConfig:
 
     name: str = "linear_attractor"
     goal: list[float] = field(default_factory=list)
+    goal_reference: str = "fixed"
+    latch_time_constant: float = 0.02
     gain: float = 2.0
     max_speed: float = 0.3
     goal_range: float = 1.0
@@ -240,6 +259,7 @@ class LinearAttractorConfig:
 
     def validate(self, where: str = "LinearAttractorConfig") -> None:
         _check_vector(where, "goal", self.goal)
+        _check_goal_reference(where, self)
         _check_positive(where, "gain", self.gain)
         _check_positive(where, "max_speed", self.max_speed)
         _check_common(where, self, len(self.goal))
@@ -256,9 +276,18 @@ class OrientationAttractorConfig:
         e        = rotation vector of R_AG R_AB^T (axis times angle, in A)
         ydot_des = K e * min(1, w_max / |K e|),    g = min(1, |e| / goal_range)
 
+    As for :class:`LinearAttractorConfig`, the goal is fixed (R_AG = ``goal``) or latched
+    (R_AG = ``goal`` R_AL, the rotation ``goal`` applied in A's axes to the orientation R_AL
+    that B had when the activation rose; the quaternion q_L tracks y while the MP is off,
+    dq_L/dt = (1 - a) (y - q_L) / latch_time_constant with y's sign taken nearest to q_L).
+    A latched identity goal holds the orientation the hand had.
+
     Attributes:
         name: the system's name.
-        goal: the quaternion (w, x, y, z) of R_AG (normalised by the primitive).
+        goal: the quaternion (w, x, y, z) of R_AG, or of the offset (normalised by the
+            primitive).
+        goal_reference: ``"fixed"`` or ``"latched"``.
+        latch_time_constant: T_L [s] of the latch (``latched`` only).
         gain: K [1/s]; max_speed: w_max [rad/s].
         goal_range: angle [rad] at which g = 1.
         prediction: as for every MP; error_scale is an angle [rad].
@@ -267,6 +296,8 @@ class OrientationAttractorConfig:
 
     name: str = "orientation_attractor"
     goal: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0, 0.0])
+    goal_reference: str = "fixed"
+    latch_time_constant: float = 0.02
     gain: float = 2.0
     max_speed: float = 1.0
     goal_range: float = math.pi
@@ -279,6 +310,7 @@ class OrientationAttractorConfig:
         _check_vector(where, "goal", self.goal, 4)
         if math.sqrt(sum(v * v for v in self.goal)) < 1e-9:
             _fail(where, "goal", "a non-zero quaternion (w, x, y, z)", self.goal)
+        _check_goal_reference(where, self)
         _check_positive(where, "gain", self.gain)
         _check_positive(where, "max_speed", self.max_speed)
         _check_common(where, self, 4)

@@ -20,6 +20,7 @@ moves when the book moves.
 from __future__ import annotations
 
 import abc
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -212,6 +213,258 @@ class RelativeOrientation(TaskCoordinate):
         return aa.angle() * aa.axis()
 
 
+class OrientationInReference(TaskCoordinate):
+    """A :class:`RelativeOrientation` of frame B measured in a reference frame R fixed to A.
+
+    y = quaternion (w, x, y, z) of R_RB = R_RA R_AB with w >= 0 (4), ydot = w_AB_R = R_RA w_AB_A
+    (3), J = R_RA J_A and Jdot v = R_RA (Jdot v)_A, since R_RA is constant. Choose R at (or
+    near) the orientation an attractor aims for: the quaternion changes sign where R_RB passes
+    a half turn, which must not happen near the goal.
+    """
+
+    def __init__(self, plant, *, name: str, frame_A: Frame, frame_B: Frame, R_AR: RotationMatrix):
+        self._relative = RelativeOrientation(plant, name=name, frame_A=frame_A, frame_B=frame_B)
+        self.name = name
+        self.num_y = 4
+        self.num_ydot = 3
+        self._frame_A = frame_A
+        self._frame_B = frame_B
+        self._R_RA = R_AR.inverse()
+        self._R_RA_matrix = self._R_RA.matrix()
+
+    def EquivalenceKey(self):
+        if type(self) is not OrientationInReference:
+            return None
+        return (
+            OrientationInReference,
+            self._relative.EquivalenceKey(),
+            tuple(np.round(self._R_RA_matrix, 12).ravel()),
+        )
+
+    def CalcY(self, plant, plant_context):
+        R_AB = self._frame_B.CalcRotationMatrix(plant_context, self._frame_A)
+        q = (self._R_RA @ R_AB).ToQuaternion().wxyz()
+        return -q if q[0] < 0 else q
+
+    def CalcJacobian(self, plant, plant_context):
+        return self._R_RA_matrix @ self._relative.CalcJacobian(plant, plant_context)
+
+    def CalcBias(self, plant, plant_context):
+        return self._R_RA_matrix @ self._relative.CalcBias(plant, plant_context)
+
+
+_EZ = np.array([0.0, 0.0, 1.0])
+
+
+class _HeadingFrame:
+    """The heading frame Ah of an object frame A, and where it is anchored.
+
+    Ah's z axis is the world's up, its x axis the horizontal direction of A's x axis (the
+    object's heading psi = atan2(x_W[1], x_W[0]) with x_W = R_WA e_x), so that an object that
+    tips over, or lies on either face, keeps the same "above", "in front of" and "beside".
+    Its origin O is A's origin raised to the height of the highest of a set of points of A
+    (for instance the corners of the object's box: O is then the centre of the object's top,
+    whichever face is up; with the single point A's origin it is A's origin); with
+    ``axes="world"`` the frame keeps the world's axes instead.
+
+    J_WO is exact; it switches where two points are equally high. J_psi (1 x nv) is exact;
+    A's x axis must not be vertical (psi is undefined there, and an
+    error says so).
+    """
+
+    def __init__(self, plant: MultibodyPlant, frame_A: Frame, axes: str, p_AP_A):
+        if axes not in ("heading", "world"):
+            raise ValueError(f"axes: expected 'heading' or 'world', got {axes!r}")
+        p = np.asarray(p_AP_A, dtype=float).reshape(-1, 3)
+        if p.shape[0] == 0 or not np.all(np.isfinite(p)):
+            raise ValueError(f"p_AP_A: expected a non-empty list of 3-vectors, got {p_AP_A!r}")
+        self.frame_A = frame_A
+        self.axes = axes
+        self.p_AP_A = p
+        self._world = plant.world_frame()
+
+    def key(self) -> tuple:
+        return (int(self.frame_A.index()), self.axes, tuple(np.round(self.p_AP_A, 12).ravel()))
+
+    def Calc(self, plant, plant_context, with_jacobians: bool):
+        """(p_WO, R_WAh (3x3), J_v_WO (3 x nv) or None, J_psi (1 x nv) or None)."""
+        X_WA = self.frame_A.CalcPoseInWorld(plant_context)
+        R_WA = X_WA.rotation().matrix()
+        r = R_WA @ self.p_AP_A.T  # (3, k): the points from A's origin, in world axes.
+        i = int(np.argmax(r[2]))
+        p_WO = X_WA.translation() + _EZ * r[2, i]
+        if self.axes == "heading":
+            x = R_WA[:, 0]
+            rho2 = x[0] * x[0] + x[1] * x[1]
+            if rho2 < 1e-10:
+                raise SimulationDivergedError(
+                    f"frame '{self.frame_A.name()}': its x axis is vertical, so its heading "
+                    f"frame is undefined"
+                )
+            c, s = x[0] / math.sqrt(rho2), x[1] / math.sqrt(rho2)
+            R_WAh = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        else:
+            x, rho2 = None, 1.0
+            R_WAh = np.eye(3)
+        if not with_jacobians:
+            return p_WO, R_WAh, None, None
+        W = self._world
+        Jw_WA = plant.CalcJacobianAngularVelocity(plant_context, _kV, self.frame_A, W, W)
+        Jv_WO = plant.CalcJacobianTranslationalVelocity(
+            plant_context, _kV, self.frame_A, np.zeros((3, 1)), W, W
+        )
+        # d/dt (R_WA p_AP)_z = w_WA . (r x e_z) for the highest point P.
+        Jv_WO[2] += np.cross(r[:, i], _EZ) @ Jw_WA
+        if self.axes == "heading":
+            # psidot = w_z - x_z (x_x w_x + x_y w_y) / rho^2, with w = w_WA and x = R_WA e_x.
+            J_psi = Jw_WA[2] - x[2] * (x[0] * Jw_WA[0] + x[1] * Jw_WA[1]) / rho2
+        else:
+            J_psi = None
+        return p_WO, R_WAh, Jv_WO, J_psi
+
+
+class PositionInHeadingFrame(TaskCoordinate):
+    """Position of a point Q of frame B relative to an object frame A, in A's heading frame.
+
+    y = R_AhW (p_WQ - p_WO) (3, m), with the heading frame Ah and the anchor O of
+    :class:`_HeadingFrame`: the hand's position "in front of", "beside" and "above" the
+    object, which keeps its meaning when the object tips over or turns on the table.
+
+    ydot = R_AhW (v_WQ - v_WO) - psidot (e_z x y), so J = R_AhW (J_WQ - J_WO) - (e_z x y) J_psi.
+    Jdot v is R_AhW (Jdot v)_WQ: exact while the object is at rest, the controller's case
+    (the robot's columns of J are what it uses); the terms in the object's own velocity are
+    left out.
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        *,
+        name: str,
+        frame_A: Frame,
+        frame_B: Frame,
+        p_BQ_B: Sequence[float] = (0.0, 0.0, 0.0),
+        axes: str = "heading",
+        p_AP_A: Sequence[Sequence[float]] = ((0.0, 0.0, 0.0),),
+    ):
+        where = "PositionInHeadingFrame"
+        self.name = _check_name(where, name)
+        self._plant = _check_plant(where, plant)
+        _check_frame(where, "frame_A", plant, frame_A)
+        self._frame_B = _check_frame(where, "frame_B", plant, frame_B)
+        p = np.asarray(p_BQ_B, dtype=float).reshape(-1)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise ValueError(f"{where}.p_BQ_B: expected 3 finite numbers, got {p_BQ_B!r}")
+        self._p_BQ_B = p.reshape(3, 1)
+        try:
+            self._heading = _HeadingFrame(plant, frame_A, axes, p_AP_A)
+        except ValueError as e:
+            raise ValueError(f"{where}.{e}") from None
+        self.num_y = 3
+        self.num_ydot = 3
+
+    def EquivalenceKey(self):
+        if type(self) is not PositionInHeadingFrame:
+            return None
+        return (
+            PositionInHeadingFrame,
+            id(self._plant),
+            self._heading.key(),
+            int(self._frame_B.index()),
+            tuple(self._p_BQ_B.ravel().tolist()),
+        )
+
+    def _p_WQ(self, plant, plant_context) -> np.ndarray:
+        return plant.CalcPointsPositions(
+            plant_context, self._frame_B, self._p_BQ_B, plant.world_frame()
+        ).reshape(3)
+
+    def CalcY(self, plant, plant_context):
+        p_WO, R_WAh, _, _ = self._heading.Calc(plant, plant_context, False)
+        return R_WAh.T @ (self._p_WQ(plant, plant_context) - p_WO)
+
+    def CalcJacobian(self, plant, plant_context):
+        p_WO, R_WAh, Jv_WO, J_psi = self._heading.Calc(plant, plant_context, True)
+        W = plant.world_frame()
+        Jv_WQ = plant.CalcJacobianTranslationalVelocity(
+            plant_context, _kV, self._frame_B, self._p_BQ_B, W, W
+        )
+        J = R_WAh.T @ (Jv_WQ - Jv_WO)
+        if J_psi is not None:
+            y = R_WAh.T @ (self._p_WQ(plant, plant_context) - p_WO)
+            J -= np.outer(np.cross(_EZ, y), J_psi)
+        return J
+
+    def CalcBias(self, plant, plant_context):
+        _, R_WAh, _, _ = self._heading.Calc(plant, plant_context, False)
+        W = plant.world_frame()
+        a = plant.CalcBiasTranslationalAcceleration(
+            plant_context, _kV, self._frame_B, self._p_BQ_B, W, W
+        ).reshape(3)
+        return R_WAh.T @ a
+
+
+class OrientationInHeadingFrame(TaskCoordinate):
+    """Orientation of frame B in a reference frame R fixed to the heading frame Ah of an object
+    frame A (see :class:`_HeadingFrame`): y = quaternion (w, x, y, z) of R_RB with w >= 0.
+
+    R_RB = R_RAh R_AhW R_WB with R_AhR = ``R_AhR`` (constant). The task velocity is B's angular
+    velocity relative to Ah, in R: ydot = R_RAh R_AhW (w_WB - psidot e_z), so J = R_RAh
+    (R_AhW Jw_WB - e_z J_psi); Jdot v is R_RAh R_AhW (Jdot v)_WB (exact while the object is at
+    rest, as for :class:`PositionInHeadingFrame`).
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        *,
+        name: str,
+        frame_A: Frame,
+        frame_B: Frame,
+        R_AhR: RotationMatrix,
+    ):
+        where = "OrientationInHeadingFrame"
+        self.name = _check_name(where, name)
+        self._plant = _check_plant(where, plant)
+        _check_frame(where, "frame_A", plant, frame_A)
+        self._frame_B = _check_frame(where, "frame_B", plant, frame_B)
+        self._heading = _HeadingFrame(plant, frame_A, "heading", [[0.0, 0.0, 0.0]])
+        self._R_RAh = R_AhR.inverse().matrix()
+        self.num_y = 4
+        self.num_ydot = 3
+
+    def EquivalenceKey(self):
+        if type(self) is not OrientationInHeadingFrame:
+            return None
+        return (
+            OrientationInHeadingFrame,
+            id(self._plant),
+            self._heading.key(),
+            int(self._frame_B.index()),
+            tuple(np.round(self._R_RAh, 12).ravel()),
+        )
+
+    def CalcY(self, plant, plant_context):
+        _, R_WAh, _, _ = self._heading.Calc(plant, plant_context, False)
+        R_WB = self._frame_B.CalcRotationMatrixInWorld(plant_context).matrix()
+        q = RotationMatrix(self._R_RAh @ R_WAh.T @ R_WB).ToQuaternion().wxyz()
+        return -q if q[0] < 0 else q
+
+    def CalcJacobian(self, plant, plant_context):
+        _, R_WAh, _, J_psi = self._heading.Calc(plant, plant_context, True)
+        W = plant.world_frame()
+        Jw_WB = plant.CalcJacobianAngularVelocity(plant_context, _kV, self._frame_B, W, W)
+        return self._R_RAh @ (R_WAh.T @ Jw_WB - np.outer(_EZ, J_psi))
+
+    def CalcBias(self, plant, plant_context):
+        _, R_WAh, _, _ = self._heading.Calc(plant, plant_context, False)
+        W = plant.world_frame()
+        a = plant.CalcBiasSpatialAcceleration(
+            plant_context, _kV, self._frame_B, np.zeros(3), W, W
+        ).rotational()
+        return self._R_RAh @ (R_WAh.T @ a)
+
+
 class JointPositions(TaskCoordinate):
     """Positions of a list of single-DoF joints: y = (q_j1, ..., q_jn), ydot = (v_j1, ...).
 
@@ -337,6 +590,42 @@ class HeightAboveTable(TaskCoordinate):
             plant_context, _kV, self._frame_B, self._p_BQ_B[:, i : i + 1], W, W
         )
         return a[2:3, 0]
+
+
+class HeightAboveSurface(TaskCoordinate):
+    """Height of a point Q of frame B above the plane z = 0 of a surface frame S: y = (p_SQ_S)_z
+    (1, m); for instance the hand's grasp centre above the table top. ydot, J and Jdot v are
+    the z components of :class:`RelativePosition`'s."""
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        *,
+        name: str,
+        frame_S: Frame,
+        frame_B: Frame,
+        p_BQ_B: Sequence[float] = (0.0, 0.0, 0.0),
+    ):
+        self._position = RelativePosition(
+            plant, name=name, frame_A=frame_S, frame_B=frame_B, p_BQ_B=p_BQ_B
+        )
+        self.name = name
+        self.num_y = 1
+        self.num_ydot = 1
+
+    def EquivalenceKey(self):
+        if type(self) is not HeightAboveSurface:
+            return None
+        return (HeightAboveSurface, self._position.EquivalenceKey())
+
+    def CalcY(self, plant, plant_context):
+        return self._position.CalcY(plant, plant_context)[2:3]
+
+    def CalcJacobian(self, plant, plant_context):
+        return self._position.CalcJacobian(plant, plant_context)[2:3]
+
+    def CalcBias(self, plant, plant_context):
+        return self._position.CalcBias(plant, plant_context)[2:3]
 
 
 class TaskCoordinateSystem(LeafSystem):

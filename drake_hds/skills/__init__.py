@@ -11,7 +11,7 @@ A complete run (scene, hierarchy, the root activation, loggers, simulation and r
 
 from drake_hds.skills.builder import (
     ActivationOr,
-    BookSituation,
+    BodySituation,
     PrimitiveSignals,
     SkillHierarchy,
     add_skill_hierarchy,
@@ -27,7 +27,7 @@ from drake_hds.skills.spec import (
 
 __all__ = [
     "ActivationOr",
-    "BookSituation",
+    "BodySituation",
     "PrimitivePart",
     "PrimitiveSignals",
     "PrimitiveSpec",

@@ -11,7 +11,7 @@
   multiplexers that gather its children's g, r, p (``"<skill>.child_goal_distances"``, ...);
 - per child listed by several skills: an :class:`ActivationOr` (``"<child>.activation_or"``),
   a = 1 - prod_k (1 - a_k);
-- one :class:`BookSituation` (``"situation"``) for the responsibility models, one
+- one :class:`BodySituation` (``"situation"``) for the responsibility models, one
   :class:`~drake_hds.primitives.GraspForceSensor` when a Fingers Close primitive needs it, and
   the task-space controller (``"task_space_controller"``, paper Eq. 2) with one task per part:
   parts that share a coordinate (Pre-Grasp and Grasp on the hand position in the book frame)
@@ -25,10 +25,13 @@ everything that switches is the activation dynamics.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.geometry import Box
 from pydrake.math import RollPitchYaw, RotationMatrix
+from pydrake.multibody.tree import Frame, Joint, ModelInstanceIndex, RigidBody
 from pydrake.systems.framework import DiagramBuilder, InputPort, LeafSystem, OutputPort
 from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
@@ -52,125 +55,93 @@ from drake_hds.primitives import (
     OrientationAttractorPrimitive,
     connect_task_state,
 )
-from drake_hds.primitives.task_coordinates import (
-    HeightAboveTable,
-    JointPositions,
-    RelativeOrientation,
-    RelativePosition,
-    TaskCoordinate,
-    TaskCoordinateSystem,
-)
+from drake_hds.primitives import task_coordinates as tc
+from drake_hds.primitives.task_coordinates import TaskCoordinate, TaskCoordinateSystem
 from drake_hds.robot import HAND_COUPLINGS, RobotScene
-from drake_hds.robot._scene import TABLE_TOP_FRAME_NAME
 from drake_hds.skills.spec import (
-    FingerJoints,
     FingersCloseConfig,
     FingersOpenConfig,
-    HandHeightAboveTable,
-    HandOrientationInBook,
-    HandOrientationInTable,
-    HandPositionInBook,
-    HandPositionInTable,
+    HeightAbove,
+    JointPositions,
     PrimitivePart,
+    RelativeOrientation,
+    RelativePosition,
     SkillSpec,
     validate_skill_spec,
 )
 
 
-class OrientationInReference(TaskCoordinate):
-    """A :class:`RelativeOrientation` of frame B measured in a reference frame R fixed to A.
-
-    y = quaternion (w, x, y, z) of R_RB = R_RA R_AB with w >= 0 (4), ydot = w_AB_R = R_RA w_AB_A
-    (3), J = R_RA J_A and Jdot v = R_RA (Jdot v)_A, since R_RA is constant.
-    """
-
-    def __init__(self, plant, *, name: str, frame_A, frame_B, R_AR: RotationMatrix):
-        self._relative = RelativeOrientation(plant, name=name, frame_A=frame_A, frame_B=frame_B)
-        self.name = name
-        self.num_y = 4
-        self.num_ydot = 3
-        self._frame_A = frame_A
-        self._frame_B = frame_B
-        self._R_RA = R_AR.inverse()
-        self._R_RA_matrix = self._R_RA.matrix()
-
-    def EquivalenceKey(self):
-        if type(self) is not OrientationInReference:
-            return None
-        return (
-            OrientationInReference,
-            self._relative.EquivalenceKey(),
-            tuple(np.round(self._R_RA_matrix, 12).ravel()),
-        )
-
-    def CalcY(self, plant, plant_context):
-        R_AB = self._frame_B.CalcRotationMatrix(plant_context, self._frame_A)
-        q = (self._R_RA @ R_AB).ToQuaternion().wxyz()
-        return -q if q[0] < 0 else q
-
-    def CalcJacobian(self, plant, plant_context):
-        return self._R_RA_matrix @ self._relative.CalcJacobian(plant, plant_context)
-
-    def CalcBias(self, plant, plant_context):
-        return self._R_RA_matrix @ self._relative.CalcBias(plant, plant_context)
-
-
-class BookSituation(LeafSystem):
-    """The situation vectors that responsibility models read, from the book's pose.
+class BodySituation(LeafSystem):
+    """The situation vectors that responsibility models read: poses of named bodies.
 
     .. pydrake_system::
 
-        name: BookSituation
+        name: BodySituation
         input_ports:
         - plant_state
         output_ports:
-        - book_up_axis
-        - book_position
+        - <model>::<body>.position
+        - <model>::<body>.up_axis
 
-    ``plant_state`` is the plant's [q; v]. ``book_up_axis`` (3) is the book frame's z axis (its
-    0.24 m height) in the world: (0, 0, 1) when the book stands upright, horizontal when it
-    lies flat. ``book_position`` (3, m) is the book's centre in the world. Both are computed
-    from the book's floating-joint quaternion and translation in q (no scratch context).
+    It reads the simulator's ground truth (the plant state), and so stands in for perception
+    (an object tracker, for instance). ``plant_state`` is the plant's [q; v]. Per body,
+    ``position`` (3, m) is the body frame's origin in the world and ``up_axis`` (3) its z axis
+    in the world: (0, 0, 1) for a book standing upright, horizontal when it lies flat. Only the
+    signals asked for are declared. A floating body's signals come from its quaternion and
+    translation in q directly; any other body's from the plant's kinematics on a scratch
+    context.
     """
 
-    def __init__(self, scene: RobotScene):
+    def __init__(self, plant, signals: list[tuple[RigidBody, str]]):
         super().__init__()
         self.set_name("situation")
-        plant = scene.plant
-        body = scene.book_body
-        if not body.is_floating_base_body():
-            raise ValueError("BookSituation: the book must be a floating body")
-        start = body.floating_positions_start()
-        self._q_index = start
+        self._plant = plant
+        self._scratch = None
         nx = plant.num_positions() + plant.num_velocities()
         self._plant_state = self.DeclareVectorInputPort(name="plant_state", size=nx)
         tickets = {self._plant_state.ticket()}
-        self._up = self.DeclareVectorOutputPort(
-            name="book_up_axis", size=3, calc=self._calc_up, prerequisites_of_calc=tickets
-        )
-        self._position = self.DeclareVectorOutputPort(
-            name="book_position", size=3, calc=self._calc_position, prerequisites_of_calc=tickets
-        )
+        self._outputs: dict[tuple[int, str], OutputPort] = {}
+        for body, signal in signals:
+            key = (int(body.index()), signal)
+            if key in self._outputs:
+                continue
+            name = f"{plant.GetModelInstanceName(body.model_instance())}::{body.name()}"
+            self._outputs[key] = self.DeclareVectorOutputPort(
+                name=f"{name}.{signal}",
+                size=3,
+                calc=functools.partial(self._calc, body, signal),
+                prerequisites_of_calc=tickets,
+            )
 
     def get_plant_state_input_port(self) -> InputPort:
         return self._plant_state
 
-    def get_output(self, situation: str) -> OutputPort:
-        """The output port of a situation name (``"book_up_axis"`` or ``"book_position"``)."""
-        return {"book_up_axis": self._up, "book_position": self._position}[situation]
+    def get_signal_output_port(self, body: RigidBody, signal: str) -> OutputPort:
+        """The output port of ``signal`` ("position" or "up_axis") of ``body``."""
+        return self._outputs[(int(body.index()), signal)]
 
-    def _calc_up(self, context, output) -> None:
-        w, x, y, z = self._plant_state.Eval(context)[self._q_index : self._q_index + 4]
-        n2 = w * w + x * x + y * y + z * z
-        # Third column of the rotation matrix of the (possibly unnormalised) quaternion.
+    def _calc(self, body, signal, context, output) -> None:
+        x = self._plant_state.Eval(context)
+        if body.is_floating_base_body() and body.has_quaternion_dofs():
+            i = body.floating_positions_start()
+            if signal == "position":
+                output.SetFromVector(x[i + 4 : i + 7])
+                return
+            w, qx, qy, qz = x[i : i + 4]
+            n2 = w * w + qx * qx + qy * qy + qz * qz
+            # Third column of the rotation matrix of the (possibly unnormalised) quaternion.
+            output.SetFromVector(
+                np.array([2 * (qx * qz + w * qy), 2 * (qy * qz - w * qx),
+                          w * w - qx * qx - qy * qy + qz * qz]) / n2
+            )
+            return
+        if self._scratch is None:
+            self._scratch = self._plant.CreateDefaultContext()
+        self._plant.SetPositionsAndVelocities(self._scratch, x)
+        X_WB = self._plant.EvalBodyPoseInWorld(self._scratch, body)
         output.SetFromVector(
-            np.array([2 * (x * z + w * y), 2 * (y * z - w * x), w * w - x * x - y * y + z * z])
-            / n2
+            X_WB.translation() if signal == "position" else X_WB.rotation().matrix()[:, 2]
         )
-
-    def _calc_position(self, context, output) -> None:
-        i = self._q_index + 4
-        output.SetFromVector(self._plant_state.Eval(context)[i : i + 3])
 
 
 class PrimitiveSignals(LeafSystem):
@@ -277,7 +248,7 @@ class SkillHierarchy:
             its parents'); for the root, the output of whatever the caller connects is not
             known here, so the root is absent.
         root_activation_input: the root AD's ``activation`` input, left unconnected.
-        situation: the :class:`BookSituation` system.
+        situation: the :class:`BodySituation` system.
         task_coordinates: part system name -> its task coordinate.
     """
 
@@ -289,48 +260,129 @@ class SkillHierarchy:
     signals: dict[str, tuple[OutputPort, OutputPort, OutputPort]]
     activation: dict[str, OutputPort]
     root_activation_input: InputPort
-    situation: BookSituation
+    situation: BodySituation
     task_coordinates: dict[str, TaskCoordinate]
+
+
+def _scoped_names(plant, kind: str, model: str) -> list[str]:
+    """'<model>::<name>' of every frame, body or joint of one model instance of the plant."""
+    instance = plant.GetModelInstanceByName(model)
+    if kind == "frame":
+        items = [plant.get_frame(i) for i in plant.GetFrameIndices(instance)]
+    elif kind == "body":
+        items = [plant.get_body(i) for i in plant.GetBodyIndices(instance)]
+    else:
+        items = [plant.get_joint(i) for i in plant.GetJointIndices(instance)]
+    return sorted({f"{model}::{item.name()}" for item in items})
+
+
+def find_in_plant(plant, name: str, kind: str, where: str):
+    """The frame, body or joint (``kind``) named ``'<model>::<name>'`` in ``plant``.
+
+    Raises:
+        InputError: "<where>: unknown <kind> ..., expected one of [...]" listing the model's
+            frames (bodies, joints), or the plant's models if the model is unknown.
+    """
+    model, sep, item = str(name).partition("::")
+    if not sep or not model or not item:
+        raise InputError(f"{where}: expected a {kind} named '<model>::<{kind}>', got {name!r}")
+    if not plant.HasModelInstanceNamed(model):
+        models = sorted(_model_names(plant))
+        raise InputError(f"{where}: unknown model {model!r} in {name!r}, expected one of {models}")
+    instance = plant.GetModelInstanceByName(model)
+    has, get = {
+        "frame": (plant.HasFrameNamed, plant.GetFrameByName),
+        "body": (plant.HasBodyNamed, plant.GetBodyByName),
+        "joint": (plant.HasJointNamed, plant.GetJointByName),
+    }[kind]
+    if not has(item, instance):
+        raise InputError(
+            f"{where}: unknown {kind} {name!r}, expected one of "
+            f"{_scoped_names(plant, kind, model)}"
+        )
+    return get(item, instance)
+
+
+def _model_names(plant) -> list[str]:
+    return [
+        plant.GetModelInstanceName(ModelInstanceIndex(i))
+        for i in range(plant.num_model_instances())
+    ]
+
+
+def box_corners(scene_graph, plant, body: RigidBody) -> np.ndarray:
+    """(8k, 3) corners p_BQ_B of the body's box collision geometries, in the body frame B.
+
+    Raises:
+        ValueError: the body has no box collision geometry.
+    """
+    inspector = scene_graph.model_inspector()
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    corners = []
+    for geometry_id in plant.GetCollisionGeometriesForBody(body):
+        shape = inspector.GetShape(geometry_id)
+        if isinstance(shape, Box):
+            X_BG = inspector.GetPoseInFrame(geometry_id)
+            half = np.array([shape.width(), shape.depth(), shape.height()]) / 2
+            corners.extend(X_BG @ (sign * half) for sign in signs)
+    if not corners:
+        raise ValueError(f"body '{body.name()}' has no box collision geometry")
+    return np.array(corners)
 
 
 def _coordinate(scene: RobotScene, name: str, part: PrimitivePart, where: str) -> TaskCoordinate:
     plant = scene.plant
     c = part.coordinate
-    H = scene.hand_frame
-    book = scene.book_body.body_frame()
-    table = plant.GetFrameByName(TABLE_TOP_FRAME_NAME, scene.table)
-    if isinstance(c, HandPositionInBook):
-        return RelativePosition(plant, name=name, frame_A=book, frame_B=H, p_BQ_B=c.p_HQ_H)
-    if isinstance(c, HandPositionInTable):
-        return RelativePosition(plant, name=name, frame_A=table, frame_B=H, p_BQ_B=c.p_HQ_H)
-    if isinstance(c, (HandOrientationInBook, HandOrientationInTable)):
-        R_AR = RotationMatrix(RollPitchYaw(np.radians(np.asarray(c.reference_rpy_deg, float))))
-        frame_A = book if isinstance(c, HandOrientationInBook) else table
-        return OrientationInReference(plant, name=name, frame_A=frame_A, frame_B=H, R_AR=R_AR)
-    if isinstance(c, HandHeightAboveTable):
-        X_BH = H.GetFixedPoseInBodyFrame()
-        p_BQ = X_BH.multiply(np.asarray(c.p_HQ_H, dtype=float))
-        return HeightAboveTable(
-            plant, name=name, body=H.body(), table_top_height=scene.table_top_height,
-            p_BQ_B=[p_BQ],
-        )
-    if isinstance(c, FingerJoints):
-        joints = []
-        for k, joint_name in enumerate(c.joints):
-            if not plant.HasJointNamed(joint_name, scene.hand):
-                raise InputError(
-                    f"{where}.coordinate.joints[{k}]: unknown hand joint {joint_name!r}"
-                )
-            joints.append(plant.GetJointByName(joint_name, scene.hand))
+    key = f"{where}.coordinate"
+    if isinstance(c, JointPositions):
+        joints: list[Joint] = [
+            find_in_plant(plant, j, "joint", f"{key}.joints[{k}]") for k, j in enumerate(c.joints)
+        ]
         actuated = {j.index() for j in scene.hand_actuated_joints}
         for k, joint in enumerate(joints):
             if joint.index() not in actuated:
                 raise InputError(
-                    f"{where}.coordinate.joints[{k}]: expected an actuated hand joint "
-                    f"{[j.name() for j in scene.hand_actuated_joints]}, got {joint.name()!r}"
+                    f"{key}.joints[{k}]: expected an actuated hand joint "
+                    f"{[f'hand::{j.name()}' for j in scene.hand_actuated_joints]}, got "
+                    f"{c.joints[k]!r}"
                 )
-        return JointPositions(plant, name=name, joints=joints)
-    raise InputError(f"{where}.coordinate: unsupported coordinate {c!r}")  # pragma: no cover
+        return tc.JointPositions(plant, name=name, joints=joints)
+    frame: Frame = find_in_plant(plant, c.frame, "frame", f"{key}.frame")
+    if isinstance(c, HeightAbove):
+        surface = find_in_plant(plant, c.surface, "frame", f"{key}.surface")
+        return tc.HeightAboveSurface(
+            plant, name=name, frame_S=surface, frame_B=frame, p_BQ_B=c.p_FQ_F
+        )
+    relative_to: Frame = find_in_plant(plant, c.relative_to, "frame", f"{key}.relative_to")
+    if isinstance(c, RelativePosition):
+        if c.axes == "frame":
+            return tc.RelativePosition(
+                plant, name=name, frame_A=relative_to, frame_B=frame, p_BQ_B=c.p_FQ_F
+            )
+        points = [[0.0, 0.0, 0.0]]
+        if c.origin == "top":
+            try:
+                X_BA = relative_to.GetFixedPoseInBodyFrame()
+                points = X_BA.inverse() @ box_corners(
+                    scene.scene_graph, plant, relative_to.body()
+                ).T
+                points = points.T
+            except ValueError as e:
+                raise InputError(f"{key}.origin: 'top' needs a box: {e}") from None
+        return tc.PositionInHeadingFrame(
+            plant, name=name, frame_A=relative_to, frame_B=frame, p_BQ_B=c.p_FQ_F,
+            axes=c.axes, p_AP_A=points,
+        )
+    if isinstance(c, RelativeOrientation):
+        R_AR = RotationMatrix(RollPitchYaw(np.radians(np.asarray(c.reference_rpy_deg, float))))
+        if c.axes == "heading":
+            return tc.OrientationInHeadingFrame(
+                plant, name=name, frame_A=relative_to, frame_B=frame, R_AhR=R_AR
+            )
+        return tc.OrientationInReference(
+            plant, name=name, frame_A=relative_to, frame_B=frame, R_AR=R_AR
+        )
+    raise InputError(f"{key}: unsupported coordinate {c!r}")  # pragma: no cover
 
 
 def _coordinate_system(
@@ -392,27 +444,41 @@ def add_skill_hierarchy(
     where = spec.source or "<skill spec>"
     plant = scene.plant
 
-    situation = builder.AddSystem(BookSituation(scene))
+    # The bodies that situations and grasp forces name, checked before anything is added.
+    situation_bodies: dict[tuple[str, int], RigidBody] = {}
+    grasped: dict[tuple[str, int], RigidBody] = {}
+    for mp_name, mp_spec in spec.primitives.items():
+        for k, part in enumerate(mp_spec.parts):
+            key = f"{where}: primitives.{mp_name}.parts[{k}]"
+            if part.situation is not None:
+                situation_bodies[(mp_name, k)] = find_in_plant(
+                    plant, part.situation.body, "body", f"{key}.situation.body"
+                )
+            if isinstance(part.primitive, FingersCloseConfig):
+                grasped[(mp_name, k)] = find_in_plant(
+                    plant, part.primitive.grasped_body, "body", f"{key}.primitive.grasped_body"
+                )
+    situation = builder.AddSystem(BodySituation(plant, [
+        (body, spec.primitives[mp].parts[k].situation.signal)
+        for (mp, k), body in situation_bodies.items()
+    ]))
     builder.Connect(plant.get_state_output_port(), situation.get_plant_state_input_port())
-
-    grasp_force = None
-    needs_force = any(
-        isinstance(part.primitive, FingersCloseConfig)
-        for primitive in spec.primitives.values()
-        for part in primitive.parts
-    )
-    if needs_force:
-        fingers = [
-            plant.get_body(b)
-            for b in plant.GetBodyIndices(scene.hand)
-            if plant.get_body(b).name().startswith("bh_finger")
-        ]
-        grasp_force = builder.AddSystem(
-            GraspForceSensor(plant, finger_bodies=fingers, object_body=scene.book_body)
+    fingers = [
+        plant.get_body(b)
+        for b in plant.GetBodyIndices(scene.hand)
+        if plant.get_body(b).name().startswith("bh_finger")
+    ]
+    grasp_force: dict[int, GraspForceSensor] = {}
+    for body in grasped.values():
+        if int(body.index()) in grasp_force:
+            continue
+        sensor = builder.AddSystem(
+            GraspForceSensor(plant, finger_bodies=fingers, object_body=body)
         )
         builder.Connect(
-            plant.get_contact_results_output_port(), grasp_force.get_contact_results_input_port()
+            plant.get_contact_results_output_port(), sensor.get_contact_results_input_port()
         )
+        grasp_force[int(body.index())] = sensor
 
     # Primitives: one task coordinate and one MP system per part; parts on equivalent
     # coordinates (Pre-Grasp and Grasp on the hand position in the book frame) read one
@@ -441,17 +507,20 @@ def add_skill_hierarchy(
                 primitive=mp,
             )
             if mp.get_situation_input_port() is not None:
-                source = situation.get_output(part.situation)
+                source = situation.get_signal_output_port(
+                    situation_bodies[(mp_name, k)], part.situation.signal
+                )
                 if source.size() != mp.get_situation_input_port().size():
                     raise InputError(
                         f"{key}.primitive.responsibility: expected a model of dimension "
-                        f"{source.size()} (the size of {part.situation}), got "
-                        f"{mp.get_situation_input_port().size()}"
+                        f"{source.size()} (the size of the situation's "
+                        f"{part.situation.signal}), got {mp.get_situation_input_port().size()}"
                     )
                 builder.Connect(source, mp.get_situation_input_port())
             if isinstance(mp, FingersClosePrimitive):
+                sensor = grasp_force[int(grasped[(mp_name, k)].index())]
                 builder.Connect(
-                    grasp_force.get_grasp_force_output_port(), mp.get_grasp_force_input_port()
+                    sensor.get_grasp_force_output_port(), mp.get_grasp_force_input_port()
                 )
             coordinates[name] = coordinate
             task_commands[name] = (
@@ -572,9 +641,10 @@ def add_skill_hierarchy(
 
 __all__ = [
     "ActivationOr",
-    "BookSituation",
-    "OrientationInReference",
+    "BodySituation",
     "PrimitiveSignals",
     "SkillHierarchy",
     "add_skill_hierarchy",
+    "box_corners",
+    "find_in_plant",
 ]

@@ -4,11 +4,12 @@ A skill spec is a YAML file (``diagrams/*.yaml``) loaded into :class:`SkillSpec`
 :func:`load_skill_spec`. It lists
 
 - ``primitives``: name -> :class:`PrimitiveSpec`, one neuron's worth of movement: one or more
-  ``parts``, each a task coordinate (:class:`HandPositionInBook`, :class:`HandOrientationInBook`,
-  :class:`HandHeightAboveTable`, :class:`HandPositionInTable`, :class:`HandOrientationInTable`,
-  :class:`FingerJoints`) with a primitive config (the tagged configs of
-  :mod:`drake_hds.primitives`). All parts of one primitive share its activation; e.g. Pre-Grasp
-  is a position attractor plus an orientation attractor, both relative to the book.
+  ``parts``, each a task coordinate on frames of the plant, named "<model>::<frame>"
+  (:class:`RelativePosition`, :class:`RelativeOrientation`, :class:`HeightAbove`,
+  :class:`JointPositions`) with a primitive config (the tagged configs of
+  :mod:`drake_hds.primitives`) and, where its responsibility reads one, a :class:`Situation`.
+  All parts of one primitive share its activation; e.g. Pre-Grasp is a position attractor
+  plus an orientation attractor, both relative to the object.
 - ``skills``: name -> :class:`SkillEntry`, the parameters of one activation dynamics (AD) over
   its ``children`` (primitive or skill names, in neuron order: the rows and columns of W_i and
   W_g).
@@ -48,87 +49,99 @@ from drake_hds.primitives.config import (
 )
 
 #: The BarrettHand's actuated joints: spread, then proximal flexion of F1, F2, F3.
-DEFAULT_FINGER_JOINTS = ("bh_j11", "bh_j12", "bh_j22", "bh_j32")
+DEFAULT_FINGER_JOINTS = ("hand::bh_j11", "hand::bh_j12", "hand::bh_j22", "hand::bh_j32")
 
-#: Names of the situation signals a part's responsibility model may read (see
-#: :class:`~drake_hds.skills.builder.BookSituation`).
-SITUATIONS = ("book_up_axis", "book_position")
+#: The signals a situation gives for its body (see
+#: :class:`~drake_hds.skills.builder.BodySituation`).
+SITUATION_SIGNALS = ("position", "up_axis")
 
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_\-]*$")
 
 
 # --------------------------------------------------------------------------------------------
-# Task coordinates of a primitive part (tagged: ``coordinate: !HandPositionInBook {}``).
+# Task coordinates of a primitive part (tagged: ``coordinate: !RelativePosition {...}``).
+# Frames, bodies and joints are named "<model instance>::<name>" in the plant, for example
+# "hand::bh_grasp_frame", "book::book" (a body's frame has the body's name) or
+# "table::table_top"; the builder checks each one against the plant.
 
 
 @dataclass
-class HandPositionInBook:
-    """y = p_BQ_B (3, m): the hand's grasp centre (offset by ``p_HQ_H``) in the book frame B.
+class RelativePosition:
+    """y (3, m): a point Q of ``frame`` (offset ``p_FQ_F`` in it) relative to ``relative_to``.
 
-    The paper's "XYZ Hand-Object" coordinate. The book's frame is at its centre, x along its
-    0.17 m width (the spine on the -x side), y along its 0.03 m thickness, z along its 0.24 m
-    height.
+    The paper's "XYZ Hand-Object" coordinate: the hand's grasp centre relative to the object.
+    ``axes`` and ``origin`` say how it is measured:
+
+    - ``axes: frame`` (default): expressed in the axes of ``relative_to``, from its origin
+      (``origin`` must be ``frame``): p_AQ_A.
+    - ``axes: heading``: in the object's heading frame, z up (the world's) and x the
+      horizontal direction of the object's x axis; "above", "in front of" and "beside" keep
+      their meaning when the object tips over or turns.
+    - ``axes: world``: in the world's axes.
+
+    and, with heading or world axes, ``origin: frame`` (the object frame's origin) or
+    ``origin: top`` (its origin raised to the top of the body's box collision geometry,
+    whichever face is up).
     """
 
-    p_HQ_H: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    frame: str = ""
+    relative_to: str = ""
+    p_FQ_F: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    axes: str = "frame"
+    origin: str = "frame"
 
 
 @dataclass
-class HandOrientationInBook:
-    """y = quaternion (w, x, y, z) of R_RH: the hand frame's orientation in a reference frame R
-    fixed to the book, R_BR = RollPitchYaw(``reference_rpy_deg``).
+class RelativeOrientation:
+    """y = quaternion (w, x, y, z) of R_RF: the orientation of ``frame`` in a reference frame R
+    fixed to ``relative_to`` (``axes: frame``) or to its heading frame (``axes: heading``, see
+    :class:`RelativePosition`), rotated by R_AR = RollPitchYaw(``reference_rpy_deg``).
 
     Choose R at (or near) the goal orientation, so that the goal is near the identity
     (1, 0, 0, 0): the quaternion coordinate flips its sign at a half turn from R, which must
     not happen near the goal.
     """
 
+    frame: str = ""
+    relative_to: str = ""
+    axes: str = "frame"
     reference_rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
 
 @dataclass
-class HandPositionInTable:
-    """y = p_TQ_T (3, m): the hand's grasp centre (offset by ``p_HQ_H``) in the table-top
-    frame T (origin on the top surface, axes as the world's)."""
+class HeightAbove:
+    """y = height (1, m) of a point Q of ``frame`` (offset ``p_FQ_F``) above the plane z = 0
+    of the frame ``surface`` (for example "table::table_top")."""
 
-    p_HQ_H: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-
-
-@dataclass
-class HandOrientationInTable:
-    """y = quaternion (w, x, y, z) of R_RH: the hand frame's orientation in a reference frame R
-    fixed to the table top T, R_TR = RollPitchYaw(``reference_rpy_deg``) (see
-    :class:`HandOrientationInBook` for the choice of R)."""
-
-    reference_rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    frame: str = ""
+    surface: str = ""
+    p_FQ_F: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
 
 @dataclass
-class HandHeightAboveTable:
-    """y = height (1, m) of the hand's grasp centre (offset by ``p_HQ_H``) above the table top.
-
-    A coordinate the arm can move; lifting the book is moving the hand up while the fingers
-    hold it.
-    """
-
-    p_HQ_H: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-
-
-@dataclass
-class FingerJoints:
-    """y = angles (rad) of hand joints, by default the spread and the three proximal flexions."""
+class JointPositions:
+    """y = angles (rad) of actuated hand joints, by default the spread and the three proximal
+    flexions of the BarrettHand."""
 
     joints: list[str] = field(default_factory=lambda: list(DEFAULT_FINGER_JOINTS))
 
 
-CoordinateSpec = (
-    HandPositionInBook
-    | HandOrientationInBook
-    | HandPositionInTable
-    | HandOrientationInTable
-    | HandHeightAboveTable
-    | FingerJoints
-)
+CoordinateSpec = RelativePosition | RelativeOrientation | HeightAbove | JointPositions
+
+#: The sizes of y per coordinate kind (JointPositions: one per joint).
+_COORDINATE_SIZES = {RelativePosition: 3, RelativeOrientation: 4, HeightAbove: 1}
+
+
+@dataclass
+class Situation:
+    """A situation signal that a responsibility model reads: ``signal`` of the body ``body``.
+
+    ``position``: the body frame's origin in the world (3, m). ``up_axis``: the body frame's z
+    axis in the world (3): (0, 0, 1) when it points up.
+    """
+
+    body: str = ""
+    signal: str = "position"
 
 
 # --------------------------------------------------------------------------------------------
@@ -143,7 +156,10 @@ class FingersOpenConfig(FingersConfig):
 @dataclass
 class FingersCloseConfig(FingersConfig):
     """:class:`~drake_hds.primitives.FingersClosePrimitive` (FingersConfig's fields); its g
-    and p read the grasping force on the book."""
+    and p read the grasping force of the fingers on the body ``grasped_body``
+    ("<model>::<body>")."""
+
+    grasped_body: str = ""
 
 
 PrimitiveConfig = (
@@ -166,18 +182,17 @@ class PrimitivePart:
         primitive: the primitive config (tagged); its kind must fit the coordinate (a
             quaternion coordinate takes an OrientationAttractorConfig, a finger coordinate a
             Fingers*Config or an attractor, the others a LinearAttractorConfig or DmpConfig).
-        situation: which situation signal a responsibility model with ``source: situation``
-            reads: ``"book_up_axis"`` (the book's z axis in the world, 3) or
-            ``"book_position"`` (the book's centre in the world, 3, m).
+        situation: the situation signal that a responsibility model with
+            ``source: situation`` reads (null for a model that reads none).
         task_gain: k (1/s) of this task in the Eq. 2 controller, a_y = -k (ydot - ydot_des);
             0 means the controller's default. A task that carries a load (Lift: the book's
             weight) needs a larger k, since its velocity lags by (load acceleration) / k.
     """
 
     name: str = ""
-    coordinate: CoordinateSpec = field(default_factory=HandPositionInBook)
+    coordinate: CoordinateSpec = field(default_factory=RelativePosition)
     primitive: PrimitiveConfig = field(default_factory=LinearAttractorConfig)
-    situation: str = "book_up_axis"
+    situation: Situation | None = None
     task_gain: float = 0.0
 
 
@@ -270,7 +285,7 @@ def _find_cycle(spec: SkillSpec) -> list[str] | None:
 
 def _check_part_kind(where: str, key: str, part: PrimitivePart) -> None:
     c, p = part.coordinate, part.primitive
-    quaternion = isinstance(c, (HandOrientationInBook, HandOrientationInTable))
+    quaternion = isinstance(c, RelativeOrientation)
     if quaternion != isinstance(p, OrientationAttractorConfig):
         expected = (
             "an !OrientationAttractorConfig for an orientation coordinate"
@@ -279,18 +294,36 @@ def _check_part_kind(where: str, key: str, part: PrimitivePart) -> None:
             "for a non-orientation coordinate"
         )
         _fail(where, f"{key}.primitive", f"expected {expected}, got !{type(p).__name__}")
-    if isinstance(p, (FingersOpenConfig, FingersCloseConfig)) and not isinstance(c, FingerJoints):
-        _fail(where, f"{key}.primitive", f"expected a !FingerJoints coordinate for "
+    if isinstance(p, (FingersOpenConfig, FingersCloseConfig)) and not isinstance(
+        c, JointPositions
+    ):
+        _fail(where, f"{key}.primitive", f"expected a !JointPositions coordinate for "
               f"!{type(p).__name__}, got !{type(c).__name__}")
-    size = {
-        HandPositionInBook: 3, HandPositionInTable: 3, HandHeightAboveTable: 1,
-        HandOrientationInBook: 4, HandOrientationInTable: 4,
-    }.get(type(c))
-    if isinstance(c, FingerJoints):
+    if isinstance(p, FingersCloseConfig) and not p.grasped_body:
+        _fail(where, f"{key}.primitive.grasped_body",
+              "expected the body the fingers grasp, '<model>::<body>'")
+    if isinstance(c, JointPositions):
         size = len(c.joints)
         if not c.joints:
             _fail(where, f"{key}.coordinate.joints", "expected at least one joint name")
-    for attr in ("p_HQ_H", "reference_rpy_deg"):
+    else:
+        size = _COORDINATE_SIZES[type(c)]
+        for attr in ("frame", "relative_to", "surface"):
+            if hasattr(c, attr) and not getattr(c, attr):
+                _fail(where, f"{key}.coordinate.{attr}", "expected a frame '<model>::<frame>'")
+    if isinstance(c, RelativePosition):
+        if c.axes not in ("frame", "heading", "world"):
+            _fail(where, f"{key}.coordinate.axes",
+                  f"expected 'frame', 'heading' or 'world', got {c.axes!r}")
+        if c.origin not in ("frame", "top"):
+            _fail(where, f"{key}.coordinate.origin", f"expected 'frame' or 'top', got {c.origin!r}")
+        if c.axes == "frame" and c.origin != "frame":
+            _fail(where, f"{key}.coordinate.origin",
+                  "expected 'frame' with axes 'frame' (a raised origin needs heading or world "
+                  "axes)")
+    if isinstance(c, RelativeOrientation) and c.axes not in ("frame", "heading"):
+        _fail(where, f"{key}.coordinate.axes", f"expected 'frame' or 'heading', got {c.axes!r}")
+    for attr in ("p_FQ_F", "reference_rpy_deg"):
         value = getattr(c, attr, None)
         if value is not None and len(value) != 3:
             _fail(where, f"{key}.coordinate.{attr}", f"expected 3 numbers, got {value!r}")
@@ -298,9 +331,18 @@ def _check_part_kind(where: str, key: str, part: PrimitivePart) -> None:
         _fail(where, f"{key}.primitive.goal",
               f"expected {size} numbers (the size of the !{type(c).__name__} coordinate), "
               f"got {len(p.goal)}")
-    if part.situation not in SITUATIONS:
-        _fail(where, f"{key}.situation", f"expected one of {list(SITUATIONS)}, "
-              f"got {part.situation!r}")
+    reads_situation = getattr(p.responsibility, "source", None) == "situation" and (
+        p.responsibility.situation_size() > 0
+    )
+    if reads_situation and part.situation is None:
+        _fail(where, f"{key}.situation", "expected {body: '<model>::<body>', signal: ...} for "
+              f"the responsibility model !{type(p.responsibility).__name__}, got none")
+    if part.situation is not None:
+        if not part.situation.body:
+            _fail(where, f"{key}.situation.body", "expected a body '<model>::<body>'")
+        if part.situation.signal not in SITUATION_SIGNALS:
+            _fail(where, f"{key}.situation.signal", f"expected one of {list(SITUATION_SIGNALS)}, "
+                  f"got {part.situation.signal!r}")
     if not part.task_gain >= 0.0:
         _fail(where, f"{key}.task_gain", f"expected a gain >= 0 (0: the controller's "
               f"default), got {part.task_gain!r}")
@@ -382,18 +424,17 @@ def load_skill_spec(path: str | Path) -> SkillSpec:
 __all__ = [
     "CoordinateSpec",
     "DEFAULT_FINGER_JOINTS",
-    "FingerJoints",
     "FingersCloseConfig",
     "FingersOpenConfig",
-    "HandHeightAboveTable",
-    "HandOrientationInBook",
-    "HandOrientationInTable",
-    "HandPositionInBook",
-    "HandPositionInTable",
+    "HeightAbove",
+    "JointPositions",
     "PrimitiveConfig",
     "PrimitivePart",
     "PrimitiveSpec",
-    "SITUATIONS",
+    "RelativeOrientation",
+    "RelativePosition",
+    "SITUATION_SIGNALS",
+    "Situation",
     "SkillEntry",
     "SkillSpec",
     "load_skill_spec",
