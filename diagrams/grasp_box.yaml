@@ -12,12 +12,14 @@
 # (table::table_top, the world's axes).
 #
 # Where the goals are.  No goal here says where a scene puts the book.  Every goal is one of:
-# - relative to the book, in its heading frame (axes: heading): z up, x the horizontal
-#   direction of the book's x axis, so "in front of", "beside" and "above" keep their meaning
-#   when the book turns on the table, tips over, or lies on either face; with origin: top the
-#   origin is the centre of the book's top, whichever face is up.  The approach and grasp
-#   primitives use this form: they must follow the book (the paper's "DSS defined on end
-#   effector coordinates relative to the object frame").
+# - relative to the book: the approach and grasp primitives, which must follow the book (the
+#   paper's "DSS defined on end effector coordinates relative to the object frame").  Frontal's
+#   are in the book's own frame, as in the paper: when the book tips over, the hand's pose
+#   relative to it turns with it, and that large prediction error inhibits Frontal (Fig. 6).
+#   Top's and Slide-and-Grasp's are in its heading frame (axes: heading): z up, x the
+#   horizontal direction of the book's x axis, with origin: top at the centre of its top, so
+#   that "above the book" means the same for an upright book and for a book lying on either
+#   face, turned on the table by any angle.
 # - latched (goal_reference: latched): an offset from where the hand was when the primitive
 #   came on.  The primitives that move the book with the hand use it: Lift, Top-Lift and
 #   Slide-Lift ("18 cm above where the hand was"), Slide-Push ("8 cm towards the robot") and
@@ -137,8 +139,7 @@ primitives:
   Pre-Grasp:
     parts:
     - name: position
-      coordinate: !RelativePosition
-        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading}
+      coordinate: !RelativePosition {frame: hand::bh_grasp_frame, relative_to: book::book}
       situation: {body: book::book, signal: position}
       task_gain: 40.0
       primitive: !LinearAttractorConfig
@@ -152,7 +153,7 @@ primitives:
           widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
     - name: orientation
       coordinate: !RelativeOrientation
-        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading,
+        {frame: hand::bh_grasp_frame, relative_to: book::book,
          reference_rpy_deg: [90.0, -90.0, 90.0]}
       situation: {body: book::book, signal: up_axis}
       primitive: !OrientationAttractorConfig
@@ -171,8 +172,7 @@ primitives:
   Grasp:
     parts:
     - name: position
-      coordinate: !RelativePosition
-        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading}
+      coordinate: !RelativePosition {frame: hand::bh_grasp_frame, relative_to: book::book}
       situation: {body: book::book, signal: position}
       task_gain: 40.0
       primitive: !LinearAttractorConfig
@@ -186,7 +186,7 @@ primitives:
           widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
     - name: orientation
       coordinate: !RelativeOrientation
-        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading,
+        {frame: hand::bh_grasp_frame, relative_to: book::book,
          reference_rpy_deg: [90.0, -90.0, 90.0]}
       situation: {body: book::book, signal: up_axis}
       primitive: !OrientationAttractorConfig

@@ -109,7 +109,7 @@ BAD_SPECS = [
     ),
     (
         ("      coordinate: !RelativeOrientation\n"
-         "        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading,\n"
+         "        {frame: hand::bh_grasp_frame, relative_to: book::book,\n"
          "         reference_rpy_deg: [90.0, -90.0, 90.0]}",
          "      coordinate: !RelativePosition {frame: hand::bh_grasp_frame, relative_to: "
          "book::book}"),
@@ -150,7 +150,7 @@ BAD_SPECS = [
         "signal: ...} for the responsibility model !GaussianMixtureResponsibility, got none",
     ),
     (
-        ("{frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading}",
+        ("{frame: hand::bh_grasp_frame, relative_to: book::book}",
          "{frame: hand::bh_grasp_frame, relative_to: book::book, axes: sideways}"),
         "bad.yaml: primitives.Pre-Grasp.parts[0].coordinate.axes: expected 'frame', 'heading' "
         "or 'world', got 'sideways'",
@@ -223,20 +223,20 @@ BAD_PLANT_NAMES = [
         r"actuated hand joint",
     ),
     (
-        ("{frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading}",
-         "{frame: hand::bh_grasp_frme, relative_to: book::book, axes: heading}"),
+        ("{frame: hand::bh_grasp_frame, relative_to: book::book}",
+         "{frame: hand::bh_grasp_frme, relative_to: book::book}"),
         r"bad.yaml: primitives.Pre-Grasp.parts\[0\].coordinate.frame: unknown frame "
         r"'hand::bh_grasp_frme', expected one of \[.*'hand::bh_grasp_frame'",
     ),
     (
-        ("{frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading}",
-         "{frame: hand::bh_grasp_frame, relative_to: cup::cup, axes: heading}"),
+        ("{frame: hand::bh_grasp_frame, relative_to: book::book}",
+         "{frame: hand::bh_grasp_frame, relative_to: cup::cup}"),
         r"bad.yaml: primitives.Pre-Grasp.parts\[0\].coordinate.relative_to: unknown model "
         r"'cup' in 'cup::cup', expected one of \[.*'book'",
     ),
     (
-        ("{frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading}",
-         "{frame: bh_grasp_frame, relative_to: book::book, axes: heading}"),
+        ("{frame: hand::bh_grasp_frame, relative_to: book::book}",
+         "{frame: bh_grasp_frame, relative_to: book::book}"),
         r"bad.yaml: primitives.Pre-Grasp.parts\[0\].coordinate.frame: expected a frame named "
         r"'<model>::<frame>', got 'bh_grasp_frame'",
     ),
