@@ -13,6 +13,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_hds.errors import InputError
 from drake_hds.robot import (
+    FRONTAL_PRE_GRASP_Q_ARM,
     MODELS_DIR,
     JointPdController,
     JointPdGains,
@@ -371,16 +372,17 @@ def test_adjacent_links_do_not_collide(scene):
     assert not inspector.CollisionFiltered(forearm, table)
 
 
-def test_nominal_configuration_reaches_the_book(scene):
+def test_frontal_pre_grasp_configuration_reaches_the_book(scene):
     plant = scene.plant
     context = plant.CreateDefaultContext()
-    set_robot_configuration(scene, context)
+    set_robot_configuration(scene, context, q_arm=FRONTAL_PRE_GRASP_Q_ARM)
     p_WG = scene.hand_frame.CalcPoseInWorld(context).translation()
     p_WB = scene.book_body.EvalPoseInWorld(context).translation()
     assert 0.20 <= np.linalg.norm(p_WB - p_WG) <= 0.30
     lo = np.array([j.position_lower_limits()[0] for j in scene.arm_joints])
     hi = np.array([j.position_upper_limits()[0] for j in scene.arm_joints])
-    assert np.all(scene.nominal_q_arm > lo + 0.3) and np.all(scene.nominal_q_arm < hi - 0.3)
+    q = FRONTAL_PRE_GRASP_Q_ARM
+    assert np.all(q > lo + 0.3) and np.all(q < hi - 0.3)
     np.testing.assert_allclose(scene.table_top_height, 0.75, atol=1e-12)
 
 

@@ -8,6 +8,9 @@ Models live in the project's ``models/`` directory and resolve as ``package://dr
   the named handles a controller needs.
 - :func:`set_robot_configuration` / :func:`set_default_robot_configuration` set the arm and hand
   (with the coupled hand joints consistent); :func:`solve_arm_ik` solves for a hand pose.
+- :data:`POSTURES`: named arm postures; :data:`READY_Q_ARM`, the book-independent ready posture
+  every scene starts in (``RobotScene.nominal_q_arm``); :data:`FRONTAL_PRE_GRASP_Q_ARM`, the
+  frontal pre-grasp of the book_upright scene (for controller tests).
 - :class:`JointPdController`: joint-space PD with gravity compensation on the 11 actuators.
 - :func:`hand_contact_forces_on_book`, :func:`wrist_wrench_in_world`: contact and wrist F/T
   readings.
@@ -19,8 +22,11 @@ from drake_hds.robot._control import JointPdController, JointPdGains, add_joint_
 from drake_hds.robot._demo import GraspPlanConfig, add_frontal_grasp_demo, frontal_grasp_plan
 from drake_hds.robot._ik import solve_arm_ik
 from drake_hds.robot._scene import (
+    FRONTAL_PRE_GRASP_Q_ARM,
     HAND_COUPLINGS,
     MODELS_DIR,
+    POSTURES,
+    READY_Q_ARM,
     SCENES,
     RobotScene,
     add_robot_scene,
@@ -33,8 +39,11 @@ from drake_hds.robot._scene import (
 from drake_hds.robot._sensing import hand_contact_forces_on_book, wrist_wrench_in_world
 
 __all__ = [
+    "FRONTAL_PRE_GRASP_Q_ARM",
     "HAND_COUPLINGS",
     "MODELS_DIR",
+    "POSTURES",
+    "READY_Q_ARM",
     "SCENES",
     "GraspPlanConfig",
     "JointPdController",

@@ -30,7 +30,8 @@ def solve_arm_ik(
     Args:
         scene: the robot scene.
         X_WG: desired pose of the hand frame in the world.
-        q_arm_guess: (7,) initial guess and cost centre; default ``scene.nominal_q_arm``.
+        q_arm_guess: (7,) initial guess and cost centre; default ``scene.nominal_q_arm`` (the
+            ready posture).
         q_hand: (4,) actuated hand joints held fixed; default ``scene.nominal_q_hand``.
         position_tolerance: m.
         angle_tolerance: rad.

@@ -49,12 +49,37 @@ WRIST_FT_JOINT_NAME = "bh_wrist_ft_joint"
 BOOK_BODY_NAME = "book"
 TABLE_TOP_FRAME_NAME = "table_top"
 
-#: Arm configuration (rad) of the frontal pre-grasp for the upright book of ``book_upright``
-#: (book centre at world (0.8, -0.4, 0.87)): the hand frame's origin 0.25 m in front of the book
-#: centre, at (0.55, -0.4, 0.87), with +z along world +x (towards the spine), +x along world +z
-#: and +y along world -y.  Solved by inverse kinematics with every joint at least 0.45 rad inside
-#: its limits and 2 cm clearance from the table.
-NOMINAL_Q_ARM: np.ndarray = np.array([-1.2973, 1.4987, 0.6795, 2.0321, -0.9586, -1.1203, -0.6311])
+#: The ready posture (rad): where the arm starts and waits, independent of where the book is. The
+#: elbow is bent (2.5 rad) and out to the robot's right (the upper arm leans 0.4 rad from the
+#: vertical, mostly towards world -y; elbow at (0.11, -0.22, 1.62)), the hand raised in front of the
+#: robot: the hand frame's origin at world (0.343, -0.030, 1.208), 0.46 m above the table top, its
+#: +z (out of the palm) along (0.30, 0.44, -0.84), i.e. the palm faces down, forward and a little to
+#: the robot's left.  With the hand open, every point of the hand's collision geometry is at least
+#: 0.40 m from the book's box anywhere in the workspace of the book scenes (upright: centre at world
+#: x 0.72..0.88, y -0.50..-0.30, yaw within 20 deg; flat: centre at x 0.55..0.85, y -0.45..-0.15,
+#: yaw within 20 deg; nearest the flat book at x 0.55, y -0.20, yaw +20 deg).  Every joint is at
+#: least 0.6 rad inside its limits; no link comes within 6 cm of the table or of another link (the
+#: open fingers' own 3 cm gaps aside); the static joint torques are below 10 N m; no two joint axes
+#: are aligned (the hand Jacobian has full rank).  Started from here, inverse kinematics finds the
+#: frontal pre-grasp (the hand 12 cm in front of the upright book's centre) wherever the arm reaches
+#: it: at 26 of the 27 upright poses x in {0.72, 0.80, 0.88}, y in {-0.50, -0.40, -0.30}, yaw in
+#: {-20, 0, 20} deg (the far corner x 0.88, y -0.50, yaw +20 deg is out of reach from any start).
+READY_Q_ARM: np.ndarray = np.array([-1.45, 0.4, 1.45, 2.5, 0.3, 0.3, 0.5])
+READY_Q_ARM.flags.writeable = False
+#: Named arm postures: name -> (7,) joint angles, rad.
+POSTURES: dict[str, np.ndarray] = {"ready": READY_Q_ARM}
+#: The pre-grasp for the book_upright scene, for controller tests (rad): the hand frame's
+#: origin 0.25 m in front of the upright book's centre (world (0.8, -0.4, 0.87)), at
+#: (0.55, -0.4, 0.87), with +z along world +x (towards the spine), +x along world +z and +y
+#: along world -y.  Solved by inverse kinematics with every joint at least 0.45 rad inside its
+#: limits and 2 cm clearance from the table.  It depends on the book's place; the arm's
+#: book-independent start is :data:`READY_Q_ARM`.
+FRONTAL_PRE_GRASP_Q_ARM: np.ndarray = np.array(
+    [-1.2973, 1.4987, 0.6795, 2.0321, -0.9586, -1.1203, -0.6311]
+)
+FRONTAL_PRE_GRASP_Q_ARM.flags.writeable = False
+#: The arm configuration a scene starts in (:attr:`RobotScene.nominal_q_arm`): the ready posture.
+NOMINAL_Q_ARM: np.ndarray = READY_Q_ARM
 #: Hand configuration (rad) in actuator order (spread, F1, F2, F3): open, F1/F2 opposite F3.
 NOMINAL_Q_HAND: np.ndarray = np.zeros(4)
 
@@ -93,9 +118,10 @@ class RobotScene:
         hand_coupled_joints: the 4 joints the plant couples to those (F2 spread, three distal).
         actuated_joints: the 11 actuated joints in the plant's actuator order
             (``arm_joints + hand_actuated_joints``), i.e. the order of the actuation input.
-        nominal_q_arm: (7,) arm configuration of a frontal pre-grasp: the hand's grasp centre
-            0.25 m in front of the upright book's centre (world -x side), palm facing the
-            book's spine, hand +x up, F3 on the world -y side.
+        nominal_q_arm: (7,) arm configuration the scene starts in: the ready posture
+            :data:`READY_Q_ARM` (hand raised in front of the robot, at least 0.40 m from the
+            book anywhere in the workspace).  :data:`FRONTAL_PRE_GRASP_Q_ARM` is the former
+            nominal configuration, the frontal pre-grasp of the book_upright scene.
         nominal_q_hand: (4,) actuated hand configuration (open) in actuator order.
         wrist_ft_joint: the weld between the force/torque sensor body and the hand base.  Its
             reaction wrench (``plant.get_reaction_forces_output_port()``) is the wrench the
