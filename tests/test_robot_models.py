@@ -501,3 +501,56 @@ def test_models_dir_is_found_next_to_the_package():
     import drake_hds
 
     assert MODELS_DIR == Path(drake_hds.__file__).resolve().parents[1] / "models"
+
+
+@pytest.mark.parametrize("scene_name", ["book_upright", "book_flat", "book_upright_obstacle"])
+def test_floor_lies_under_the_table_and_touches_only_what_moves(scene_name):
+    """The floor's top is at world z = 0, 0.75 m below the table top; welded to the world like
+    the table and the WAM base, it is filtered against them by the plant itself, not against
+    the book; and the robot at its nominal configuration is far above it."""
+    builder = DiagramBuilder()
+    scene = add_robot_scene(builder, scene=scene_name)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant = scene.plant
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    set_robot_configuration(scene, plant_context)
+    inspector = scene.scene_graph.model_inspector()
+    floor_body = plant.GetBodyByName("floor", plant.GetModelInstanceByName("floor"))
+    (floor,) = plant.GetCollisionGeometriesForBody(floor_body)
+    box = inspector.GetShape(floor)
+    X_WG = floor_body.EvalPoseInWorld(plant_context) @ inspector.GetPoseInFrame(floor)
+    np.testing.assert_allclose(X_WG.translation()[2] + box.height() / 2, 0.0, atol=1e-12)
+    np.testing.assert_allclose(scene.table_top_height, 0.75, atol=1e-12)
+    # It reaches at least 2 m beyond the table top on every side.
+    table_body = plant.GetBodyByName("table_top", scene.table)
+    (table,) = plant.GetCollisionGeometriesForBody(table_body)
+    top = inspector.GetShape(table)
+    X_WT = table_body.EvalPoseInWorld(plant_context) @ inspector.GetPoseInFrame(table)
+    p_WT = X_WT.translation()
+    assert box.width() / 2 >= abs(p_WT[0]) + top.width() / 2 + 2.0
+    assert box.depth() / 2 >= abs(p_WT[1]) + top.depth() / 2 + 2.0
+
+    welded = [plant.GetBodyByName("table_top", scene.table),
+              plant.GetBodyByName("wam_base", scene.arm)]
+    if scene_name == "book_upright_obstacle":
+        welded.append(plant.GetBodyByName("obstacle_box"))
+    for body in welded:
+        for geometry in plant.GetCollisionGeometriesForBody(body):
+            assert inspector.CollisionFiltered(floor, geometry), body.name()
+    for geometry in plant.GetCollisionGeometriesForBody(scene.book_body):
+        assert not inspector.CollisionFiltered(floor, geometry)
+
+    query = plant.get_geometry_query_input_port().Eval(plant_context)
+    robot = {
+        g for m in (scene.arm, scene.hand) for b in plant.GetBodyIndices(m)
+        for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))
+        if not inspector.CollisionFiltered(floor, g)
+    }
+    distances = {
+        (pair.id_B if pair.id_A == floor else pair.id_A): pair.distance
+        for pair in query.ComputeSignedDistancePairwiseClosestPoints(max_distance=10.0)
+        if floor in (pair.id_A, pair.id_B)
+    }
+    assert robot and robot <= set(distances)
+    assert min(distances[g] for g in robot) > 0.5

@@ -35,3 +35,10 @@ directives:
       book:
         base_frame: world
         translation: [0.8, -0.4, 0.87]
+# The floor, its top at world z = 0: a book that leaves the table lands on it.
+- add_model:
+    name: floor
+    file: package://drake_hds/scene/floor.sdf
+- add_weld:
+    parent: world
+    child: floor::floor

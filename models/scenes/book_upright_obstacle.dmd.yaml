@@ -44,3 +44,10 @@ directives:
     child: obstacle::obstacle_box
     X_PC:
       translation: [0.23, -0.4, 0.0]
+# The floor, its top at world z = 0: a book that leaves the table lands on it.
+- add_model:
+    name: floor
+    file: package://drake_hds/scene/floor.sdf
+- add_weld:
+    parent: world
+    child: floor::floor
