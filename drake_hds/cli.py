@@ -43,7 +43,10 @@ def _add_simulate_parser(subparsers) -> None:
         "simulate",
         help="Run a scenario: the skill hierarchy grasps the book under physics.",
         description="Simulates a scenario and writes summary.json, signals.npz, Fig. 5 style "
-        "figures, replay.html and diagram.dot (and diagram.svg with Graphviz) into --out.",
+        "figures, replay.html and diagram.dot (and diagram.svg with Graphviz) into --out. "
+        "summary.json holds success, the skill that ran, the on/off events, lift_time (when "
+        "the book was lifted), left_table (when it fell off the table, or null), the book's "
+        "final height above the table and the real-time factor.",
     )
     parser.add_argument("scenario", metavar="NAME|FILE",
                         help="a scenario in diagrams/scenarios/ (e.g. undisturbed) or a file")
@@ -92,12 +95,13 @@ def _run_simulate(args) -> int:
                            progress=not args.no_progress)
     first_on = sorted((ev["on"][0], name) for name, ev in summary["events"].items() if ev["on"])
     events = ", ".join(f"{name} {t:.2f}" for t, name in first_on)
-    lift = summary["lift_time"]
+    lift, left = summary["lift_time"], summary["left_table"]
+    book = (f"off the table at {left:.2f} s" if left is not None else
+            f"{abs(round(summary['final_object_height'] * 100, 1)):.1f} cm above the table")
     print(
         f"{scenario.name}: {'success' if summary['success'] else 'no success'}; "
         f"skill {summary['skill']}; lift at "
-        f"{'-' if lift is None else f'{lift:.2f} s'}; book "
-        f"{abs(round(summary['final_object_height'] * 100, 1)):.1f} cm above the table; "
+        f"{'-' if lift is None else f'{lift:.2f} s'}; book {book}; "
         f"real-time factor {summary['real_time_factor']:.2f}"
     )
     print(f"first on: {events or 'none'}")

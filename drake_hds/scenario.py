@@ -13,12 +13,18 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 from pydrake.geometry import Box, Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import MultibodyPlantConfig
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.analysis import (
+    ApplySimulatorConfig,
+    GetIntegrationSchemes,
+    Simulator,
+    SimulatorConfig,
+)
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus, LeafSystem
 from pydrake.systems.primitives import VectorLogSink
 
@@ -42,6 +48,9 @@ SCENARIOS_DIR: Path = DIAGRAMS_DIR / "scenarios"
 
 #: A book whose lowest point is this far above the table has been lifted (summary lift_time).
 LIFT_HEIGHT = 0.01
+#: A book whose lowest point is this far below the table top has left the table (summary
+#: left_table): it fell over the edge (tipping over on the table lowers no point below the top).
+LEFT_TABLE_DEPTH = 0.05
 #: success: the book is at least this high at the end ...
 SUCCESS_HEIGHT = 0.10
 #: ... and touched by at least this many fingers, each with at least CONTACT_FORCE newtons.
@@ -50,6 +59,12 @@ CONTACT_FORCE = 0.1
 #: A sequence skill has completed when its goal distance is below this at the end (its last
 #: primitive within a fifth of its range of the goal: under load an attractor stops short).
 SKILL_DONE_GOAL_DISTANCE = 0.2
+
+#: The values of MultibodyPlantConfig.contact_model that Drake accepts (AddMultibodyPlant
+#: throws on any other); pydrake has no function that lists them.
+CONTACT_MODELS: tuple[str, ...] = ("point", "hydroelastic", "hydroelastic_with_fallback")
+#: The values of MultibodyPlantConfig.contact_surface_representation that Drake accepts.
+CONTACT_SURFACE_REPRESENTATIONS: tuple[str, ...] = ("triangle", "polygon")
 
 
 def _default_simulator_config() -> SimulatorConfig:
@@ -109,9 +124,13 @@ class Scenario:
     random_seed: int = 0
 
     def validate(self, where: str = "scenario") -> None:
-        """Raises InputError naming the first field that is not as documented."""
+        """Raises InputError naming the first field that is not as documented.
 
-        def fail(key: str, expected: str, got) -> None:
+        Every value that would only fail once the diagram is built or the simulator started
+        is checked here, so that bad input is reported before anything is built or written.
+        """
+
+        def fail(key: str, expected: str, got) -> NoReturn:
             raise InputError(f"{where}: {key}: expected {expected}, got {got!r}")
 
         for key in ("activation_time", "book_position_noise"):
@@ -139,6 +158,51 @@ class Scenario:
         except ValueError as e:
             message = str(e).removeprefix("TaskSpaceControllerConfig.")
             raise InputError(f"{where}: controller.{message}") from None
+        self._validate_plant_config(fail)
+        self._validate_simulator_config(fail)
+
+    def _validate_plant_config(self, fail: Callable[[str, str, object], NoReturn]) -> None:
+        """The plant settings that Drake would reject only when the plant is built (with a
+        traceback, or for some an abort), and those the scene needs: discrete and SAP."""
+        config = self.plant_config
+        if not math.isfinite(config.time_step) or config.time_step <= 0:
+            fail("plant_config.time_step", "a finite time step > 0 s (the plant is discrete)",
+                 config.time_step)
+        if config.discrete_contact_approximation != "sap":
+            fail("plant_config.discrete_contact_approximation",
+                 "'sap' (the hand's couplings are SAP coupler constraints)",
+                 config.discrete_contact_approximation)
+        if config.contact_model not in CONTACT_MODELS:
+            fail("plant_config.contact_model", f"one of {list(CONTACT_MODELS)}",
+                 config.contact_model)
+        if config.contact_surface_representation not in CONTACT_SURFACE_REPRESENTATIONS:
+            fail("plant_config.contact_surface_representation",
+                 f"one of {list(CONTACT_SURFACE_REPRESENTATIONS)}",
+                 config.contact_surface_representation)
+        for key in ("penetration_allowance", "stiction_tolerance"):
+            value = getattr(config, key)
+            if not math.isfinite(value) or value <= 0:
+                fail(f"plant_config.{key}", "a finite number > 0", value)
+        value = config.sap_near_rigid_threshold
+        if not math.isfinite(value) or value < 0:
+            fail("plant_config.sap_near_rigid_threshold", "a finite number >= 0", value)
+
+    def _validate_simulator_config(self, fail: Callable[[str, str, object], NoReturn]) -> None:
+        """The simulator settings that ApplySimulatorConfig would reject when the run starts,
+        and those that would make it never end (a zero step)."""
+        config = self.simulator_config
+        schemes = GetIntegrationSchemes()
+        if config.integration_scheme not in schemes:
+            fail("simulator_config.integration_scheme", f"one of {schemes}",
+                 config.integration_scheme)
+        if not math.isfinite(config.max_step_size) or config.max_step_size <= 0:
+            fail("simulator_config.max_step_size", "a finite step > 0 s", config.max_step_size)
+        if not math.isfinite(config.start_time) or config.start_time >= self.duration:
+            fail("simulator_config.start_time", f"a finite time < duration ({self.duration:g} s)",
+                 config.start_time)
+        if not math.isfinite(config.target_realtime_rate) or config.target_realtime_rate < 0:
+            fail("simulator_config.target_realtime_rate", "a finite number >= 0 (0: as fast as "
+                 "possible)", config.target_realtime_rate)
 
 
 def resolve_scenario(name_or_path: str | Path) -> Path:
@@ -342,13 +406,37 @@ class ProgressBar:
             self._stream.flush()
 
 
+def make_simulator(built: ScenarioDiagram) -> Simulator:
+    """A Simulator of the built diagram with the scenario's simulator_config applied.
+
+    With error control, the integrator throws when its step would fall below 1e-9 s.
+
+    Raises:
+        InputError: Drake rejects the simulator_config (Scenario.validate checks it first).
+    """
+    config = built.scenario.simulator_config
+    simulator = Simulator(built.diagram)
+    try:
+        ApplySimulatorConfig(config, simulator)
+    except RuntimeError as e:
+        first_line = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise InputError(f"scenario: simulator_config: {first_line}") from None
+    if config.use_error_control:
+        integrator = simulator.get_mutable_integrator()
+        integrator.set_requested_minimum_step_size(1e-9)
+        integrator.set_throw_on_minimum_step_size_violation(True)
+    return simulator
+
+
 def simulate(
     built: ScenarioDiagram,
     *,
+    simulator: Simulator | None = None,
     progress: Callable[[float], None] | None = None,
     wall_timeout: float | None = None,
 ) -> tuple[Simulator, float, SimulationDivergedError | None]:
-    """Runs the scenario's simulation to its duration.
+    """Runs the scenario's simulation to its duration, on ``simulator`` (default a new one
+    from :func:`make_simulator`).
 
     The monitor checks every step that the plant state is finite; the error-controlled
     integrator of the continuous states throws when its step would fall below 1e-9 s. Either
@@ -360,12 +448,8 @@ def simulate(
         (simulator, wall time in s, the error or None).
     """
     scenario = built.scenario
-    simulator = Simulator(built.diagram)
-    ApplySimulatorConfig(scenario.simulator_config, simulator)
-    integrator = simulator.get_mutable_integrator()
-    if scenario.simulator_config.use_error_control:
-        integrator.set_requested_minimum_step_size(1e-9)
-        integrator.set_throw_on_minimum_step_size_violation(True)
+    if simulator is None:
+        simulator = make_simulator(built)
     context = simulator.get_mutable_context()
     initialize_context(scenario, built.scene, context)
     plant = built.scene.plant
@@ -469,6 +553,11 @@ def completed_skill(built: ScenarioDiagram, signals: dict[str, np.ndarray]) -> s
     return max(done)[1] if done else None
 
 
+def _event_time(t: float | None) -> float | None:
+    """A sample time without float noise (rounded to 1 ns, like the activation events)."""
+    return None if t is None else round(t, 9)
+
+
 def summarize(
     built: ScenarioDiagram,
     signals: dict[str, np.ndarray],
@@ -477,7 +566,18 @@ def summarize(
     wall_time: float,
     error: SimulationDivergedError | None = None,
 ) -> dict:
-    """The run's summary.json (see the ``drake-hds simulate`` documentation)."""
+    """The run's summary.json.
+
+    Keys: ``scenario`` (name); ``success`` (no error, the book at least SUCCESS_HEIGHT above
+    the table at the end and touched by at least SUCCESS_FINGERS fingers); ``skill`` (the
+    completed sequence skill, or null); ``events`` (each skill's and MP's activation crossings
+    of 0.5, ``{"on": [t...], "off": [t...]}``); ``lift_time`` (the first time [s] the book's
+    lowest point was more than LIFT_HEIGHT above the table top, or null); ``left_table`` (the
+    first time [s] it was more than LEFT_TABLE_DEPTH below the table top, i.e. the book fell
+    off the table, or null); ``final_object_height`` (its lowest point above the table top at
+    the end [m]); ``fingers_in_contact`` (the fingers touching it at the end); ``sim_time``
+    and ``wall_time`` [s]; ``real_time_factor``; ``error`` (only when the run stopped early).
+    """
     from drake_hds.outputs.events import crossing_events, first_time_above
 
     t = signals["t"]
@@ -498,7 +598,8 @@ def summarize(
         "success": bool(success),
         "skill": completed_skill(built, signals) if error is None else None,
         "events": events,
-        "lift_time": first_time_above(t, height, LIFT_HEIGHT),
+        "lift_time": _event_time(first_time_above(t, height, LIFT_HEIGHT)),
+        "left_table": _event_time(first_time_above(t, -height, LEFT_TABLE_DEPTH)),
         "final_object_height": final_height,
         "fingers_in_contact": fingers,
         "sim_time": sim_time,
@@ -522,8 +623,9 @@ def run_scenario(
 
     Writes ``summary.json``, ``signals.npz``, the Fig. 5 style figures (``<skill>.png`` per
     activation dynamics), ``replay.html`` (Meshcat, if given), ``diagram.dot`` and, where
-    Graphviz is installed, ``diagram.svg``. Each file is written whole or not at all. If the
-    simulation diverges, what was logged up to then is still written, the summary says
+    Graphviz is installed, ``diagram.svg``. Each file is written whole or not at all, and bad
+    input raises :class:`InputError` before ``out_dir`` is created. If the simulation
+    diverges, what was logged up to then is still written, the summary says
     ``"success": false`` with the error, and the error is raised afterwards.
 
     Returns:
@@ -534,7 +636,10 @@ def run_scenario(
     from drake_hds.outputs.figures import figure_skill_signals
 
     out_dir = Path(out_dir)
+    # Everything that reads the scenario (the diagram, the simulator settings) before the
+    # first file is written: bad input leaves no output behind.
     built = build_scenario_diagram(scenario, meshcat=meshcat)
+    simulator = make_simulator(built)
     out_dir.mkdir(parents=True, exist_ok=True)
     if write_diagram_graph(built.diagram, out_dir / "diagram.dot") is None:
         print(GRAPHVIZ_HINT, file=sys.stderr)
@@ -542,7 +647,8 @@ def run_scenario(
         meshcat.StartRecording(frames_per_second=30.0, set_visualizations_while_recording=True)
     bar = ProgressBar(scenario.duration) if progress else None
     simulator, wall_time, error = simulate(
-        built, progress=bar.update if bar else None, wall_timeout=wall_timeout
+        built, simulator=simulator, progress=bar.update if bar else None,
+        wall_timeout=wall_timeout,
     )
     if bar:
         bar.close()

@@ -8,17 +8,26 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder
 
 from drake_hds.errors import InputError
+from drake_hds.outputs.diagram_graph import GRAPHVIZ_HINT
 from drake_hds.scenario import (
+    CONTACT_MODELS,
+    CONTACT_SURFACE_REPRESENTATIONS,
     DIAGRAMS_DIR,
+    SCENARIOS_DIR,
     Scenario,
     build_scenario_diagram,
     initialize_context,
     load_scenario,
+    run_scenario,
 )
 
 GRASP_BOX = DIAGRAMS_DIR / "grasp_box.yaml"
+UNDISTURBED = SCENARIOS_DIR / "undisturbed.yaml"
 
 
 def _drake_hds(*args, cwd=None):
@@ -26,6 +35,13 @@ def _drake_hds(*args, cwd=None):
         [sys.executable, "-m", "drake_hds.cli", *map(str, args)],
         capture_output=True, text=True, check=False, cwd=cwd, timeout=600,
     )
+
+
+def _error_lines(stderr: str) -> list[str]:
+    """The stderr lines besides the Graphviz hint (printed where ``dot`` is not installed)."""
+    lines = stderr.strip().splitlines()
+    assert lines.count(GRAPHVIZ_HINT) <= 1, stderr
+    return [line for line in lines if line != GRAPHVIZ_HINT]
 
 
 def test_shipped_scenario_loads_with_overrides():
@@ -50,11 +66,87 @@ def test_shipped_scenario_loads_with_overrides():
         (["disturbances=[{body: book, force: [1, 2]}]"],
          r"disturbances\[0\]\.force: expected 3 finite numbers"),
         (["controller.task_gain=0"], r"controller\.task_gain: expected a finite number > 0"),
+        (["plant_config.contact_surface_representation=quad"],
+         r"plant_config\.contact_surface_representation: expected one of \['triangle', "
+         r"'polygon'\], got 'quad'"),
+        # Drake aborts the process on these two instead of raising.
+        (["plant_config.stiction_tolerance=0"],
+         r"plant_config\.stiction_tolerance: expected a finite number > 0, got 0\.0"),
+        (["plant_config.sap_near_rigid_threshold=-1"],
+         r"plant_config\.sap_near_rigid_threshold: expected a finite number >= 0"),
+        (["plant_config.penetration_allowance=0"],
+         r"plant_config\.penetration_allowance: expected a finite number > 0"),
+        # A zero step never ends the run; a start after the end aborts it.
+        (["simulator_config.max_step_size=0"],
+         r"simulator_config\.max_step_size: expected a finite step > 0 s, got 0\.0"),
+        (["duration=1", "simulator_config.start_time=1"],
+         r"simulator_config\.start_time: expected a finite time < duration \(1 s\), got 1\.0"),
+        (["simulator_config.target_realtime_rate=-1"],
+         r"simulator_config\.target_realtime_rate: expected a finite number >= 0"),
     ],
 )
 def test_bad_override_is_one_input_error(overrides, message):
     with pytest.raises(InputError, match=message):
         load_scenario("undisturbed", overrides)
+
+
+def test_listed_contact_settings_are_the_ones_drake_accepts():
+    """Each listed value builds a plant (a scenario that passes validation builds), and near
+    misses make Drake throw as they make validation fail."""
+
+    def builds(**kwargs) -> bool:
+        config = MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap",
+                                      **kwargs)
+        try:
+            AddMultibodyPlant(config, DiagramBuilder())
+        except RuntimeError:
+            return False
+        return True
+
+    for value in CONTACT_MODELS:
+        assert builds(contact_model=value), value
+        load_scenario("undisturbed", [f"plant_config.contact_model={value}"])
+    for value in CONTACT_SURFACE_REPRESENTATIONS:
+        assert builds(contact_surface_representation=value), value
+    assert not builds(contact_model="hydroelastic_fallback")
+    assert not builds(contact_surface_representation="quad")
+
+
+def test_run_scenario_writes_nothing_on_bad_input(tmp_path):
+    scenario = Scenario(name="bad", duration=0.1,
+                        simulator_config=SimulatorConfig(integration_scheme="euler"))
+    with pytest.raises(InputError, match=r"simulator_config\.integration_scheme: expected one of"):
+        run_scenario(scenario, out_dir=tmp_path / "out", progress=False)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    "override, key, expected",
+    [
+        ("plant_config.time_step=0", "plant_config.time_step",
+         ["expected a finite time step > 0 s", "got 0.0"]),
+        ("plant_config.discrete_contact_approximation=tamsi",
+         "plant_config.discrete_contact_approximation", ["expected 'sap'", "got 'tamsi'"]),
+        ("plant_config.contact_model=foo", "plant_config.contact_model",
+         [f"expected one of {list(CONTACT_MODELS)}", "got 'foo'"]),
+        ("simulator_config.integration_scheme=foo", "simulator_config.integration_scheme",
+         [f"expected one of {GetIntegrationSchemes()}", "got 'foo'"]),
+    ],
+    ids=["time-step", "tamsi", "contact-model", "integration-scheme"],
+)
+def test_bad_plant_or_simulator_config_is_one_line_and_exit_2(tmp_path, override, key, expected):
+    out = tmp_path / "out"
+    result = _drake_hds("simulate", "undisturbed", "--set", override, "--out", out,
+                        "--no-progress")
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith(
+        f"drake-hds: error: {UNDISTURBED} with the --set overrides: {key}: "
+    ), lines[0]
+    for text in expected:
+        assert text in lines[0], (text, lines[0])
+    assert not out.exists() or not any(out.iterdir()), "nothing is written on bad input"
 
 
 def test_unknown_scenario_lists_the_shipped_ones():
@@ -166,7 +258,7 @@ def test_diverging_run_stops_with_its_time_and_keeps_what_was_logged(tmp_path):
         "--no-progress",
     )
     assert result.returncode == 2
-    lines = result.stderr.strip().splitlines()
+    lines = _error_lines(result.stderr)
     assert len(lines) == 1 and lines[0].startswith("drake-hds: error: t = 0.05"), lines
     summary = json.loads((out / "summary.json").read_text())
     assert summary["success"] is False
@@ -174,3 +266,34 @@ def test_diverging_run_stops_with_its_time_and_keeps_what_was_logged(tmp_path):
     assert summary["sim_time"] == pytest.approx(0.05, abs=2e-3)
     signals = np.load(out / "signals.npz")
     assert 0.04 < signals["t"][-1] <= 0.051
+
+
+@pytest.mark.slow
+def test_book_pushed_off_the_table_comes_to_rest_on_the_floor(tmp_path):
+    """A 2 N s sideways push (20 N for 0.1 s) at the upright book's centre towards the
+    table's near (-y) edge throws it off; it lands on the floor (world z = 0), 0.75 m below
+    the table top, and lies still there. The skills stay off (activated after the run)."""
+    out = tmp_path / "out"
+    push = "disturbances=[{body: book, start: 0.0, duration: 0.1, force: [0, -20, 0]}]"
+    result = _drake_hds(
+        "simulate", "undisturbed", "--set", "duration=1", "--set", "activation_time=10",
+        "--set", push, "--out", out, "--no-progress",
+    )
+    assert result.returncode == 1, result.stderr
+    assert _error_lines(result.stderr) == [], result.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    left = summary["left_table"]
+    assert isinstance(left, float) and 0.1 < left < 0.6, left
+    assert f"book off the table at {left:.2f} s" in result.stdout, result.stdout
+    table_top = 0.75
+    # The book's lowest point rests on the floor (hydroelastic: a fraction of a millimetre in).
+    assert abs(summary["final_object_height"] + table_top) < 2e-3
+    signals = np.load(out / "signals.npz")
+    t, p_WB = signals["t"], signals["book.pose"][4:]
+    assert 0.0 < p_WB[2, -1] < 0.15, "its centre at most half its height above the floor"
+    still = t >= t[-1] - 0.1
+    np.testing.assert_allclose(p_WB[:, still], p_WB[:, -1:].repeat(still.sum(), 1), atol=1e-3)
+    # It left the table when its lowest point first dropped 5 cm below the top.
+    height = signals["book.height"]
+    k = int(np.argmax(height < -0.05))
+    assert t[k] == pytest.approx(left, abs=1e-9) and np.all(height[:k] >= -0.05)
