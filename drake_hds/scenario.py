@@ -571,14 +571,20 @@ def summarize(
     Keys: ``scenario`` (name); ``success`` (no error, the book at least SUCCESS_HEIGHT above
     the table at the end and touched by at least SUCCESS_FINGERS fingers); ``skill`` (the
     completed sequence skill, or null); ``events`` (each skill's and MP's activation crossings
-    of 0.5, ``{"on": [t...], "off": [t...]}``); ``lift_time`` (the first time [s] the book's
-    lowest point was more than LIFT_HEIGHT above the table top, or null); ``left_table`` (the
+    of 0.5, ``{"on": [t...], "off": [t...]}``); ``lift_time`` (when [s] the book was lifted:
+    from then on to the end its lowest point stayed more than LIFT_HEIGHT above the table top;
+    null if it is not lifted at the end; a book that tips over or bounces is not lifted);
+    ``left_table`` (the
     first time [s] it was more than LEFT_TABLE_DEPTH below the table top, i.e. the book fell
     off the table, or null); ``final_object_height`` (its lowest point above the table top at
     the end [m]); ``fingers_in_contact`` (the fingers touching it at the end); ``sim_time``
     and ``wall_time`` [s]; ``real_time_factor``; ``error`` (only when the run stopped early).
     """
-    from drake_hds.outputs.events import crossing_events, first_time_above
+    from drake_hds.outputs.events import (
+        crossing_events,
+        first_time_above,
+        time_above_to_the_end,
+    )
 
     t = signals["t"]
     names = list(built.hierarchy.activation) + [built.hierarchy.spec.root]
@@ -598,7 +604,7 @@ def summarize(
         "success": bool(success),
         "skill": completed_skill(built, signals) if error is None else None,
         "events": events,
-        "lift_time": _event_time(first_time_above(t, height, LIFT_HEIGHT)),
+        "lift_time": _event_time(time_above_to_the_end(t, height, LIFT_HEIGHT)),
         "left_table": _event_time(first_time_above(t, -height, LEFT_TABLE_DEPTH)),
         "final_object_height": final_height,
         "fingers_in_contact": fingers,

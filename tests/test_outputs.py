@@ -8,7 +8,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Gain
 
 from drake_hds.outputs.diagram_graph import write_diagram_graph
-from drake_hds.outputs.events import crossing_events, first_time_above
+from drake_hds.outputs.events import crossing_events, first_time_above, time_above_to_the_end
 from drake_hds.outputs.figures import figure_skill_signals
 
 
@@ -27,6 +27,17 @@ def test_crossing_events_are_the_first_samples_past_the_threshold():
     assert first_time_above(t, values, 2.0) is None
     with pytest.raises(ValueError, match="two equal 1-D arrays"):
         crossing_events(t, values[:-1])
+
+
+def test_time_above_to_the_end_skips_earlier_excursions():
+    """A book that bounces when it tips over (0.2 to 0.3 s above) and is lifted at 0.7 s."""
+    t = np.linspace(0.0, 1.0, 11)
+    height = np.array([0, 0, 0.02, 0.02, 0, 0, 0, 0.03, 0.1, 0.15, 0.2])
+    assert time_above_to_the_end(t, height, 0.01) == pytest.approx(0.7)
+    assert first_time_above(t, height, 0.01) == pytest.approx(0.2)
+    # Not above at the end: not lifted.
+    assert time_above_to_the_end(t, height[::-1], 0.01) is None
+    assert time_above_to_the_end(t, np.full(11, 0.5), 0.01) == 0.0
 
 
 def _small_diagram():

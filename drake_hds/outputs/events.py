@@ -34,3 +34,15 @@ def first_time_above(t: np.ndarray, values: np.ndarray, level: float) -> float |
     """The first sample time at which ``values`` exceeds ``level``, or None if it never does."""
     above = np.flatnonzero(np.asarray(values) > level)
     return float(np.asarray(t)[above[0]]) if above.size else None
+
+
+def time_above_to_the_end(t: np.ndarray, values: np.ndarray, level: float) -> float | None:
+    """The start of the last stretch in which ``values`` stays above ``level`` to the last
+    sample (the first sample time after the last one at or below it), or None if the last
+    value is not above ``level``."""
+    values = np.asarray(values)
+    if values.size == 0 or not values[-1] > level:
+        return None
+    below = np.flatnonzero(values <= level)
+    return float(np.asarray(t)[below[-1] + 1 if below.size else 0])
+
