@@ -31,8 +31,10 @@
 # Responsibility (situations read the book's pose: its up axis, the z axis of B in the world,
 # and its position):
 # - Frontal is responsible for an upright book (up-axis z above 0.7);
-# - Top for the book upright or flat, at 0.8 (less than Frontal for the upright book and less
-#   than Slide-and-Grasp for the flat one: it is the next best skill in both cases);
+# - Top for the book upright or flat, at 0.85 (its orientation parts' constant
+#   responsibility): less than Frontal for the upright book and less than Slide-and-Grasp for
+#   the flat one, so it is the next best skill in both cases, yet enough for its own sequence
+#   to run (w_e - w_r (1 - r) = 2 - 4 x 0.15 = 1.4 clears the neuron's fold at 1.03);
 # - Slide-and-Grasp for a flat book (up-axis z below 0.3);
 # - every hand-position primitive also needs the book within the arm's workspace (a Gaussian
 #   mixture on the book position that saturates at r = 1 over the table region in front of
@@ -144,8 +146,8 @@ primitives:
       task_gain: 40.0
       primitive: !LinearAttractorConfig
         goal: [-0.12, 0.0, 0.0]
-        gain: 2.0
-        max_speed: 0.25
+        gain: 5.0
+        max_speed: 0.7
         goal_range: 0.15
         prediction: {time_constant: 0.05, error_scale: 0.05}
         responsibility: !GaussianMixtureResponsibility
@@ -158,8 +160,8 @@ primitives:
       situation: {body: book::book, signal: up_axis}
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
-        gain: 2.0
-        max_speed: 0.8
+        gain: 6.0
+        max_speed: 3.0
         goal_range: 0.5
         prediction: {time_constant: 0.05, error_scale: 0.3}
         responsibility: !SigmoidResponsibility
@@ -177,8 +179,8 @@ primitives:
       task_gain: 40.0
       primitive: !LinearAttractorConfig
         goal: [-0.06, 0.0, 0.0]
-        gain: 2.0
-        max_speed: 0.1
+        gain: 4.0
+        max_speed: 0.25
         goal_range: 0.06
         prediction: {time_constant: 0.05, error_scale: 0.05}
         responsibility: !GaussianMixtureResponsibility
@@ -191,8 +193,8 @@ primitives:
       situation: {body: book::book, signal: up_axis}
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
-        gain: 2.0
-        max_speed: 0.5
+        gain: 4.0
+        max_speed: 1.0
         goal_range: 0.5
         prediction: {time_constant: 0.05, error_scale: 0.3}
         responsibility: !SigmoidResponsibility
@@ -248,8 +250,8 @@ primitives:
       coordinate: !JointPositions {}
       primitive: !FingersOpenConfig
         goal: [0.0, 0.6, 0.6, 0.0]
-        gain: 4.0
-        max_speed: 0.5
+        gain: 6.0
+        max_speed: 1.0
         goal_range: 0.85
   # Fingers-Close: towards 1.9 / 1.9 / 2.36 rad, beyond the ~1.44 rad contact on the 0.03 m
   # book, so the blocked fingers squeeze; F3's overshoot is twice F1's and F2's, so that its
@@ -289,19 +291,19 @@ primitives:
         goal_range: 0.04
         prediction: {time_constant: 0.05, error_scale: 0.05}
         responsibility: !GaussianMixtureResponsibility
-          centers: [[0.7, -0.3, 0.8]]
-          widths: [[0.35, 0.35, 0.35]]
-          weights: [0.8]
+          centers: [[0.7, -0.3, 0.8], [0.7, -0.3, 0.8]]
+          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading,
-         reference_rpy_deg: [180.0, 0.0, 90.0]}
+         reference_rpy_deg: [180.0, 45.0, 90.0]}
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
         gain: 3.0
         max_speed: 1.0
         goal_range: 0.15
         prediction: {time_constant: 0.05, error_scale: 0.3}
+        responsibility: !ConstantResponsibility {value: 0.85}
     - name: fingers
       coordinate: !JointPositions {}
       primitive: !LinearAttractorConfig
@@ -323,19 +325,19 @@ primitives:
         goal_range: 0.015
         prediction: {time_constant: 0.05, error_scale: 0.05}
         responsibility: !GaussianMixtureResponsibility
-          centers: [[0.7, -0.3, 0.8]]
-          widths: [[0.35, 0.35, 0.35]]
-          weights: [0.8]
+          centers: [[0.7, -0.3, 0.8], [0.7, -0.3, 0.8]]
+          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading,
-         reference_rpy_deg: [180.0, 0.0, 90.0]}
+         reference_rpy_deg: [180.0, 45.0, 90.0]}
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
         gain: 3.0
         max_speed: 1.0
         goal_range: 0.15
         prediction: {time_constant: 0.05, error_scale: 0.3}
+        responsibility: !ConstantResponsibility {value: 0.85}
     - name: fingers
       coordinate: !JointPositions {}
       primitive: !LinearAttractorConfig
@@ -360,7 +362,7 @@ primitives:
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: table::table_top,
-         reference_rpy_deg: [180.0, 0.0, 90.0]}
+         reference_rpy_deg: [180.0, 45.0, 90.0]}
       task_gain: 600.0
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
