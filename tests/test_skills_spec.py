@@ -128,10 +128,10 @@ BAD_SPECS = [
         "'latched', got 'later'",
     ),
     (
-        ("        max_speed: 0.25\n        goal_range: 0.15\n",
-         "        max_speed: -0.25\n        goal_range: 0.15\n"),
+        ("        max_speed: 0.7\n        goal_range: 0.15\n",
+         "        max_speed: -0.7\n        goal_range: 0.15\n"),
         "bad.yaml: primitives.Pre-Grasp.parts[0].primitive.max_speed: expected a finite "
-        "number > 0, got -0.25",
+        "number > 0, got -0.7",
     ),
     (
         ("    - name: position\n", "    - name: orientation\n"),
