@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import NoReturn
 
 import numpy as np
-from pydrake.geometry import Box, Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import (
@@ -41,6 +41,7 @@ from drake_hds.robot import (
     set_robot_configuration,
 )
 from drake_hds.skills import SkillHierarchy, add_skill_hierarchy, load_skill_spec
+from drake_hds.skills.builder import box_corners
 
 #: The project's declarative skill hierarchies and scenarios.
 DIAGRAMS_DIR: Path = Path(__file__).resolve().parents[1] / "diagrams"
@@ -279,24 +280,6 @@ class ScenarioDiagram:
     meshcat: Meshcat | None
 
 
-def book_corners(scene: RobotScene) -> np.ndarray:
-    """(8, 3) corners p_BQ_B of the book's box collision geometry, in the book frame."""
-    inspector = scene.scene_graph.model_inspector()
-    plant = scene.plant
-    boxes = []
-    for geometry_id in plant.GetCollisionGeometriesForBody(scene.book_body):
-        shape = inspector.GetShape(geometry_id)
-        if isinstance(shape, Box):
-            X_BG = inspector.GetPoseInFrame(geometry_id)
-            half = np.array([shape.width(), shape.depth(), shape.height()]) / 2
-            signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-            boxes.append(np.array([X_BG @ (s * half) for s in signs]))
-    if not boxes:
-        raise InputError("scene: the book has no box collision geometry")
-    # The outermost box (the cover) bounds the book.
-    return max(boxes, key=lambda corners: np.ptp(corners, axis=0).prod())
-
-
 def build_scenario_diagram(
     scenario: Scenario, *, meshcat: Meshcat | None = None, log_signals: bool = True
 ) -> ScenarioDiagram:
@@ -517,7 +500,8 @@ def collect_signals(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
     signals["book.pose"] = x[start : start + 7]
     height = HeightAboveTable(
         plant, name="book_height", body=scene.book_body,
-        table_top_height=scene.table_top_height, p_BQ_B=book_corners(scene),
+        table_top_height=scene.table_top_height,
+        p_BQ_B=box_corners(scene.scene_graph, plant, scene.book_body),
     )
     work = plant.CreateDefaultContext()
     nq = plant.num_positions()
