@@ -152,8 +152,14 @@ BAD_SPECS = [
     (
         ("{frame: hand::bh_grasp_frame, relative_to: book::book}",
          "{frame: hand::bh_grasp_frame, relative_to: book::book, axes: sideways}"),
-        "bad.yaml: primitives.Pre-Grasp.parts[0].coordinate.axes: expected 'frame', 'heading' "
-        "or 'world', got 'sideways'",
+        "bad.yaml: primitives.Pre-Grasp.parts[0].coordinate.axes: expected 'frame', 'heading', "
+        "'across' or 'world', got 'sideways'",
+    ),
+    (
+        ("{frame: hand::bh_grasp_frame, relative_to: book::book}",
+         "{frame: hand::bh_grasp_frame, relative_to: book::book, axes: across}"),
+        "bad.yaml: primitives.Pre-Grasp.parts[0].coordinate.facing: expected a frame "
+        "'<model>::<frame>' with axes 'across' (and only then), got ''",
     ),
     (
         ("        grasped_body: book::book\n", ""),

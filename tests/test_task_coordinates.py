@@ -396,3 +396,64 @@ def test_heading_orientation_matches_finite_differences(seed):
         - _angular_velocity_fd(plant, coordinate, x_rest, vdot_rest, -h2, 1e-5)
     ) / (2 * h2)
     np.testing.assert_allclose(J @ vdot_rest + bias, alpha_fd, rtol=1e-4, atol=1e-4)
+
+
+def _across(plant, box, kind="position"):
+    world = plant.world_frame()
+    if kind == "position":
+        return PositionInHeadingFrame(
+            plant, name="across", frame_A=box.body_frame(), frame_B=hand_frame(plant),
+            axes="across", p_AP_A=BOX_CORNERS, frame_F=world,
+        )
+    return OrientationInHeadingFrame(
+        plant, name="across_o", frame_A=box.body_frame(), frame_B=hand_frame(plant),
+        R_AhR=RotationMatrix(RollPitchYaw(0.3, 0.2, -0.5)), axes="across",
+        p_AP_A=BOX_CORNERS, frame_F=world,
+    )
+
+
+def test_across_axes_run_across_the_narrowest_horizontal_extent_towards_the_facing_frame():
+    """The box spans 0.04 (x), 0.15 (y), 0.22 (z). Standing on z: x is the narrow horizontal
+    axis; lying on x: y is. The frame's y axis turns towards the world origin either way."""
+    plant, _, box = make_test_plant()
+    coordinate = _across(plant, box)
+    context = plant.CreateDefaultContext()
+    H = hand_frame(plant)
+    for rpy, p_WB, x_expected in (
+        ([0, 0, 0.2], [0.8, -0.4, 0.3], RotationMatrix.MakeZRotation(0.2).matrix()[:, 0]),
+        ([0, np.pi / 2, 0.1], [0.8, -0.4, 0.3], None),
+    ):
+        plant.SetFreeBodyPose(context, box, RigidTransform(RollPitchYaw(rpy), p_WB))
+        R_WB = RotationMatrix(RollPitchYaw(rpy)).matrix()
+        if x_expected is None:
+            x_expected = R_WB[:, 1]  # lying on its x face: y is the narrow horizontal axis.
+        # Its sign: e_z x x points towards the world origin from the box.
+        if np.cross([0, 0, 1], x_expected) @ -np.asarray(p_WB) < 0:
+            x_expected = -np.asarray(x_expected)
+        top = max((R_WB @ np.array(c))[2] for c in BOX_CORNERS)
+        p_WO = np.asarray(p_WB) + [0, 0, top]
+        R_WAh = RotationMatrix.MakeZRotation(np.arctan2(x_expected[1], x_expected[0]))
+        expected = R_WAh.inverse() @ (H.CalcPoseInWorld(context).translation() - p_WO)
+        np.testing.assert_allclose(coordinate.CalcY(plant, context), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", [15, 16])
+def test_across_coordinates_match_finite_differences(seed):
+    plant, _, box = make_test_plant()
+    rng = np.random.default_rng(seed)
+    x0 = random_state(plant, rng)
+    nq = plant.num_positions()
+    vdot = rng.normal(size=plant.num_velocities())
+    position = _across(plant, box)
+    y0, context0 = _y_at(plant, position, x0, vdot, 0.0)
+    h = 1e-5
+    ydot_fd = (_y_at(plant, position, x0, vdot, h)[0] - _y_at(plant, position, x0, vdot, -h)[0])
+    np.testing.assert_allclose(
+        position.CalcJacobian(plant, context0) @ x0[nq:], ydot_fd / (2 * h), rtol=1e-5, atol=1e-6
+    )
+    orientation = _across(plant, box, "orientation")
+    _, context0 = _y_at(plant, orientation, x0, vdot, 0.0)
+    w_fd = _angular_velocity_fd(plant, orientation, x0, vdot, 0.0, 1e-5)
+    np.testing.assert_allclose(
+        orientation.CalcJacobian(plant, context0) @ x0[nq:], w_fd, rtol=1e-5, atol=1e-5
+    )

@@ -259,32 +259,68 @@ _EZ = np.array([0.0, 0.0, 1.0])
 class _HeadingFrame:
     """The heading frame Ah of an object frame A, and where it is anchored.
 
-    Ah's z axis is the world's up, its x axis the horizontal direction of A's x axis (the
-    object's heading psi = atan2(x_W[1], x_W[0]) with x_W = R_WA e_x), so that an object that
-    tips over, or lies on either face, keeps the same "above", "in front of" and "beside".
-    Its origin O is A's origin raised to the height of the highest of a set of points of A
-    (for instance the corners of the object's box: O is then the centre of the object's top,
-    whichever face is up; with the single point A's origin it is A's origin); with
-    ``axes="world"`` the frame keeps the world's axes instead.
+    Ah's z axis is the world's up and its x axis the horizontal direction x_W of one of A's
+    axes (the heading psi = atan2(x_W[1], x_W[0])), so that an object that tips over, or lies
+    on either face, keeps the same "above", "in front of" and "beside":
+
+    - ``axes="heading"``: x_W = R_WA e_x, A's x axis;
+    - ``axes="across"``: x_W = +-R_WA e_i across the object's narrowest horizontal extent:
+      of A's two axes nearest the horizontal, the one along which the points P (the corners
+      of the object's box) span less, its sign such that y = e_z x x_W points towards the
+      origin of the frame ``facing`` (the robot's base, say). A grasp that closes along x
+      takes the object across its thickness when it stands and across its width when it
+      lies flat, and a hand tilted about x leans towards the robot either way;
+    - ``axes="world"``: the world's axes.
+
+    Its origin O is A's origin, or (``origin_on_top``) A's origin raised to the height of the
+    highest of the points P (the centre of the object's top, whichever face is up).
 
     J_WO is exact; it switches where two points are equally high. J_psi (1 x nv) is exact;
-    A's x axis must not be vertical (psi is undefined there, and an
-    error says so).
+    the choice of axis and sign switches where the extents or the directions tie. x_W must
+    not be vertical (psi is undefined there, and an error says so).
     """
 
-    def __init__(self, plant: MultibodyPlant, frame_A: Frame, axes: str, p_AP_A):
-        if axes not in ("heading", "world"):
-            raise ValueError(f"axes: expected 'heading' or 'world', got {axes!r}")
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        frame_A: Frame,
+        axes: str,
+        p_AP_A,
+        frame_F: Frame = None,
+        origin_on_top: bool = True,
+    ):
+        if axes not in ("heading", "across", "world"):
+            raise ValueError(f"axes: expected 'heading', 'across' or 'world', got {axes!r}")
         p = np.asarray(p_AP_A, dtype=float).reshape(-1, 3)
         if p.shape[0] == 0 or not np.all(np.isfinite(p)):
             raise ValueError(f"p_AP_A: expected a non-empty list of 3-vectors, got {p_AP_A!r}")
+        if axes == "across" and (frame_F is None or p.shape[0] < 2):
+            raise ValueError("axes: 'across' needs the object's box corners and a frame facing")
         self.frame_A = frame_A
         self.axes = axes
         self.p_AP_A = p
+        self.frame_F = frame_F
+        self.origin_on_top = bool(origin_on_top)
+        self._extent = np.ptp(p, axis=0)
         self._world = plant.world_frame()
 
     def key(self) -> tuple:
-        return (int(self.frame_A.index()), self.axes, tuple(np.round(self.p_AP_A, 12).ravel()))
+        facing = None if self.frame_F is None else int(self.frame_F.index())
+        return (
+            int(self.frame_A.index()), self.axes, facing, self.origin_on_top,
+            tuple(np.round(self.p_AP_A, 12).ravel()),
+        )
+
+    def _x_axis(self, plant_context, X_WA, R_WA) -> np.ndarray:
+        if self.axes == "heading":
+            return R_WA[:, 0]
+        vertical = np.abs(R_WA[2])
+        up = int(np.argmax(vertical))
+        j, k = (i for i in range(3) if i != up)
+        x = R_WA[:, j if self._extent[j] <= self._extent[k] else k]
+        d = self.frame_F.CalcPoseInWorld(plant_context).translation() - X_WA.translation()
+        # y = e_z x x = (-x_y, x_x, 0) towards the facing frame.
+        return x if -x[1] * d[0] + x[0] * d[1] >= 0.0 else -x
 
     def Calc(self, plant, plant_context, with_jacobians: bool):
         """(p_WO, R_WAh (3x3), J_v_WO (3 x nv) or None, J_psi (1 x nv) or None)."""
@@ -292,14 +328,14 @@ class _HeadingFrame:
         R_WA = X_WA.rotation().matrix()
         r = R_WA @ self.p_AP_A.T  # (3, k): the points from A's origin, in world axes.
         i = int(np.argmax(r[2]))
-        p_WO = X_WA.translation() + _EZ * r[2, i]
-        if self.axes == "heading":
-            x = R_WA[:, 0]
+        p_WO = X_WA.translation() + (_EZ * r[2, i] if self.origin_on_top else 0.0)
+        if self.axes != "world":
+            x = self._x_axis(plant_context, X_WA, R_WA)
             rho2 = x[0] * x[0] + x[1] * x[1]
             if rho2 < 1e-10:
                 raise SimulationDivergedError(
-                    f"frame '{self.frame_A.name()}': its x axis is vertical, so its heading "
-                    f"frame is undefined"
+                    f"frame '{self.frame_A.name()}': the axis of its heading frame is vertical, "
+                    f"so the frame is undefined"
                 )
             c, s = x[0] / math.sqrt(rho2), x[1] / math.sqrt(rho2)
             R_WAh = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -313,10 +349,11 @@ class _HeadingFrame:
         Jv_WO = plant.CalcJacobianTranslationalVelocity(
             plant_context, _kV, self.frame_A, np.zeros((3, 1)), W, W
         )
-        # d/dt (R_WA p_AP)_z = w_WA . (r x e_z) for the highest point P.
-        Jv_WO[2] += np.cross(r[:, i], _EZ) @ Jw_WA
-        if self.axes == "heading":
-            # psidot = w_z - x_z (x_x w_x + x_y w_y) / rho^2, with w = w_WA and x = R_WA e_x.
+        if self.origin_on_top:
+            # d/dt (R_WA p_AP)_z = w_WA . (r x e_z) for the highest point P.
+            Jv_WO[2] += np.cross(r[:, i], _EZ) @ Jw_WA
+        if x is not None:
+            # psidot = w_z - x_z (x_x w_x + x_y w_y) / rho^2 for x turning with w = w_WA.
             J_psi = Jw_WA[2] - x[2] * (x[0] * Jw_WA[0] + x[1] * Jw_WA[1]) / rho2
         else:
             J_psi = None
@@ -346,6 +383,8 @@ class PositionInHeadingFrame(TaskCoordinate):
         p_BQ_B: Sequence[float] = (0.0, 0.0, 0.0),
         axes: str = "heading",
         p_AP_A: Sequence[Sequence[float]] = ((0.0, 0.0, 0.0),),
+        frame_F: Frame | None = None,
+        origin_on_top: bool = True,
     ):
         where = "PositionInHeadingFrame"
         self.name = _check_name(where, name)
@@ -357,7 +396,7 @@ class PositionInHeadingFrame(TaskCoordinate):
             raise ValueError(f"{where}.p_BQ_B: expected 3 finite numbers, got {p_BQ_B!r}")
         self._p_BQ_B = p.reshape(3, 1)
         try:
-            self._heading = _HeadingFrame(plant, frame_A, axes, p_AP_A)
+            self._heading = _HeadingFrame(plant, frame_A, axes, p_AP_A, frame_F, origin_on_top)
         except ValueError as e:
             raise ValueError(f"{where}.{e}") from None
         self.num_y = 3
@@ -406,7 +445,8 @@ class PositionInHeadingFrame(TaskCoordinate):
 
 class OrientationInHeadingFrame(TaskCoordinate):
     """Orientation of frame B in a reference frame R fixed to the heading frame Ah of an object
-    frame A (see :class:`_HeadingFrame`): y = quaternion (w, x, y, z) of R_RB with w >= 0.
+    frame A (``axes`` "heading" or "across", see :class:`_HeadingFrame`): y = quaternion
+    (w, x, y, z) of R_RB with w >= 0.
 
     R_RB = R_RAh R_AhW R_WB with R_AhR = ``R_AhR`` (constant). The task velocity is B's angular
     velocity relative to Ah, in R: ydot = R_RAh R_AhW (w_WB - psidot e_z), so J = R_RAh
@@ -422,13 +462,21 @@ class OrientationInHeadingFrame(TaskCoordinate):
         frame_A: Frame,
         frame_B: Frame,
         R_AhR: RotationMatrix,
+        axes: str = "heading",
+        p_AP_A: Sequence[Sequence[float]] = ((0.0, 0.0, 0.0),),
+        frame_F: Frame | None = None,
     ):
         where = "OrientationInHeadingFrame"
         self.name = _check_name(where, name)
         self._plant = _check_plant(where, plant)
         _check_frame(where, "frame_A", plant, frame_A)
         self._frame_B = _check_frame(where, "frame_B", plant, frame_B)
-        self._heading = _HeadingFrame(plant, frame_A, "heading", [[0.0, 0.0, 0.0]])
+        if axes == "world":
+            raise ValueError(f"{where}.axes: expected 'heading' or 'across', got 'world'")
+        try:
+            self._heading = _HeadingFrame(plant, frame_A, axes, p_AP_A, frame_F, False)
+        except ValueError as e:
+            raise ValueError(f"{where}.{e}") from None
         self._R_RAh = R_AhR.inverse().matrix()
         self.num_y = 4
         self.num_ydot = 3

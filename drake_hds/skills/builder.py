@@ -354,30 +354,35 @@ def _coordinate(scene: RobotScene, name: str, part: PrimitivePart, where: str) -
             plant, name=name, frame_S=surface, frame_B=frame, p_BQ_B=c.p_FQ_F
         )
     relative_to: Frame = find_in_plant(plant, c.relative_to, "frame", f"{key}.relative_to")
+    facing = find_in_plant(plant, c.facing, "frame", f"{key}.facing") if c.facing else None
+
+    def corners(field: str) -> np.ndarray:
+        """The corners of relative_to's body's boxes, in relative_to."""
+        try:
+            p_BP = box_corners(scene.scene_graph, plant, relative_to.body())
+        except ValueError as e:
+            raise InputError(f"{key}.{field}: {e}") from None
+        return (relative_to.GetFixedPoseInBodyFrame().inverse() @ p_BP.T).T
+
     if isinstance(c, RelativePosition):
         if c.axes == "frame":
             return tc.RelativePosition(
                 plant, name=name, frame_A=relative_to, frame_B=frame, p_BQ_B=c.p_FQ_F
             )
         points = [[0.0, 0.0, 0.0]]
-        if c.origin == "top":
-            try:
-                X_BA = relative_to.GetFixedPoseInBodyFrame()
-                points = X_BA.inverse() @ box_corners(
-                    scene.scene_graph, plant, relative_to.body()
-                ).T
-                points = points.T
-            except ValueError as e:
-                raise InputError(f"{key}.origin: 'top' needs a box: {e}") from None
+        if c.origin == "top" or c.axes == "across":
+            points = corners("origin" if c.origin == "top" else "axes")
         return tc.PositionInHeadingFrame(
             plant, name=name, frame_A=relative_to, frame_B=frame, p_BQ_B=c.p_FQ_F,
-            axes=c.axes, p_AP_A=points,
+            axes=c.axes, p_AP_A=points, frame_F=facing, origin_on_top=c.origin == "top",
         )
     if isinstance(c, RelativeOrientation):
         R_AR = RotationMatrix(RollPitchYaw(np.radians(np.asarray(c.reference_rpy_deg, float))))
-        if c.axes == "heading":
+        if c.axes in ("heading", "across"):
             return tc.OrientationInHeadingFrame(
-                plant, name=name, frame_A=relative_to, frame_B=frame, R_AhR=R_AR
+                plant, name=name, frame_A=relative_to, frame_B=frame, R_AhR=R_AR, axes=c.axes,
+                p_AP_A=corners("axes") if c.axes == "across" else [[0.0, 0.0, 0.0]],
+                frame_F=facing,
             )
         return tc.OrientationInReference(
             plant, name=name, frame_A=relative_to, frame_B=frame, R_AR=R_AR

@@ -77,9 +77,13 @@ class RelativePosition:
     - ``axes: heading``: in the object's heading frame, z up (the world's) and x the
       horizontal direction of the object's x axis; "above", "in front of" and "beside" keep
       their meaning when the object tips over or turns.
+    - ``axes: across``: as heading, but x across the object's narrowest horizontal extent
+      (its box's), signed so that y points towards the frame ``facing`` (the robot's base,
+      say): a hand closing along x takes a book across its thickness when it stands and
+      across its width when it lies flat.
     - ``axes: world``: in the world's axes.
 
-    and, with heading or world axes, ``origin: frame`` (the object frame's origin) or
+    and, with heading, across or world axes, ``origin: frame`` (the object frame's origin) or
     ``origin: top`` (its origin raised to the top of the body's box collision geometry,
     whichever face is up).
     """
@@ -89,13 +93,15 @@ class RelativePosition:
     p_FQ_F: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     axes: str = "frame"
     origin: str = "frame"
+    facing: str = ""
 
 
 @dataclass
 class RelativeOrientation:
     """y = quaternion (w, x, y, z) of R_RF: the orientation of ``frame`` in a reference frame R
-    fixed to ``relative_to`` (``axes: frame``) or to its heading frame (``axes: heading``, see
-    :class:`RelativePosition`), rotated by R_AR = RollPitchYaw(``reference_rpy_deg``).
+    fixed to ``relative_to`` (``axes: frame``) or to its heading frame (``axes: heading`` or
+    ``across``, with ``facing``; see :class:`RelativePosition`), rotated by
+    R_AR = RollPitchYaw(``reference_rpy_deg``).
 
     Choose R at (or near) the goal orientation, so that the goal is near the identity
     (1, 0, 0, 0): the quaternion coordinate flips its sign at a half turn from R, which must
@@ -106,6 +112,7 @@ class RelativeOrientation:
     relative_to: str = ""
     axes: str = "frame"
     reference_rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    facing: str = ""
 
 
 @dataclass
@@ -312,17 +319,23 @@ def _check_part_kind(where: str, key: str, part: PrimitivePart) -> None:
             if hasattr(c, attr) and not getattr(c, attr):
                 _fail(where, f"{key}.coordinate.{attr}", "expected a frame '<model>::<frame>'")
     if isinstance(c, RelativePosition):
-        if c.axes not in ("frame", "heading", "world"):
+        if c.axes not in ("frame", "heading", "across", "world"):
             _fail(where, f"{key}.coordinate.axes",
-                  f"expected 'frame', 'heading' or 'world', got {c.axes!r}")
+                  f"expected 'frame', 'heading', 'across' or 'world', got {c.axes!r}")
         if c.origin not in ("frame", "top"):
             _fail(where, f"{key}.coordinate.origin", f"expected 'frame' or 'top', got {c.origin!r}")
         if c.axes == "frame" and c.origin != "frame":
             _fail(where, f"{key}.coordinate.origin",
                   "expected 'frame' with axes 'frame' (a raised origin needs heading or world "
                   "axes)")
-    if isinstance(c, RelativeOrientation) and c.axes not in ("frame", "heading"):
-        _fail(where, f"{key}.coordinate.axes", f"expected 'frame' or 'heading', got {c.axes!r}")
+    if isinstance(c, RelativeOrientation) and c.axes not in ("frame", "heading", "across"):
+        _fail(where, f"{key}.coordinate.axes",
+              f"expected 'frame', 'heading' or 'across', got {c.axes!r}")
+    if isinstance(c, (RelativePosition, RelativeOrientation)):
+        if (c.axes == "across") != bool(c.facing):
+            _fail(where, f"{key}.coordinate.facing",
+                  "expected a frame '<model>::<frame>' with axes 'across' (and only then), got "
+                  f"{c.facing!r}")
     for attr in ("p_FQ_F", "reference_rpy_deg"):
         value = getattr(c, attr, None)
         if value is not None and len(value) != 3:
