@@ -273,21 +273,27 @@ primitives:
         prediction: {time_constant: 0.05, error_scale: 1.0}
 
   # ---------------------------------------------------------------- Top (upright or flat)
-  # Palm down above the centre of the book's top, F1/F2 and F3 closing along the book's width
-  # x: R_AhH = [y_h, x_h, -z_h] in the heading frame, reference rpy [180, 0, 90].  The fingers
-  # at 0.3 rad hold their tips 13 cm either side of the hand axis, outside the book's width;
-  # Top-Grasp puts the grasp frame 2.9 cm above the top, where the closing fingertips meet
-  # the side faces at about 0.8 rad, 1.5-2.5 cm below the top.
+  # From above the centre of the book's top, in its "across" heading frame (x across its
+  # narrowest horizontal extent, y towards the arm's base, z up): the fingers close along x,
+  # so they pinch an upright book's covers across its 3 cm thickness, near the top edge, and
+  # take a flat book by the side faces across its 17 cm width.  The palm faces down, tilted
+  # 45 deg away from the robot (reference rpy [180, 45, 90], z_H = (0, -0.71, -0.71)): the
+  # wrist then sits 10 cm closer to the robot than above the grasp frame, which the arm needs
+  # to reach over a book 0.8-0.9 m from its base.  Top-Pre-Grasp holds the hand 10 cm back
+  # along the palm's axis from Top-Grasp, which puts the grasp frame 2.9 cm above the top;
+  # the fingertips reach 5-7 cm beyond the grasp frame.  The fingers at 0.3 rad hold their
+  # tips 13 cm either side of the hand axis, outside the book's width.
   Top-Pre-Grasp:
     parts:
     - name: position
       coordinate: !RelativePosition
-        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading, origin: top}
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: across, origin: top,
+         facing: arm::wam_base}
       situation: {body: book::book, signal: position}
       primitive: !LinearAttractorConfig
-        goal: [0.0, 0.0, 0.135]
-        gain: 3.0
-        max_speed: 0.25
+        goal: [0.0, 0.071, 0.081]
+        gain: 4.0
+        max_speed: 0.5
         goal_range: 0.04
         prediction: {time_constant: 0.05, error_scale: 0.05}
         responsibility: !GaussianMixtureResponsibility
@@ -295,12 +301,12 @@ primitives:
           widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
     - name: orientation
       coordinate: !RelativeOrientation
-        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading,
-         reference_rpy_deg: [180.0, 45.0, 90.0]}
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: across,
+         facing: arm::wam_base, reference_rpy_deg: [180.0, 45.0, 90.0]}
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
-        gain: 3.0
-        max_speed: 1.0
+        gain: 5.0
+        max_speed: 2.0
         goal_range: 0.15
         prediction: {time_constant: 0.05, error_scale: 0.3}
         responsibility: !ConstantResponsibility {value: 0.85}
@@ -316,10 +322,11 @@ primitives:
     parts:
     - name: position
       coordinate: !RelativePosition
-        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading, origin: top}
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: across, origin: top,
+         facing: arm::wam_base}
       situation: {body: book::book, signal: position}
       primitive: !LinearAttractorConfig
-        goal: [0.0, 0.0, 0.029]
+        goal: [0.0, 0.0, 0.01]
         gain: 3.0
         max_speed: 0.2
         goal_range: 0.015
@@ -329,8 +336,8 @@ primitives:
           widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
     - name: orientation
       coordinate: !RelativeOrientation
-        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading,
-         reference_rpy_deg: [180.0, 45.0, 90.0]}
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: across,
+         facing: arm::wam_base, reference_rpy_deg: [180.0, 45.0, 90.0]}
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
         gain: 3.0
@@ -356,7 +363,7 @@ primitives:
         goal: [0.0, 0.0, 0.18]
         goal_reference: latched
         gain: 3.0
-        max_speed: 0.12
+        max_speed: 0.08
         goal_range: 0.18
         prediction: {time_constant: 0.05, error_scale: 0.08}
     - name: orientation

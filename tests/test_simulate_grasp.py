@@ -9,11 +9,13 @@ import json
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 FRONTAL = ["Pre-Grasp", "Grasp", "Fingers-Open", "Fingers-Close", "Lift"]
+DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
 
 
 def _simulate(out, *overrides):
@@ -130,3 +132,67 @@ def test_flat_book_slide_and_grasp_completes_by_contact_forces(flat):
     assert summary["lift_time"] is not None and summary["lift_time"] > t_lift
     # Held to the end: the last second stays above 10 cm.
     assert height[t > t[-1] - 1.0].min() >= 0.10
+
+
+#: The upright book tipped over during Frontal's reach: a 6 N push for 0.15 s at its top edge.
+TIP = ("disturbances=[{{body: book, start: 1.2, duration: 0.15, force: [0, {f}, 0], "
+       "point: [0, 0, 0.11]}}]")
+
+
+@pytest.fixture(scope="module", params=[6, -6], ids=["towards+y", "towards-y"])
+def tipped(request, tmp_path_factory):
+    out = tmp_path_factory.mktemp(f"tipped{request.param:+d}")
+    return _simulate(out, TIP.format(f=request.param), "duration=12")
+
+
+@pytest.mark.slow
+def test_a_tipped_book_is_lifted_by_the_skill_grasp_box_switches_to(tipped):
+    """Frontal reaches; the book falls over; the prediction error and the lost responsibility
+    inhibit Frontal, and the skill Grasp Box switches to grasps the book where it now lies
+    (its goals follow the book) and lifts it."""
+    result, summary, signals = tipped
+    assert result.returncode == 0, result.stderr
+    events = summary["events"]
+    assert events["Frontal"]["on"] and events["Frontal"]["off"], events["Frontal"]
+    assert summary["skill"] in ("Slide-and-Grasp", "Top"), summary["skill"]
+    assert first_on(summary, summary["skill"]) > events["Frontal"]["off"][0] - 0.2
+    assert summary["success"] is True
+    assert summary["left_table"] is None
+    # The book lay flat, away from where it stood, before it was lifted.
+    t, pose = signals["t"], signals["book.pose"]
+    before_lift = t < summary["lift_time"]
+    w, x, y, z = pose[:4, before_lift][:, -1]
+    up_z = w * w - x * x - y * y + z * z
+    assert abs(up_z) < 0.3
+    assert np.linalg.norm(pose[4:6, before_lift][:, -1] - [0.8, -0.4]) > 0.1
+
+
+def _spec_with_frontal_out_of_its_workspace(tmp_path):
+    """grasp_box.yaml with Pre-Grasp's workspace mixture scaled to 0.6: Frontal's
+    responsibility falls below Top's 0.85, as if the book were at the edge of its reach."""
+    text = (DIAGRAMS / "grasp_box.yaml").read_text()
+    old = ("        responsibility: !GaussianMixtureResponsibility\n"
+           "          centers: [[0.7, -0.3, 0.85], [0.7, -0.3, 0.85]]\n"
+           "          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]\n")
+    assert old in text
+    path = tmp_path / "frontal_low.yaml"
+    path.write_text(text.replace(old, old + "          weights: [0.3, 0.3]\n", 1))
+    return path
+
+
+@pytest.mark.slow
+def test_top_grasps_and_lifts_the_upright_book_when_frontal_is_not_responsible(tmp_path):
+    spec = _spec_with_frontal_out_of_its_workspace(tmp_path)
+    result, summary, signals = _simulate(tmp_path / "out", f"skill_spec={spec}", "duration=8")
+    assert result.returncode == 0, result.stderr
+    events = summary["events"]
+    assert events["Frontal"]["on"] == []
+    assert summary["skill"] == "Top"
+    assert summary["success"] is True
+    order = ["Top-Pre-Grasp", "Top-Grasp", "Fingers-Close", "Top-Lift"]
+    on = [first_on(summary, name) for name in order]
+    assert on == sorted(on), dict(zip(order, on, strict=True))
+    # It was lifted standing: Top took it by its top edge.
+    w, x, y, z = signals["book.pose"][:4, -1]
+    assert w * w - x * x - y * y + z * z > 0.7
+
