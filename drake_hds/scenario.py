@@ -34,6 +34,7 @@ from drake_hds.disturbances import Push, PushDisturbances
 from drake_hds.errors import InputError, SimulationDivergedError
 from drake_hds.primitives.task_coordinates import HeightAboveTable
 from drake_hds.robot import (
+    POSTURES,
     RobotScene,
     add_robot_scene,
     default_plant_config,
@@ -92,7 +93,10 @@ class Scenario:
         activation_time: when the root skill's activation steps from 0 to 1 [s]; the only
             time-based input of the hierarchy.
         duration: simulated time [s].
-        q_arm_start: (7,) arm joint angles at t = 0 [rad]; default the scene's nominal ones.
+        start_posture: the named arm posture at t = 0 (:data:`drake_hds.robot.POSTURES`;
+            ``"ready"``: the hand raised in front of the robot, at least 30 cm from the book
+            anywhere in the workspace, so the reach is part of the skill).
+        q_arm_start: (7,) arm joint angles at t = 0 [rad], instead of ``start_posture``.
         q_hand_start: (4,) spread and flexion angles at t = 0 [rad]; default open.
         book_position: the book centre's world position at t = 0 [m]; default the scene's.
         book_rpy_deg: the book's world roll-pitch-yaw at t = 0 [deg]; default the scene's.
@@ -112,6 +116,7 @@ class Scenario:
     scene: str = "book_upright"
     activation_time: float = 0.5
     duration: float = 6.0
+    start_posture: str = "ready"
     q_arm_start: list[float] | None = None
     q_hand_start: list[float] | None = None
     book_position: list[float] | None = None
@@ -142,6 +147,8 @@ class Scenario:
             value = getattr(self, key)
             if not math.isfinite(value) or value <= 0:
                 fail(key, "a finite number > 0", value)
+        if self.start_posture not in POSTURES:
+            fail("start_posture", f"one of {sorted(POSTURES)}", self.start_posture)
         for key, size in (("q_arm_start", 7), ("q_hand_start", 4), ("book_position", 3),
                           ("book_rpy_deg", 3)):
             value = getattr(self, key)
@@ -346,7 +353,10 @@ def initialize_context(scenario: Scenario, scene: RobotScene, context) -> None:
     plant_context = scene.plant.GetMyMutableContextFromRoot(context)
     set_robot_configuration(
         scene, plant_context,
-        q_arm=None if scenario.q_arm_start is None else np.array(scenario.q_arm_start),
+        q_arm=np.array(
+            POSTURES[scenario.start_posture] if scenario.q_arm_start is None
+            else scenario.q_arm_start
+        ),
         q_hand=None if scenario.q_hand_start is None else np.array(scenario.q_hand_start),
     )
     X_WB = scene.plant.GetFreeBodyPose(plant_context, scene.book_body)

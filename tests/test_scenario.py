@@ -14,6 +14,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_hds.errors import InputError
 from drake_hds.outputs.diagram_graph import GRAPHVIZ_HINT
+from drake_hds.robot import POSTURES
 from drake_hds.scenario import (
     CONTACT_MODELS,
     CONTACT_SURFACE_REPRESENTATIONS,
@@ -63,6 +64,7 @@ def test_shipped_scenario_loads_with_overrides():
         (["duration=-1"],
          r"undisturbed.yaml with the --set overrides: duration: expected a finite number > 0"),
         (["q_arm_start=[0, 1]"], r"q_arm_start: expected null or a list of 7 finite numbers"),
+        (["start_posture=home"], r"start_posture: expected one of \['ready'\], got 'home'"),
         (["disturbances=[{body: book, force: [1, 2]}]"],
          r"disturbances\[0\]\.force: expected 3 finite numbers"),
         (["controller.task_gain=0"], r"controller\.task_gain: expected a finite number > 0"),
@@ -173,6 +175,18 @@ def test_start_state_follows_the_scenario():
     )
 
 
+def test_every_scenario_starts_in_the_ready_posture_by_default():
+    """The start does not depend on the book: the same joint angles for both scenes."""
+    for scene in ("book_upright", "book_flat"):
+        scenario = Scenario(name="t", scene=scene)
+        built = build_scenario_diagram(scenario, log_signals=False)
+        context = built.diagram.CreateDefaultContext()
+        initialize_context(scenario, built.scene, context)
+        plant_context = built.scene.plant.GetMyContextFromRoot(context)
+        q_arm = [j.get_angle(plant_context) for j in built.scene.arm_joints]
+        np.testing.assert_allclose(q_arm, POSTURES["ready"], atol=0)
+
+
 def _bad_spec(tmp_path: Path, old: str, new: str) -> Path:
     text = GRASP_BOX.read_text()
     assert old in text, old
@@ -214,7 +228,7 @@ def test_bad_scenario_file_names_file_and_key(tmp_path):
         "['activation_time', 'book_position', 'book_position_noise', 'book_rpy_deg', "
         "'controller', 'disturbances', 'duration', 'log_period', 'name', 'plant_config', "
         "'q_arm_start', 'q_hand_start', 'random_seed', 'scene', 'simulator_config', "
-        "'skill_spec'])"
+        "'skill_spec', 'start_posture'])"
     )
 
 

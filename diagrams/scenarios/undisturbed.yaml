@@ -9,8 +9,9 @@ skill_spec: grasp_box.yaml
 scene: book_upright
 activation_time: 0.5
 duration: 6.0
-# null: the scene's nominal arm configuration (the hand 0.25 m in front of the book) and an
-# open hand.
+# null: the ready posture (drake_hds.robot.POSTURES["ready"]: the hand raised in front of the
+# robot, at least 30 cm from the book anywhere in the workspace; the reach is part of the
+# skill) and an open hand.
 q_arm_start: null
 q_hand_start: null
 # null: the pose the scene gives the book.
