@@ -401,3 +401,79 @@ def test_situation_and_responsibilities_at_the_start(built):
     assert r("Frontal") > 0.95
     assert r("Top") == pytest.approx(0.85, abs=1e-6)
     assert r("Slide-and-Grasp") < 0.05
+
+
+ALL_KINDS = """
+root: S
+skills:
+  S: {children: [M], W_i: [[3.6]], W_g: [[0.0]]}
+primitives:
+  M:
+    parts:
+    - name: near
+      coordinate: !RelativePosition
+        {frame: hand::bh_grasp_frame, relative_to: book::book, p_FQ_F: [0.0, 0.0, 0.1]}
+      primitive: !LinearAttractorConfig {goal: [0.0, 0.0, 0.0]}
+    - name: above
+      coordinate: !RelativePosition
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading, origin: top}
+      primitive: !LinearAttractorConfig {goal: [0.0, 0.0, 0.0]}
+    - name: across
+      coordinate: !RelativeOrientation
+        {frame: hand::bh_grasp_frame, relative_to: book::book, axes: across,
+         facing: arm::wam_base}
+      primitive: !OrientationAttractorConfig {}
+    - name: height
+      coordinate: !HeightAbove {frame: hand::bh_grasp_frame, surface: table::table_top}
+      primitive: !LinearAttractorConfig {goal: [0.0]}
+    - name: fingers
+      coordinate: !JointPositions {joints: [hand::bh_j12]}
+      primitive: !LinearAttractorConfig {goal: [0.0]}
+"""
+
+
+def test_each_coordinate_kind_measures_what_its_frames_say(tmp_path):
+    """y of every kind against the frames' world poses, for a book turned by 30 deg."""
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+
+    spec = load_skill_spec(_write(tmp_path, ALL_KINDS))
+    builder = DiagramBuilder()
+    scene = add_robot_scene(builder, scene="book_upright")
+    hierarchy = add_skill_hierarchy(builder, spec=spec, scene=scene)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant = scene.plant
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    set_robot_configuration(scene, plant_context)
+    X_WB = RigidTransform(RollPitchYaw(0.0, 0.0, np.radians(30)), [0.75, -0.35, 0.87])
+    plant.SetFreeBodyPose(plant_context, scene.book_body, X_WB)
+    X_WH = scene.hand_frame.CalcPoseInWorld(plant_context)
+    table = plant.GetFrameByName("table_top").CalcPoseInWorld(plant_context)
+
+    def y(part):
+        mp = hierarchy.primitives["M"][[p.name for p in spec.primitives["M"].parts].index(part)]
+        port = mp.get_task_state_input_port()
+        return port.Eval(mp.GetMyContextFromRoot(context))[: mp.num_y]
+
+    np.testing.assert_allclose(y("near"), X_WB.inverse() @ (X_WH @ [0, 0, 0.1]), atol=1e-12)
+    R_WAh = RotationMatrix.MakeZRotation(np.radians(30))
+    p_WO = X_WB.translation() + [0, 0, 0.12]
+    np.testing.assert_allclose(
+        y("above"), R_WAh.inverse() @ (X_WH.translation() - p_WO), atol=1e-12
+    )
+    # Across: x along the book's thickness (its y axis, 3 cm), y towards the arm's base.
+    x = X_WB.rotation().matrix()[:, 1]
+    if np.cross([0, 0, 1], x) @ -X_WB.translation() < 0:
+        x = -x
+    R_WG = RotationMatrix.MakeZRotation(np.arctan2(x[1], x[0]))
+    R_GH = RotationMatrix(Quaternion(y("across")))
+    np.testing.assert_allclose(
+        (R_WG @ R_GH).matrix(), X_WH.rotation().matrix(), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        y("height"), [(table.inverse() @ X_WH.translation())[2]], atol=1e-12
+    )
+    np.testing.assert_allclose(
+        y("fingers"), [plant.GetJointByName("bh_j12").get_angle(plant_context)], atol=0
+    )
