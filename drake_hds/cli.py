@@ -26,6 +26,42 @@ def _add_analyse_parser(subparsers) -> None:
 
     add_neuron_arguments(neuron)
     neuron.set_defaults(func=run_analyse_neuron)
+    skill = targets.add_parser(
+        "skill",
+        help="A skill spec's activation dynamics alone: the predicted stages and on/off order "
+        "of a sequence skill with the margin of every transition; the winners of a "
+        "competitive one over a grid of responsibilities.",
+        description="For each sequence skill: the stages its activation dynamics walk through "
+        "from rest (each child on reaches its goal, g = 0, then the next fixed point), each "
+        "fixed point classified with Linearize, each neuron's margin to the fold that would "
+        "flip it, the predicted order of on/off events and the smallest margin; a deadlock, a "
+        "cycle or a tie is reported with the stage where it goes wrong (exit code 1). For a "
+        "competitive skill: which child wins from rest over a grid of responsibilities, and "
+        "the margin. With --skill, --json writes that skill's results; without it, "
+        "{spec, skills: [...], smallest_margin, deadlock}.",
+    )
+    from drake_hds.neural.cli import add_skill_arguments, run_analyse_skill
+
+    add_skill_arguments(skill)
+    skill.set_defaults(func=run_analyse_skill)
+
+
+def _add_compile_parser(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "compile",
+        help="Write a skill's W_i and W_g from precedence relations, and certify them by "
+        "analysing the result.",
+        description="Reads relations such as 'B starts when A reaches its goal', 'A stops "
+        "when B starts', 'A waits while B runs' and 'A and B run together', writes W_i and W_g "
+        "with the weights of the paper's Section IV (-4 inhibition, -1.5 for one goal, -0.8 "
+        "each for several), walks the stages of the result (as 'analyse skill') and refuses, "
+        "naming the relation, when one is not realised or a margin is below --margin (exit "
+        "code 1, nothing written).",
+    )
+    from drake_hds.skills.compile import add_compile_arguments, run_compile
+
+    add_compile_arguments(parser)
+    parser.set_defaults(func=run_compile)
 
 
 def _add_view_parser(subparsers) -> None:
@@ -192,6 +228,7 @@ def make_parser() -> argparse.ArgumentParser:
     )
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_analyse_parser(subparsers)
+    _add_compile_parser(subparsers)
     _add_view_parser(subparsers)
     _add_simulate_parser(subparsers)
     _add_render_parser(subparsers)

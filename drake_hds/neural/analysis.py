@@ -16,6 +16,11 @@ Network (any N):
 - :func:`network_fixed_points`: multi-start Newton on the time derivatives of an
   ActivationDynamics with its inputs fixed in a context, residual filtering, a bounding box on
   ``u``, and stability from the eigenvalues of Drake's ``Linearize``.
+- :func:`polish_fixed_point` and :func:`classify_fixed_point`: the same Newton and
+  classification from one state (e.g. where a simulation of the network came to rest).
+
+The stage walk of a sequence skill and its transition margins are in
+:mod:`drake_hds.neural.skill_analysis`.
 """
 
 from __future__ import annotations
@@ -383,20 +388,43 @@ def network_fixed_points(
             found.append(x)
     found.sort(key=lambda x: tuple(np.round(x[:n], 8)))
 
-    points = []
+    return [classify_fixed_point(system, context, x) for x in found]
+
+
+def classify_fixed_point(
+    system: ActivationDynamics, context, x: np.ndarray
+) -> NetworkFixedPoint:
+    """The fixed point ``x`` of ``system`` under the inputs of ``context``, classified by the
+    eigenvalues of Drake's ``Linearize`` there (``x`` must be one to 1e-6)."""
     work = context.Clone()
-    for x in found:
-        work.SetContinuousState(x)
-        linear = Linearize(
-            system,
-            work,
-            input_port_index=system.get_activation_input_port().get_index(),
-            output_port_index=system.GetOutputPort("child_activation").get_index(),
-            equilibrium_check_tolerance=1e-6,
-        )
-        eig = np.linalg.eigvals(linear.A())
-        points.append(NetworkFixedPoint(x=x, eigenvalues=eig, stable=bool(np.all(eig.real < 0))))
-    return points
+    work.SetContinuousState(x)
+    linear = Linearize(
+        system,
+        work,
+        input_port_index=system.get_activation_input_port().get_index(),
+        output_port_index=system.GetOutputPort("child_activation").get_index(),
+        equilibrium_check_tolerance=1e-6,
+    )
+    eig = np.linalg.eigvals(linear.A())
+    return NetworkFixedPoint(x=np.array(x, dtype=float), eigenvalues=eig,
+                             stable=bool(np.all(eig.real < 0)))
+
+
+def polish_fixed_point(
+    system: ActivationDynamics, context, x0, *, residual_tolerance: float = 1e-10
+) -> NetworkFixedPoint | None:
+    """The fixed point of ``system`` nearest ``x0`` under the inputs fixed in ``context``.
+
+    Damped Newton from ``x0`` (Jacobian by autodiff of the converted system, as in
+    :func:`network_fixed_points`), then classified by the eigenvalues of Drake's
+    ``Linearize``. Use it to make exact, and classify, a state that a simulation of the
+    network has brought close to rest.
+
+    Returns:
+        The fixed point, or None if Newton does not converge from ``x0``.
+    """
+    x = _newton(_StateJacobian(system, context), np.array(x0, dtype=float), residual_tolerance)
+    return None if x is None else classify_fixed_point(system, context, x)
 
 
 def _newton(jacobian: _StateJacobian, x: np.ndarray, tol: float, max_iter: int = 100):

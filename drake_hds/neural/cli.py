@@ -1,9 +1,12 @@
-"""``drake-hds analyse neuron``: fixed points, bifurcations and Fig. 2 of one neuron."""
+"""``drake-hds analyse neuron``: fixed points, bifurcations and Fig. 2 of one neuron;
+``drake-hds analyse skill``: the predicted stages and margins of a skill spec's activation
+dynamics (:mod:`drake_hds.neural.skill_analysis`)."""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import textwrap
 
 from drake_hds._io import check_writable, write_atomically, write_json
 from drake_hds.errors import InputError
@@ -136,3 +139,189 @@ def run_analyse_neuron(args: argparse.Namespace) -> int:
         write_json(args.json, results)
         print(f"wrote {args.json}")
     return 0
+
+
+# ------------------------------------------------------------------ drake-hds analyse skill
+
+
+def add_skill_arguments(parser: argparse.ArgumentParser) -> None:
+    """Declares the options of ``drake-hds analyse skill``."""
+    from drake_hds.neural.skill_analysis import GOAL_MEMORIES
+
+    parser.add_argument("spec", metavar="SPEC", help="a skill spec, e.g. diagrams/grasp_box.yaml")
+    parser.add_argument("--skill", metavar="NAME",
+                        help="the skill to analyse (default every skill, from the root down)")
+    parser.add_argument("--goals", choices=GOAL_MEMORIES, default=GOAL_MEMORIES[0],
+                        help="which goals count as reached at a stage: those of the children "
+                        "on at the previous stage (active, default) or every goal reached so far "
+                        "(latched)")
+    parser.add_argument("--grid", type=int, default=5, metavar="N",
+                        help="responsibility levels per child of a competitive skill, evenly "
+                        "spaced in [0, 1] (default 5)")
+    parser.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    parser.add_argument("--plot", metavar="FILE",
+                        help="write the stages (and competition grids) as a figure "
+                        "(.png, .pdf, .svg)")
+
+
+def _names(names) -> str:
+    return ", ".join(names) if names else "none"
+
+
+def format_sequence(analysis) -> str:
+    """The human-readable report of a :class:`~drake_hds.neural.skill_analysis.SequenceAnalysis`."""
+    from drake_hds.neural.skill_analysis import METHOD
+
+    names = analysis.children
+    s_lower, s_upper = analysis.fold_stimuli
+    memory = {
+        "active": "the goals of the children on at the previous stage are reached",
+        "latched": "a goal once reached stays reached",
+    }[analysis.goal_memory]
+    lines = [
+        f"{analysis.skill} (sequence of {', '.join(names)})",
+        *textwrap.wrap(
+            "start: at rest, a_AD = 1, every g = 1, r = 1, p = 0; then each stage sets g = 0 "
+            f"for the children on at the one before (goals {analysis.goal_memory}: {memory}). "
+            f"Fixed points: {METHOD}. Folds: s_lower = {s_lower:+.4f}, s_upper = "
+            f"{s_upper:+.4f}; margin = s - s_lower for a child on, s_upper - s for one off.",
+            width=96, initial_indent="  ", subsequent_indent="  ",
+        ),
+        "",
+    ]
+    for stage in analysis.stages:
+        fp = stage.fixed_point
+        reached = [c for c, g in zip(names, stage.goal_distance, strict=True) if g == 0]
+        events = ", ".join(f"{e.child} {e.event} ({e.t:.2f} s)" for e in stage.events)
+        lines += [
+            f"  stage {stage.index}: goals reached: {_names(reached)}",
+            f"    events: {events or 'none'}",
+            f"    at rest after {stage.settle_time:.1f} s: on {_names(stage.on)}; "
+            f"{'stable' if fp.stable else 'UNSTABLE'} (max Re lambda "
+            f"{max(fp.eigenvalues.real):+.2f} /s)",
+        ]
+    width = max(len(c) for c in names)
+    lines += ["", "  margins" + " " * (width - 5)
+              + "".join(f"  stage {s.index}" for s in analysis.stages)]
+    for c in names:
+        row = "".join(
+            f"  {s.margins[c]:6.2f}{'*' if c in s.on else ' '}" for s in analysis.stages
+        )
+        lines.append(f"    {c:<{width}}{row}")
+    lines.append(f"    ({'*'}: on at that stage)")
+    order = []
+    for stage in analysis.stages:
+        if stage.events:
+            order.append(", ".join(f"{e.child} {e.event}" for e in stage.events))
+    stage, child, margin = analysis.smallest_margin
+    lines += [
+        "",
+        f"  predicted order: {' | '.join(order) or 'nothing comes on'}",
+        f"  smallest margin: {margin:.3f} ({child}, stage {stage})",
+    ]
+    outcome = {
+        "complete": "complete: every child comes on",
+        "deadlock": f"DEADLOCK: {_names(analysis.never_on)} never come(s) on",
+        "cycle": f"CYCLE: stage {analysis.cycle[1]} repeats stage {analysis.cycle[0]}"
+        if analysis.cycle else "CYCLE",
+        "tie": "TIE: the network's choice is decided by noise",
+    }[analysis.outcome]
+    lines.append(f"  outcome: {outcome}")
+    if analysis.problems:
+        lines.append(f"  goes wrong at stage {analysis.goes_wrong_at}:")
+        for q in analysis.problems:
+            lines += textwrap.wrap(q.message, width=96, initial_indent="    - ",
+                                   subsequent_indent="      ")
+    return "\n".join(lines)
+
+
+def format_competition(analysis) -> str:
+    """The human-readable report of a
+    :class:`~drake_hds.neural.skill_analysis.CompetitionAnalysis`."""
+    names = analysis.children
+    levels = ", ".join(f"{v:g}" for v in analysis.levels)
+    wins = analysis.wins()
+    lines = [
+        f"{analysis.skill} (competition of {', '.join(names)})",
+        f"  from rest with a_AD = 1, every g = 1, p = 0, for each responsibility in "
+        f"{{{levels}}} per child ({len(analysis.points)} points)",
+        "  wins: " + ", ".join(f"{c} {wins[c]}" for c in names)
+        + f"; none {wins['none']}; several {wins['several']}; tie {wins['tie']}",
+        "",
+        "  " + "".join(f"{'r(' + c + ')':>{max(len(c) + 3, 7)}} " for c in names)
+    ]
+    rows = []
+    for q in analysis.points:
+        r = "".join(f"{v:>{max(len(c) + 3, 7)}.2f} "
+                    for c, v in zip(names, q.responsibility, strict=True))
+        who = q.winner if q.winner else q.outcome + (f" ({_names(q.on)})" if q.on else "")
+        rows.append((r, who, q.smallest_margin))
+    width = max(len("winner"), *(len(who) for _, who, _ in rows))
+    lines[-1] += f" {'winner':<{width}}  smallest margin"
+    lines += [f"  {r} {who:<{width}}  {m:6.3f}" for r, who, m in rows]
+    lines += ["", f"  smallest margin of a winner: {analysis.smallest_margin:.3f}"]
+    return "\n".join(lines)
+
+
+def run_analyse_skill(args: argparse.Namespace) -> int:
+    """Runs ``drake-hds analyse skill``: exit 0 when every sequence analysed is complete and
+    has no diagnostic, 1 otherwise (a deadlock, a cycle, a tie or a diagnostic)."""
+    from drake_hds.neural.skill_analysis import (
+        SequenceAnalysis,
+        analyse_competition,
+        figure_skill_analyses,
+        walk_sequence,
+    )
+    from drake_hds.skills import load_skill_spec
+
+    spec = load_skill_spec(args.spec)
+    if args.skill is not None and args.skill not in spec.skills:
+        raise InputError(f"--skill {args.skill}: not a skill of {args.spec} (expected one of "
+                         f"{sorted(spec.skills)})")
+    if args.grid < 2:
+        raise InputError(f"--grid: expected at least 2 levels, got {args.grid}")
+    if args.json:
+        check_writable(args.json, key="--json")
+    if args.plot:
+        check_writable(args.plot, key="--plot", suffixes=_PLOT_SUFFIXES)
+
+    names = [args.skill] if args.skill else spec.skill_order()
+    levels = [k / (args.grid - 1) for k in range(args.grid)]
+    analyses = []
+    for k, name in enumerate(names):
+        params = spec.skills[name]
+        if params.aggregation == "sequence":
+            analysis = walk_sequence(params, name=name, goal_memory=args.goals)
+            text = format_sequence(analysis)
+        else:
+            analysis = analyse_competition(params, name=name, levels=levels)
+            text = format_competition(analysis)
+        analyses.append(analysis)
+        print(("\n" if k else "") + text)
+    failed = [a.skill for a in analyses
+              if isinstance(a, SequenceAnalysis) and (not a.ok or a.problems)]
+    if len(analyses) > 1:
+        print("\nsmallest margin per sequence skill: " + ", ".join(
+            f"{a.skill} {a.smallest_margin[2]:.3f}" for a in analyses
+            if isinstance(a, SequenceAnalysis)))
+    if args.plot:
+        fig = figure_skill_analyses(analyses)
+        write_atomically(args.plot, lambda tmp: fig.savefig(tmp, dpi=120))
+        print(f"\nwrote {args.plot}")
+    if args.json:
+        if len(analyses) == 1:
+            data = analyses[0].to_dict()
+        else:
+            sequences = [a for a in analyses if isinstance(a, SequenceAnalysis)]
+            data = {
+                "spec": str(args.spec),
+                "skills": [a.to_dict() for a in analyses],
+                "smallest_margin": min((a.smallest_margin[2] for a in sequences),
+                                       default=None),
+                "deadlock": any(a.deadlock for a in sequences),
+            }
+        write_json(args.json, data)
+        print(f"wrote {args.json}")
+    if failed:
+        print(f"\nnot a clean sequence: {', '.join(failed)}")
+    return 1 if failed else 0

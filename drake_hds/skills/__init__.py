@@ -4,6 +4,9 @@
   :func:`load_skill_spec`.
 - :mod:`drake_hds.skills.builder`: :func:`add_skill_hierarchy`, which turns a spec and a robot
   scene into task coordinates, primitives, activation dynamics and the Eq. 2 controller.
+- :mod:`drake_hds.skills.compile`: :func:`compile_precedence`, a sequence skill's W_i and W_g
+  from precedence relations, certified by the stage walk of
+  :mod:`drake_hds.neural.skill_analysis`.
 
 A complete run (scene, hierarchy, the root activation, loggers, simulation and results) is
 :mod:`drake_hds.scenario`.
@@ -15,6 +18,12 @@ from drake_hds.skills.builder import (
     PrimitiveSignals,
     SkillHierarchy,
     add_skill_hierarchy,
+)
+from drake_hds.skills.compile import (
+    CompiledSkill,
+    PrecedenceSpec,
+    compile_precedence,
+    load_precedence,
 )
 from drake_hds.skills.spec import (
     PrimitivePart,
@@ -28,6 +37,8 @@ from drake_hds.skills.spec import (
 __all__ = [
     "ActivationOr",
     "BodySituation",
+    "CompiledSkill",
+    "PrecedenceSpec",
     "PrimitivePart",
     "PrimitiveSignals",
     "PrimitiveSpec",
@@ -35,6 +46,8 @@ __all__ = [
     "SkillHierarchy",
     "SkillSpec",
     "add_skill_hierarchy",
+    "compile_precedence",
+    "load_precedence",
     "load_skill_spec",
     "validate_skill_spec",
 ]
