@@ -12,7 +12,7 @@ so the upright poses do not change with ``--flat`` nor the flat ones with ``--up
 
 - upright (scene ``book_upright``): centre x 0.72..0.88 m, y -0.50..-0.30 m, z 0.87 m,
   roll-pitch-yaw [0, 0, yaw] with yaw -20..+20 deg, 8 s simulated;
-- flat (scene ``book_flat``): centre x 0.55..0.85 m, y -0.45..-0.15 m, z 0.765 m,
+- flat (scene ``book_flat``): centre x 0.55..0.80 m, y -0.40..-0.10 m, z 0.765 m,
   roll-pitch-yaw [90, 0, yaw] with yaw -20..+20 deg, 12 s simulated.
 
 Runs go in parallel in ``--jobs`` processes (each builds its own diagram), each into
@@ -81,7 +81,7 @@ UPRIGHT_REGION = Region(
     roll_pitch_deg=(0.0, 0.0), yaw_deg=(-20.0, 20.0), duration=8.0,
 )
 FLAT_REGION = Region(
-    scene="book_flat", x=(0.55, 0.85), y=(-0.45, -0.15), z=0.765,
+    scene="book_flat", x=(0.55, 0.80), y=(-0.40, -0.10), z=0.765,
     roll_pitch_deg=(90.0, 0.0), yaw_deg=(-20.0, 20.0), duration=12.0,
 )
 REGIONS: dict[str, Region] = {"upright": UPRIGHT_REGION, "flat": FLAT_REGION}

@@ -46,7 +46,7 @@ def test_default_counts(bench):
 def test_poses_lie_in_their_regions(bench, seed):
     expected = {
         "upright": ("book_upright", (0.72, 0.88), (-0.50, -0.30), 0.87, (0.0, 0.0)),
-        "flat": ("book_flat", (0.55, 0.85), (-0.45, -0.15), 0.765, (90.0, 0.0)),
+        "flat": ("book_flat", (0.55, 0.80), (-0.40, -0.10), 0.765, (90.0, 0.0)),
     }
     for pose in bench.workspace_poses(upright=16, flat=12, seed=seed):
         scene, (x0, x1), (y0, y1), z, roll_pitch = expected[pose.kind]

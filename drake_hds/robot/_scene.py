@@ -56,8 +56,8 @@ TABLE_TOP_FRAME_NAME = "table_top"
 #: +z (out of the palm) along (0.30, 0.44, -0.84), i.e. the palm faces down, forward and a little to
 #: the robot's left.  With the hand open, every point of the hand's collision geometry is at least
 #: 0.40 m from the book's box anywhere in the workspace of the book scenes (upright: centre at world
-#: x 0.72..0.88, y -0.50..-0.30, yaw within 20 deg; flat: centre at x 0.55..0.85, y -0.45..-0.15,
-#: yaw within 20 deg; nearest the flat book at x 0.55, y -0.20, yaw +20 deg).  Every joint is at
+#: x 0.72..0.88, y -0.50..-0.30, yaw within 20 deg; flat: centre at x 0.55..0.80, y -0.40..-0.10,
+#: yaw within 20 deg).  Every joint is at
 #: least 0.6 rad inside its limits; no link comes within 6 cm of the table or of another link (the
 #: open fingers' own 3 cm gaps aside); the static joint torques are below 10 N m; no two joint axes
 #: are aligned (the hand Jacobian has full rank).  Started from here, inverse kinematics finds the
