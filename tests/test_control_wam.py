@@ -18,6 +18,7 @@ from test_control_models import limit_gradient
 from drake_hds.control import AddTaskSpaceController, TaskSpaceControllerConfig
 from drake_hds.primitives.task_coordinates import JointPositions, RelativePosition
 from drake_hds.robot import (
+    FRONTAL_PRE_GRASP_Q_ARM,
     HAND_COUPLINGS,
     add_robot_scene,
     hand_coupling_matrix,
@@ -86,7 +87,7 @@ def test_wam_torque_matches_independent_formula(seed):
     plant = scene.plant
     context = diagram.CreateDefaultContext()
     pc = plant.GetMyMutableContextFromRoot(context)
-    q_arm = scene.nominal_q_arm + rng.uniform(-0.3, 0.3, 7)
+    q_arm = FRONTAL_PRE_GRASP_Q_ARM + rng.uniform(-0.3, 0.3, 7)
     set_robot_configuration(scene, pc, q_arm=q_arm, q_hand=rng.uniform(0.4, 1.2, 4))
     # Velocities consistent with the couplings: v_robot = N_c v_actuated.
     N_c = hand_coupling_matrix(scene)
@@ -200,7 +201,7 @@ def _closest_to_limit(joint_index, start, torque, config=None, hold_hand=False):
     )
     simulator = Simulator(diagram)
     pc = scene.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
-    q_arm = scene.nominal_q_arm.copy()
+    q_arm = FRONTAL_PRE_GRASP_Q_ARM.copy()
     q_arm[joint_index] = start
     set_robot_configuration(scene, pc, q_arm=q_arm, q_hand=np.array([0.0, 0.5, 0.5, 0.5]))
     joint = scene.arm_joints[joint_index]

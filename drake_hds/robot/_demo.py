@@ -17,7 +17,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_hds.robot._control import JointPdController, JointPdGains, add_joint_pd_controller
 from drake_hds.robot._ik import solve_arm_ik
-from drake_hds.robot._scene import RobotScene
+from drake_hds.robot._scene import FRONTAL_PRE_GRASP_Q_ARM, RobotScene
 
 
 @dataclass(frozen=True)
@@ -64,7 +64,8 @@ def frontal_grasp_plan(
 
     The book's default pose (frame B) fixes the targets: the hand frame G goes to
     p_WG = p_WB + R_WB (-(0.085 - depth), 0, 0) with z_G = x_B (towards the spine),
-    x_G = z_B, y_G = -y_B, from ``scene.nominal_q_arm`` (0.25 m in front of the book), then up
+    x_G = z_B, y_G = -y_B, from :data:`FRONTAL_PRE_GRASP_Q_ARM` (0.25 m in front of the book in
+    the book_upright scene; the plan is for that scene's book), then up
     by ``lift``.  Joint targets come from :func:`solve_arm_ik`; between knots the command is
     linear in joint space.
 
@@ -82,7 +83,8 @@ def frontal_grasp_plan(
     half_depth = 0.085
     R_WG = RotationMatrix(np.column_stack([R_WB[:, 2], -R_WB[:, 1], R_WB[:, 0]]))
     p_WG = X_WB.translation() + R_WB @ np.array([-(half_depth - config.depth), 0.0, 0.0])
-    q_grasp = solve_arm_ik(scene, X_WG=RigidTransform(R_WG, p_WG), q_arm_guess=scene.nominal_q_arm)
+    q0 = FRONTAL_PRE_GRASP_Q_ARM
+    q_grasp = solve_arm_ik(scene, X_WG=RigidTransform(R_WG, p_WG), q_arm_guess=q0)
     q_lift = solve_arm_ik(
         scene,
         X_WG=RigidTransform(R_WG, p_WG + np.array([0.0, 0.0, config.lift])),
@@ -92,7 +94,6 @@ def frontal_grasp_plan(
     hand_open = np.array([spread, 0.0, 0.0, 0.0])
     hand_pre = np.array([spread, config.preshape, config.preshape, config.preshape])
     hand_close = np.array([spread, config.close, config.close, config.close])
-    q0 = scene.nominal_q_arm
     times = config.phase_times()
     knots = [
         (times["settle"], q0, hand_open),
