@@ -1,7 +1,7 @@
 """Acceptance on the WAM + BarrettHand: an XYZ Hand-Object attractor reaches the pre-grasp.
 
 The MP drives the paper's Eq. 2 controller (drake_hds.control) on the discrete SAP plant of
-drake_hds.robot, from the nominal configuration (hand 25 cm in front of the upright book). The
+drake_hds.robot, from FRONTAL_PRE_GRASP_Q_ARM (hand 25 cm in front of the upright book). The
 book is a free body standing on the table; moving it mid-motion (a state reset of its pose)
 changes the hand-object coordinate, and the MP follows it because the coordinate is relative.
 """
@@ -21,7 +21,7 @@ from drake_hds.primitives import (
     connect_task_state,
 )
 from drake_hds.primitives.task_coordinates import RelativePosition, TaskCoordinateSystem
-from drake_hds.robot import add_robot_scene, set_robot_configuration
+from drake_hds.robot import FRONTAL_PRE_GRASP_Q_ARM, add_robot_scene, set_robot_configuration
 
 # The book's front (its spine, facing the robot) is on the book frame's -x side.
 PRE_GRASP = [-0.10, 0.0, 0.0]
@@ -86,7 +86,7 @@ class WamReach:
         self.simulator = Simulator(self.diagram)
         self.context = self.simulator.get_mutable_context()
         self.plant_context = plant.GetMyMutableContextFromRoot(self.context)
-        set_robot_configuration(self.scene, self.plant_context)
+        set_robot_configuration(self.scene, self.plant_context, q_arm=FRONTAL_PRE_GRASP_Q_ARM)
         self.simulator.Initialize()
 
     def p_OH_O(self):
@@ -103,7 +103,7 @@ class WamReach:
         return data.sample_times(), data.data()[0]
 
 
-def test_wam_reaches_pre_grasp_from_nominal_configuration():
+def test_wam_reaches_pre_grasp_from_the_frontal_pre_grasp_configuration():
     reach = WamReach()
     np.testing.assert_allclose(reach.p_OH_O(), [-0.25, 0.0, 0.0], atol=1e-3)
     reach.simulator.AdvanceTo(3.5)
