@@ -139,10 +139,11 @@ TIP = ("disturbances=[{{body: book, start: 1.2, duration: 0.15, force: [0, {f}, 
        "point: [0, 0, 0.11]}}]")
 
 
-@pytest.fixture(scope="module", params=[6, -6], ids=["towards+y", "towards-y"])
-def tipped(request, tmp_path_factory):
-    out = tmp_path_factory.mktemp(f"tipped{request.param:+d}")
-    return _simulate(out, TIP.format(f=request.param), "duration=12")
+@pytest.fixture(scope="module")
+def tipped(tmp_path_factory):
+    """Tipped towards +y: it lands flat, 29 cm from where it stood (it slides as it falls).
+    Towards -y it lands 1.06 m from the arm's base axis, out of the arm's reach."""
+    return _simulate(tmp_path_factory.mktemp("tipped"), TIP.format(f=6), "duration=12")
 
 
 @pytest.mark.slow
