@@ -43,13 +43,8 @@ import numpy as np
 
 from drake_hds._io import check_writable, write_json
 from drake_hds.errors import InputError, SimulationDivergedError
-from drake_hds.scenario import (
-    SUCCESS_FINGERS,
-    SUCCESS_HEIGHT,
-    load_scenario,
-    resolve_skill_spec,
-    run_scenario,
-)
+from drake_hds.outputs.metrics import SUCCESS_FINGERS, SUCCESS_HEIGHT
+from drake_hds.scenario import load_scenario, resolve_skill_spec, run_scenario
 from drake_hds.skills import load_skill_spec
 
 

@@ -32,6 +32,8 @@ from drake_hds._yaml import apply_overrides, load_typed
 from drake_hds.control import TaskSpaceControllerConfig
 from drake_hds.disturbances import Push, PushDisturbances
 from drake_hds.errors import InputError, SimulationDivergedError
+from drake_hds.outputs import metrics
+from drake_hds.outputs.metrics import CONTACT_FORCE, SUCCESS_FINGERS, SUCCESS_HEIGHT
 from drake_hds.primitives.task_coordinates import HeightAboveTable
 from drake_hds.robot import (
     POSTURES,
@@ -48,19 +50,6 @@ from drake_hds.skills.builder import box_corners
 DIAGRAMS_DIR: Path = Path(__file__).resolve().parents[1] / "diagrams"
 SCENARIOS_DIR: Path = DIAGRAMS_DIR / "scenarios"
 
-#: A book whose lowest point is this far above the table has been lifted (summary lift_time).
-LIFT_HEIGHT = 0.01
-#: A book whose lowest point is this far below the table top has left the table (summary
-#: left_table): it fell over the edge (tipping over on the table lowers no point below the top).
-LEFT_TABLE_DEPTH = 0.05
-#: success: the book is at least this high at the end ...
-SUCCESS_HEIGHT = 0.10
-#: ... and touched by at least this many fingers, each with at least CONTACT_FORCE newtons.
-SUCCESS_FINGERS = 2
-CONTACT_FORCE = 0.1
-#: A sequence skill has completed when its goal distance is below this at the end (its last
-#: primitive within a fifth of its range of the goal: under load an attractor stops short).
-SKILL_DONE_GOAL_DISTANCE = 0.2
 
 #: The values of MultibodyPlantConfig.contact_model that Drake accepts (AddMultibodyPlant
 #: throws on any other); pydrake has no function that lists them.
@@ -533,23 +522,15 @@ def _fingers_touching_book(scene: RobotScene, plant_context) -> list[str]:
 
 
 def completed_skill(built: ScenarioDiagram, signals: dict[str, np.ndarray]) -> str | None:
-    """The sequence skill under the root that completed: at the end its activation is above
-    0.5 and its goal distance below SKILL_DONE_GOAL_DISTANCE (the most active such child)."""
+    """The sequence skill under the root that completed (see
+    :func:`drake_hds.outputs.metrics.completed_skill`)."""
     spec = built.hierarchy.spec
-    root = spec.skills[spec.root]
-    done = []
-    for child in root.children:
-        if child not in spec.skills:
-            continue
-        a, g = signals[f"{child}.activation"][-1], signals[f"{child}.g"][-1]
-        if a > 0.5 and g < SKILL_DONE_GOAL_DISTANCE:
-            done.append((a, child))
-    return max(done)[1] if done else None
-
-
-def _event_time(t: float | None) -> float | None:
-    """A sample time without float noise (rounded to 1 ns, like the activation events)."""
-    return None if t is None else round(t, 9)
+    children = [c for c in spec.skills[spec.root].children if c in spec.skills]
+    return metrics.completed_skill(
+        children,
+        {c: float(signals[f"{c}.activation"][-1]) for c in children},
+        {c: float(signals[f"{c}.g"][-1]) for c in children},
+    )
 
 
 def summarize(
@@ -568,24 +549,28 @@ def summarize(
     of 0.5, ``{"on": [t...], "off": [t...]}``); ``lift_time`` (when [s] the book was lifted:
     from then on to the end its lowest point stayed more than LIFT_HEIGHT above the table top;
     null if it is not lifted at the end; a book that tips over or bounces is not lifted);
-    ``left_table`` (the
-    first time [s] it was more than LEFT_TABLE_DEPTH below the table top, i.e. the book fell
-    off the table, or null); ``final_object_height`` (its lowest point above the table top at
-    the end [m]); ``fingers_in_contact`` (the fingers touching it at the end); ``sim_time``
-    and ``wall_time`` [s]; ``real_time_factor``; ``error`` (only when the run stopped early).
+    ``left_table`` (the first time [s] it was more than LEFT_TABLE_DEPTH below the table top,
+    i.e. the book fell off the table, or null); ``dropped`` (it was lifted above
+    SUCCESS_HEIGHT and came back below LIFT_HEIGHT); ``disturbance_time`` (the start of the
+    first disturbance [s], or null); ``reaction_time`` (from then to the first rise through
+    0.5 of an activation that was below it, i.e. a new skill or a re-entered stage, or null);
+    ``regrasp_count`` (how often a sequence re-entered an earlier stage: on events of a child
+    after a later child of its sequence had come on); ``final_object_height`` (its lowest
+    point above the table top at the end [m]); ``fingers_in_contact`` (the fingers touching it
+    at the end); ``sim_time`` and ``wall_time`` [s]; ``real_time_factor``; ``error`` (only
+    when the run stopped early).
     """
-    from drake_hds.outputs.events import (
-        crossing_events,
-        first_time_above,
-        time_above_to_the_end,
-    )
-
     t = signals["t"]
-    names = list(built.hierarchy.activation) + [built.hierarchy.spec.root]
-    events = {
-        name: crossing_events(t, signals[f"{name}.activation"])
-        for name in names if f"{name}.activation" in signals
+    spec = built.hierarchy.spec
+    names = list(built.hierarchy.activation) + [spec.root]
+    activations = {n: signals[f"{n}.activation"] for n in names if f"{n}.activation" in signals}
+    events = metrics.activation_events(t, activations)
+    sequences = {
+        name: skill.children for name, skill in spec.skills.items()
+        if skill.aggregation == "sequence"
     }
+    pushes = built.scenario.disturbances
+    disturbance_time = min(p.start for p in pushes) if pushes else None
     height = signals["book.height"]
     fingers = _fingers_touching_book(
         built.scene, built.scene.plant.GetMyContextFromRoot(context)
@@ -598,8 +583,12 @@ def summarize(
         "success": bool(success),
         "skill": completed_skill(built, signals) if error is None else None,
         "events": events,
-        "lift_time": _event_time(time_above_to_the_end(t, height, LIFT_HEIGHT)),
-        "left_table": _event_time(first_time_above(t, -height, LEFT_TABLE_DEPTH)),
+        "lift_time": metrics.lift_time(t, height),
+        "left_table": metrics.left_table_time(t, height),
+        "dropped": metrics.dropped(t, height),
+        "disturbance_time": disturbance_time,
+        "reaction_time": metrics.reaction_time(t, activations, disturbance_time),
+        "regrasp_count": metrics.regrasp_count(events, sequences),
         "final_object_height": final_height,
         "fingers_in_contact": fingers,
         "sim_time": sim_time,

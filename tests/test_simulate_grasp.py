@@ -158,7 +158,10 @@ def test_a_tipped_book_is_lifted_by_the_skill_grasp_box_switches_to(tipped):
     assert summary["skill"] in ("Slide-and-Grasp", "Top"), summary["skill"]
     assert first_on(summary, summary["skill"]) > events["Frontal"]["off"][0] - 0.2
     assert summary["success"] is True
-    assert summary["left_table"] is None
+    assert summary["left_table"] is None and summary["dropped"] is False
+    assert summary["disturbance_time"] == pytest.approx(1.2)
+    # The switch: Slide-and-Grasp (or Top) came on within half a second of the push.
+    assert 0.0 < summary["reaction_time"] <= 0.5, summary["reaction_time"]
     # The book lay flat, away from where it stood, before it was lifted.
     t, pose = signals["t"], signals["book.pose"]
     before_lift = t < summary["lift_time"]

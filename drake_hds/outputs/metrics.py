@@ -1,0 +1,146 @@
+"""Metrics of a run, from its logged signals: what ``summary.json`` reports.
+
+Every function here reads arrays against time (the logged activations, goal distances and the
+object's height) and nothing of Drake, so the scenario runner, sweeps and other coordinators
+compute their numbers the same way.
+
+The thresholds (module constants) are those of the summary's documentation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+
+import numpy as np
+
+from drake_hds.outputs.events import crossing_events, first_time_above, time_above_to_the_end
+
+#: A book whose lowest point is this far above the table has been lifted (lift_time).
+LIFT_HEIGHT = 0.01
+#: A book whose lowest point is this far below the table top has left the table (left_table):
+#: it fell over the edge (tipping over on the table lowers no point below the top).
+LEFT_TABLE_DEPTH = 0.05
+#: success: the book is at least this high at the end ...
+SUCCESS_HEIGHT = 0.10
+#: ... and touched by at least this many fingers, each with at least CONTACT_FORCE newtons.
+SUCCESS_FINGERS = 2
+CONTACT_FORCE = 0.1
+#: A sequence skill has completed when its goal distance is below this at the end (its last
+#: primitive within a fifth of its range of the goal: under load an attractor stops short).
+SKILL_DONE_GOAL_DISTANCE = 0.2
+#: An activation above this is "on" (events, reaction_time).
+ON_LEVEL = 0.5
+
+
+def rounded_time(t: float | None) -> float | None:
+    """An event time without float noise: sample times rounded to 1 ns (None stays None)."""
+    return None if t is None else round(float(t), 9)
+
+
+def activation_events(
+    t: np.ndarray, activations: Mapping[str, np.ndarray]
+) -> dict[str, dict[str, list[float]]]:
+    """name -> {"on": [...], "off": [...]}: the crossings of ON_LEVEL of each activation."""
+    return {name: crossing_events(t, a, ON_LEVEL) for name, a in activations.items()}
+
+
+def completed_skill(
+    candidates: Iterable[str],
+    activation_at_end: Mapping[str, float],
+    goal_distance_at_end: Mapping[str, float],
+) -> str | None:
+    """The sequence skill that completed: at the end its activation is above ON_LEVEL and its
+    goal distance below SKILL_DONE_GOAL_DISTANCE; the most active one if several, else None."""
+    done = [
+        (activation_at_end[name], name)
+        for name in candidates
+        if activation_at_end[name] > ON_LEVEL
+        and goal_distance_at_end[name] < SKILL_DONE_GOAL_DISTANCE
+    ]
+    return max(done)[1] if done else None
+
+
+def lift_time(t: np.ndarray, height: np.ndarray) -> float | None:
+    """When the object was lifted: from then to the end its lowest point stayed above
+    LIFT_HEIGHT; None if it is not lifted at the end (a book that tips over and bounces, or
+    that is lifted and dropped, is not lifted)."""
+    return rounded_time(time_above_to_the_end(t, height, LIFT_HEIGHT))
+
+
+def left_table_time(t: np.ndarray, height: np.ndarray) -> float | None:
+    """The first time the object's lowest point was LEFT_TABLE_DEPTH below the table top."""
+    return rounded_time(first_time_above(t, -np.asarray(height), LEFT_TABLE_DEPTH))
+
+
+def dropped(t: np.ndarray, height: np.ndarray) -> bool:
+    """The object was lifted above SUCCESS_HEIGHT and later came back below LIFT_HEIGHT (it
+    left the hand after the lift)."""
+    height = np.asarray(height)
+    up = np.flatnonzero(height >= SUCCESS_HEIGHT)
+    return bool(up.size and np.any(height[up[0]:] < LIFT_HEIGHT))
+
+
+def reaction_time(
+    t: np.ndarray, activations: Mapping[str, np.ndarray], disturbance_time: float | None
+) -> float | None:
+    """From the disturbance to the first rise through ON_LEVEL of an activation (of a
+    primitive or skill) that was below it when the disturbance began; None without a
+    disturbance or without such a rise.
+
+    An activation that was off and comes on is the hierarchy answering: a new skill, or an
+    earlier stage of the sequence re-entered.
+    """
+    if disturbance_time is None:
+        return None
+    t = np.asarray(t)
+    k = int(np.searchsorted(t, disturbance_time))
+    if k >= t.size:
+        return None
+    first = None
+    for a in activations.values():
+        a = np.asarray(a)
+        if a[k] >= ON_LEVEL:
+            continue
+        above = np.flatnonzero(a[k:] >= ON_LEVEL)
+        if above.size:
+            rise = float(t[k + above[0]])
+            first = rise if first is None else min(first, rise)
+    return None if first is None else rounded_time(first - disturbance_time)
+
+
+def regrasp_count(
+    events: Mapping[str, Mapping[str, Sequence[float]]], sequences: Mapping[str, Sequence[str]]
+) -> int:
+    """How often a sequence re-entered an earlier stage: the second and later "on" events of
+    a child that come after a sibling in the same sequence skill had first come on later than
+    the child's own first "on" (the sequence had moved past the child, then came back to it).
+    The order is the order of the events, not of the skill's children list. Every on event
+    counts once, even if it re-enters several skills' sequences."""
+    re_entries: set[tuple[str, float]] = set()
+    for children in sequences.values():
+        first = {c: events[c]["on"][0] for c in children if events[c]["on"]}
+        for child, t0 in first.items():
+            later = [t for c, t in first.items() if c != child and t > t0]
+            re_entries.update(
+                (child, t) for t in events[child]["on"][1:] if any(t_l < t for t_l in later)
+            )
+    return len(re_entries)
+
+
+__all__ = [
+    "CONTACT_FORCE",
+    "LEFT_TABLE_DEPTH",
+    "LIFT_HEIGHT",
+    "ON_LEVEL",
+    "SKILL_DONE_GOAL_DISTANCE",
+    "SUCCESS_FINGERS",
+    "SUCCESS_HEIGHT",
+    "activation_events",
+    "completed_skill",
+    "dropped",
+    "left_table_time",
+    "lift_time",
+    "reaction_time",
+    "regrasp_count",
+    "rounded_time",
+]

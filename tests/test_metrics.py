@@ -1,0 +1,62 @@
+"""Run metrics (drake_hds.outputs.metrics) on signals written out by hand."""
+
+import numpy as np
+import pytest
+
+from drake_hds.outputs import metrics
+
+T = np.round(np.arange(0.0, 4.0 + 1e-9, 0.01), 9)
+
+
+def _step(t_on, t_off=None):
+    a = (T >= t_on).astype(float)
+    if t_off is not None:
+        a[T >= t_off] = 0.0
+    return a
+
+
+def test_reaction_time_is_the_first_rise_of_something_that_was_off():
+    activations = {
+        "Frontal": _step(0.6, 1.5),   # on before the push: its fall is not a reaction
+        "Slide": _step(1.62),         # off at the push, on 0.42 s later
+        "Approach": _step(1.9),
+        "Root": _step(0.5),
+    }
+    assert metrics.reaction_time(T, activations, 1.2) == pytest.approx(0.42)
+    assert metrics.reaction_time(T, activations, None) is None
+    # Nothing comes on after the push: no reaction.
+    assert metrics.reaction_time(T, {"Frontal": _step(0.6, 1.5)}, 1.2) is None
+
+
+def test_regrasp_count_counts_re_entries_of_a_sequence():
+    on = {"Grasp": [1.0, 3.2], "Close": [2.0, 3.3], "Lift": [2.6], "Other": [0.5]}
+    events = {name: {"on": times, "off": []} for name, times in on.items()}
+    sequences = {"Frontal": ["Grasp", "Close", "Lift"], "Top": ["Close", "Lift"]}
+    # Grasp at 3.2 and Close at 3.3 come on after Lift (2.6): two re-entries, Close's counted
+    # once though it re-enters both sequences.
+    assert metrics.regrasp_count(events, sequences) == 2
+    events["Grasp"]["on"] = [1.0]
+    events["Close"]["on"] = [2.0]
+    assert metrics.regrasp_count(events, sequences) == 0
+    # The order is the events', not the children list's: Open, listed after Grasp, comes on
+    # first; a child that flickers before any later stage started is no re-entry either.
+    events = {"Grasp": {"on": [1.0]}, "Open": {"on": [0.8, 0.9]}, "Lift": {"on": []}}
+    assert metrics.regrasp_count(events, {"S": ["Grasp", "Open", "Lift"]}) == 0
+
+
+def test_lift_drop_and_left_table_from_the_height():
+    lifted = np.clip((T - 3.0) * 0.4, 0.0, None)  # above 1 cm from 3.025 s
+    assert metrics.lift_time(T, lifted) == pytest.approx(3.03)
+    assert not metrics.dropped(T, lifted)
+    dropped = np.where(T < 3.5, np.clip((T - 3.0) * 0.4, 0.0, None), 0.0)
+    assert metrics.dropped(T, dropped) and metrics.lift_time(T, dropped) is None
+    fell = np.where(T < 2.0, 0.0, -0.75)
+    assert metrics.left_table_time(T, fell) == pytest.approx(2.0)
+    assert metrics.left_table_time(T, lifted) is None
+
+
+def test_completed_skill_is_the_most_active_finished_one():
+    a = {"Frontal": 0.2, "Top": 0.9, "Slide": 0.95}
+    g = {"Frontal": 0.0, "Top": 0.1, "Slide": 0.5}
+    assert metrics.completed_skill(a, a, g) == "Top"
+    assert metrics.completed_skill(["Frontal"], a, g) is None
