@@ -477,3 +477,31 @@ def test_each_coordinate_kind_measures_what_its_frames_say(tmp_path):
     np.testing.assert_allclose(
         y("fingers"), [plant.GetJointByName("bh_j12").get_angle(plant_context)], atol=0
     )
+
+
+def test_body_situation_reads_floating_and_welded_bodies_alike():
+    """The book (floating: read from q) and the table top (welded: from the kinematics)."""
+    from drake_hds.skills import BodySituation
+
+    builder = DiagramBuilder()
+    scene = add_robot_scene(builder, scene="book_flat")
+    plant = scene.plant
+    table = plant.GetBodyByName("table_top", scene.table)
+    situation = BodySituation(plant, [(scene.book_body, "up_axis"), (table, "position"),
+                                      (table, "up_axis"), (scene.book_body, "up_axis")])
+    context = situation.CreateDefaultContext()
+    plant_context = plant.CreateDefaultContext()
+    situation.get_plant_state_input_port().FixValue(
+        context, plant.GetPositionsAndVelocities(plant_context))
+    book_up = situation.get_signal_output_port(scene.book_body, "up_axis").Eval(context)
+    np.testing.assert_allclose(
+        book_up, scene.book_body.EvalPoseInWorld(plant_context).rotation().matrix()[:, 2],
+        atol=1e-12)
+    np.testing.assert_allclose(
+        situation.get_signal_output_port(table, "position").Eval(context), [0.45, 0.0, 0.75],
+        atol=1e-12)
+    np.testing.assert_allclose(
+        situation.get_signal_output_port(table, "up_axis").Eval(context), [0, 0, 1], atol=1e-12)
+    # One port per (body, signal), named after the body.
+    assert situation.num_output_ports() == 3
+    assert situation.GetOutputPort("book::book.up_axis").size() == 3

@@ -71,6 +71,11 @@ from drake_hds.skills.spec import (
 )
 
 
+def _pose_in_q(body: RigidBody) -> bool:
+    """Whether the body's world pose is its floating joint's quaternion and translation."""
+    return body.is_floating_base_body() and body.has_quaternion_dofs()
+
+
 class BodySituation(LeafSystem):
     """The situation vectors that responsibility models read: poses of named bodies.
 
@@ -96,7 +101,11 @@ class BodySituation(LeafSystem):
         super().__init__()
         self.set_name("situation")
         self._plant = plant
-        self._scratch = None
+        # A scratch context for bodies whose pose is not in q directly (not floating).
+        self._scratch = (
+            plant.CreateDefaultContext()
+            if any(not _pose_in_q(body) for body, _ in signals) else None
+        )
         nx = plant.num_positions() + plant.num_velocities()
         self._plant_state = self.DeclareVectorInputPort(name="plant_state", size=nx)
         tickets = {self._plant_state.ticket()}
@@ -122,7 +131,7 @@ class BodySituation(LeafSystem):
 
     def _calc(self, body, signal, context, output) -> None:
         x = self._plant_state.Eval(context)
-        if body.is_floating_base_body() and body.has_quaternion_dofs():
+        if _pose_in_q(body):
             i = body.floating_positions_start()
             if signal == "position":
                 output.SetFromVector(x[i + 4 : i + 7])
@@ -135,8 +144,6 @@ class BodySituation(LeafSystem):
                           w * w - qx * qx - qy * qy + qz * qz]) / n2
             )
             return
-        if self._scratch is None:
-            self._scratch = self._plant.CreateDefaultContext()
         self._plant.SetPositionsAndVelocities(self._scratch, x)
         X_WB = self._plant.EvalBodyPoseInWorld(self._scratch, body)
         output.SetFromVector(
