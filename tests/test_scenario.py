@@ -56,6 +56,13 @@ def test_shipped_scenario_loads_with_overrides():
     assert load_scenario("undisturbed").scene == "book_upright"
 
 
+@pytest.mark.parametrize("name", sorted(p.stem for p in SCENARIOS_DIR.glob("*.yaml")))
+def test_every_shipped_scenario_loads_and_builds(name):
+    scenario = load_scenario(name)
+    assert scenario.name == name
+    build_scenario_diagram(scenario, log_signals=False)
+
+
 @pytest.mark.parametrize(
     "overrides, message",
     [

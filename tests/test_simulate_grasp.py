@@ -18,8 +18,8 @@ FRONTAL = ["Pre-Grasp", "Grasp", "Fingers-Open", "Fingers-Close", "Lift"]
 DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
 
 
-def _simulate(out, *overrides):
-    args = [sys.executable, "-m", "drake_hds.cli", "simulate", "undisturbed", "--out", str(out),
+def _simulate(out, *overrides, scenario="undisturbed"):
+    args = [sys.executable, "-m", "drake_hds.cli", "simulate", scenario, "--out", str(out),
             "--no-progress"]
     for override in overrides:
         args += ["--set", override]
@@ -134,16 +134,12 @@ def test_flat_book_slide_and_grasp_completes_by_contact_forces(flat):
     assert height[t > t[-1] - 1.0].min() >= 0.10
 
 
-#: The upright book tipped over during Frontal's reach: a 6 N push for 0.15 s at its top edge.
-TIP = ("disturbances=[{{body: book, start: 1.2, duration: 0.15, force: [0, {f}, 0], "
-       "point: [0, 0, 0.11]}}]")
-
-
 @pytest.fixture(scope="module")
 def tipped(tmp_path_factory):
-    """Tipped towards +y: it lands flat, 29 cm from where it stood (it slides as it falls).
-    Towards -y it lands 1.06 m from the arm's base axis, out of the arm's reach."""
-    return _simulate(tmp_path_factory.mktemp("tipped"), TIP.format(f=6), "duration=12")
+    """diagrams/scenarios/falling_book.yaml: tipped towards +y, the book lands flat 29 cm from
+    where it stood (it slides as it falls). Towards -y it would land 1.06 m from the arm's
+    base axis, out of the arm's reach."""
+    return _simulate(tmp_path_factory.mktemp("tipped"), scenario="falling_book")
 
 
 @pytest.mark.slow
