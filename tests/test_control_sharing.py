@@ -11,12 +11,18 @@ import numpy as np
 import pytest
 from test_control_models import ARM_JOINTS, HAND_JOINTS, hand_frame, make_test_plant, random_state
 
-from drake_hds.control import TaskSpaceControllerConfig, TaskSpaceInverseDynamics
+from drake_hds.control import (
+    MergedTaskSpaceInverseDynamics,
+    TaskSpaceControllerConfig,
+    TaskSpaceInverseDynamics,
+)
+from drake_hds.errors import SimulationDivergedError
 from drake_hds.primitives.task_coordinates import (
     HeightAboveTable,
     JointPositions,
     RelativeOrientation,
     RelativePosition,
+    TaskKinematics,
 )
 
 
@@ -111,3 +117,87 @@ def test_shared_evaluations_give_the_torques_of_separate_ones(seed):
         )
     scale = np.abs(torques[1]).max()
     np.testing.assert_allclose(torques[0], torques[1], rtol=0, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_merged_rows_on_task_kinematics_give_the_torques_of_one_block_per_task(seed):
+    """MergedTaskSpaceInverseDynamics reads J and Jdot v from a TaskKinematics and merges the
+    rows of tasks on one coordinate (W = sum w, T = sum w t / W): the same torques as the
+    controller with one row block per task, for activations from 0 to 1."""
+    plant, _, box = make_test_plant()
+    rng = np.random.default_rng(seed)
+    tasks = _tasks(plant, box, shared=True)
+    kinematics = TaskKinematics(plant, tasks)
+    assert len(kinematics.coordinates) == 5  # pre_grasp, rotation, joints, tip, height
+    merged = MergedTaskSpaceInverseDynamics(
+        plant,
+        kinematics=kinematics,
+        arm_joints=[plant.GetJointByName(j) for j in ARM_JOINTS],
+        hand_joints=[plant.GetJointByName(j) for j in HAND_JOINTS],
+        tasks=tasks,
+        config=TaskSpaceControllerConfig(task_gains={"grasp": 7.0}),
+    )
+    reference = _controller(plant, _tasks(plant, box, shared=False))
+    x = random_state(plant, rng)
+    commands = [rng.normal(size=t.num_ydot) for t in tasks]
+    activations = rng.uniform(0.0, 1.0, size=len(tasks))
+    activations[[1, 4]] = [0.0, 1.0]
+
+    k_context = kinematics.CreateDefaultContext()
+    kinematics.get_plant_state_input_port().FixValue(k_context, x)
+    context = merged.CreateDefaultContext()
+    merged.get_plant_state_input_port().FixValue(context, x)
+    merged.get_task_jacobians_input_port().FixValue(
+        context, kinematics.get_jacobians_output_port().Eval(k_context)
+    )
+    merged.get_task_commands_input_port().FixValue(context, np.concatenate(commands))
+    merged.get_task_activations_input_port().FixValue(context, activations)
+
+    r_context = reference.CreateDefaultContext()
+    reference.get_plant_state_input_port().FixValue(r_context, x)
+    for task, command, a in zip(reference.tasks, commands, activations, strict=True):
+        reference.get_task_command_input_port(task.name).FixValue(r_context, command)
+        reference.get_activation_input_port(task.name).FixValue(r_context, [a])
+    torques = [
+        c.get_actuation_output_port().Eval(ctx) + c.get_saturation_output_port().Eval(ctx)
+        for c, ctx in ((merged, context), (reference, r_context))
+    ]
+    scale = np.abs(torques[1]).max()
+    np.testing.assert_allclose(torques[0], torques[1], rtol=0, atol=1e-10 * scale)
+
+    # The kinematics' task states are each coordinate's [y; J v].
+    states = kinematics.get_task_states_output_port().Eval(k_context)
+    plant_context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(plant_context, x)
+    for task in tasks:
+        k = kinematics.coordinate_index(task.name)
+        expected = np.concatenate([
+            task.CalcY(plant, plant_context), task.CalcYdot(plant, plant_context)
+        ])
+        np.testing.assert_allclose(states[kinematics.task_state_slice(k)], expected,
+                                   rtol=0, atol=1e-12)
+
+
+def test_merged_controller_names_the_task_whose_command_is_not_finite():
+    plant, _, box = make_test_plant()
+    tasks = _tasks(plant, box, shared=True)
+    kinematics = TaskKinematics(plant, tasks)
+    merged = MergedTaskSpaceInverseDynamics(
+        plant, kinematics=kinematics,
+        arm_joints=[plant.GetJointByName(j) for j in ARM_JOINTS],
+        hand_joints=[plant.GetJointByName(j) for j in HAND_JOINTS], tasks=tasks,
+    )
+    context = merged.CreateDefaultContext()
+    x = random_state(plant, np.random.default_rng(0))
+    k_context = kinematics.CreateDefaultContext()
+    kinematics.get_plant_state_input_port().FixValue(k_context, x)
+    merged.get_plant_state_input_port().FixValue(context, x)
+    merged.get_task_jacobians_input_port().FixValue(
+        context, kinematics.get_jacobians_output_port().Eval(k_context)
+    )
+    commands = np.zeros(merged.get_task_commands_input_port().size())
+    commands[6] = np.nan  # the first row of the third task, "open"
+    merged.get_task_commands_input_port().FixValue(context, commands)
+    merged.get_task_activations_input_port().FixValue(context, np.full(len(tasks), 0.5))
+    with pytest.raises(SimulationDivergedError, match=r"task\(s\) \['open'\]"):
+        merged.get_actuation_output_port().Eval(context)

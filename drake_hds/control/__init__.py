@@ -3,6 +3,7 @@
 from drake_hds.control.task_space_inverse_dynamics import (
     BLENDINGS,
     AddTaskSpaceController,
+    MergedTaskSpaceInverseDynamics,
     TaskSpaceControllerConfig,
     TaskSpaceInverseDynamics,
     blending_weights,
@@ -13,6 +14,7 @@ from drake_hds.control.task_space_inverse_dynamics import (
 __all__ = [
     "BLENDINGS",
     "AddTaskSpaceController",
+    "MergedTaskSpaceInverseDynamics",
     "TaskSpaceControllerConfig",
     "TaskSpaceInverseDynamics",
     "blending_weights",

@@ -465,6 +465,34 @@ class TaskSpaceInverseDynamics(LeafSystem):
         )
 
         self._plant_state = self.DeclareVectorInputPort(name="plant_state", size=self._nq + nv)
+        self._declare_task_inputs(tasks)
+        self._torque_cache = self.DeclareCacheEntry(
+            description="saturated and unsaturated torques",
+            value_producer=self._make_value_producer(),
+            prerequisites_of_calc={self.all_input_ports_ticket()},
+        )
+        tickets = {self._torque_cache.ticket()}
+        self._actuation = self.DeclareVectorOutputPort(
+            name="actuation",
+            size=self._nu,
+            calc=self._calc_actuation,
+            prerequisites_of_calc=tickets,
+        )
+        self._generalized_force = self.DeclareVectorOutputPort(
+            name="generalized_force",
+            size=nv,
+            calc=self._calc_generalized_force,
+            prerequisites_of_calc=tickets,
+        )
+        self._saturation = self.DeclareVectorOutputPort(
+            name="saturation",
+            size=self._nu,
+            calc=self._calc_saturation,
+            prerequisites_of_calc=tickets,
+        )
+
+    def _declare_task_inputs(self, tasks: list[TaskCoordinate]) -> None:
+        """Declares a command and an activation input per task, and the stacked buffers."""
         self._command_ports: dict[str, InputPort] = {}
         self._activation_ports: dict[str, InputPort] = {}
         for task in tasks:
@@ -500,33 +528,9 @@ class TaskSpaceInverseDynamics(LeafSystem):
         self._row_sizes = np.array([t.num_ydot for t in tasks], dtype=int)
         # Scratch buffers for the stacked J (rows x nv), Jdot v and ydot_des; overwritten on
         # every evaluation, never returned.
-        self._J_all = np.zeros((row, nv))
+        self._J_all = np.zeros((row, self._nv))
         self._bias_all = np.zeros(row)
         self._ydot_des_all = np.zeros(row)
-        self._torque_cache = self.DeclareCacheEntry(
-            description="saturated and unsaturated torques",
-            value_producer=self._make_value_producer(),
-            prerequisites_of_calc={self.all_input_ports_ticket()},
-        )
-        tickets = {self._torque_cache.ticket()}
-        self._actuation = self.DeclareVectorOutputPort(
-            name="actuation",
-            size=self._nu,
-            calc=self._calc_actuation,
-            prerequisites_of_calc=tickets,
-        )
-        self._generalized_force = self.DeclareVectorOutputPort(
-            name="generalized_force",
-            size=nv,
-            calc=self._calc_generalized_force,
-            prerequisites_of_calc=tickets,
-        )
-        self._saturation = self.DeclareVectorOutputPort(
-            name="saturation",
-            size=self._nu,
-            calc=self._calc_saturation,
-            prerequisites_of_calc=tickets,
-        )
 
     # ----------------------------------------------------------------------------------------
     # Accessors.
@@ -615,8 +619,7 @@ class TaskSpaceInverseDynamics(LeafSystem):
     def _desired_acceleration(self, x, commands, activations) -> np.ndarray:
         plant, pc, cfg = self._plant, self._plant_context, self._config
         plant.SetPositionsAndVelocities(pc, x)
-        q, v = x[: self._nq], x[self._nq :]
-        q_R, v_R = q[self._q_R], v[self._v_R]
+        v = x[self._nq :]
         if self._tasks:
             J_all, bias, ydot_des = self._J_all, self._bias_all, self._ydot_des_all
             for (task, rows, same_as, _, _), command in zip(
@@ -638,11 +641,18 @@ class TaskSpaceInverseDynamics(LeafSystem):
         n2 = np.einsum("ij,ij->i", J_R, J_R)
         w = blending_weights(a, n2, cfg.regularization, cfg.blending)
         w_N = blending_weights(a, n2, cfg.null_space_regularization, cfg.blending)
+        return self._solve(x, J_R, a_y - bias, w, w_N)
+
+    def _solve(self, x, J_R, target, w, w_N) -> np.ndarray:
+        """vdot_R = J# target - N xi, for the robot's task Jacobian J_R, the task rows'
+        targets a_y - Jdot v and their weights w (for J#) and w_N (for N)."""
+        cfg = self._config
+        q_R, v_R = x[self._q_R], x[self._nq + self._v_R]
         J_pinv, N = weighted_pseudo_inverse_and_null_space(
             J_R, w, cfg.regularization, w_N, cfg.null_space_regularization
         )
         xi = cfg.joint_damping * v_R + cfg.joint_limit_gain * self._limit_gradient(q_R)
-        return J_pinv @ (a_y - bias) - N @ xi
+        return J_pinv @ target - N @ xi
 
     def _limit_gradient(self, q_R: np.ndarray) -> np.ndarray:
         m = self._config.joint_limit_margin
@@ -660,6 +670,11 @@ class TaskSpaceInverseDynamics(LeafSystem):
         """Returns (u_saturated, u_commanded), both in the order of the plant's actuation."""
         x, commands, activations = self._read_inputs(context)
         vdot_R = self._desired_acceleration(x, commands, activations)
+        return self._torques(context, vdot_R)
+
+    def _torques(self, context: Context, vdot_R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(u_saturated, u_commanded) for the controlled accelerations vdot_R, on the scratch
+        context that holds the plant state."""
         plant, pc = self._plant, self._plant_context
         vdot = np.zeros(self._nv)
         arm = self._v_R[: self._n_arm]
@@ -688,6 +703,181 @@ class TaskSpaceInverseDynamics(LeafSystem):
     def _calc_saturation(self, context: Context, output: BasicVector) -> None:
         u_sat, u = self._torque_cache.Eval(context)
         output.SetFromVector(u - u_sat)
+
+
+class MergedTaskSpaceInverseDynamics(TaskSpaceInverseDynamics):
+    """:class:`TaskSpaceInverseDynamics` on a :class:`TaskKinematics`, with the rows of tasks
+    that share a coordinate merged, and four input ports instead of two per task.
+
+    .. pydrake_system::
+
+        name: MergedTaskSpaceInverseDynamics
+        input_ports:
+        - plant_state
+        - task_jacobians
+        - task_commands
+        - task_activations
+        output_ports:
+        - actuation
+        - generalized_force
+        - saturation
+
+    Ports: ``plant_state`` as for the base; ``task_jacobians`` is the ``jacobians`` output of
+    the :class:`~drake_hds.primitives.task_coordinates.TaskKinematics` that evaluates every
+    task's coordinate (the system evaluates no Jacobian itself); ``task_commands`` stacks
+    ydot_des of the tasks in the order of ``tasks`` (sum of their num_ydot);
+    ``task_activations`` holds one activation per task, in the same order.
+
+    **Merged rows.** Tasks on one coordinate (the same rows J of the kinematics: Pre-Grasp and
+    Grasp on the hand position in the book frame) enter the weighted least squares of J#
+    once, with the summed weight W = sum_k w_k and the weighted mean target
+    T = sum_k w_k t_k / W (t_k = a_y,k - Jdot v, w_k from :func:`blending_weights` of its
+    activation; the same for the null space's weights). Since
+    sum_k w_k |J x - t_k|^2 = W |J x - T|^2 + const, J# and N are those of the base system with
+    one row block per task: the torques agree to rounding (tested), at the cost of one row
+    block per coordinate instead of one per task.
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        *,
+        kinematics,
+        arm_joints: Sequence[Joint],
+        hand_joints: Sequence[Joint] = (),
+        couplings: Sequence[tuple[Joint, Joint, float]] = (),
+        tasks: Sequence[TaskCoordinate],
+        config: TaskSpaceControllerConfig | None = None,
+    ):
+        """As :class:`TaskSpaceInverseDynamics`, with ``kinematics`` the TaskKinematics that
+        evaluates the tasks (each task must be one of its coordinates, by name).
+
+        Raises:
+            ValueError: naming the argument that is not as expected.
+        """
+        self._kinematics = kinematics
+        super().__init__(
+            plant, arm_joints=arm_joints, hand_joints=hand_joints, couplings=couplings,
+            tasks=tasks, config=config,
+        )
+
+    def _declare_task_inputs(self, tasks: list[TaskCoordinate]) -> None:
+        kinematics = self._kinematics
+        groups, rows = [], []
+        for task in tasks:
+            try:
+                k = kinematics.coordinate_index(task.name)
+            except ValueError as e:
+                raise ValueError(f"MergedTaskSpaceInverseDynamics.tasks: {e}") from None
+            if kinematics.coordinates[k].num_ydot != task.num_ydot:
+                raise ValueError(
+                    f"MergedTaskSpaceInverseDynamics.tasks: task {task.name!r} has "
+                    f"{task.num_ydot} rows, its coordinate in the kinematics has "
+                    f"{kinematics.coordinates[k].num_ydot}"
+                )
+            groups.append(k)
+            rows.append(np.arange(kinematics.rows(k).start, kinematics.rows(k).stop))
+        # The kinematics' rows that some task uses, in kinematics order, and per task row
+        # its index among them.
+        used = sorted(set(groups))
+        self._used_rows = (
+            np.concatenate([np.arange(kinematics.rows(k).start, kinematics.rows(k).stop)
+                            for k in used]) if used else np.zeros(0, dtype=int)
+        )
+        position = {int(r): i for i, r in enumerate(self._used_rows)}
+        task_rows = np.concatenate(rows) if rows else np.zeros(0, dtype=int)
+        self._merged_row = np.array([position[int(r)] for r in task_rows], dtype=int)
+        self._task_row = task_rows
+        self._row_sizes = np.array([t.num_ydot for t in tasks], dtype=int)
+        self._num_merged = len(self._used_rows)
+        self._jacobians = self.DeclareAbstractInputPort(
+            "task_jacobians", kinematics.get_jacobians_output_port().Allocate()
+        )
+        self._commands = self.DeclareVectorInputPort(
+            "task_commands", int(self._row_sizes.sum())
+        )
+        self._activations = self.DeclareVectorInputPort("task_activations", len(tasks))
+
+    def get_task_jacobians_input_port(self) -> InputPort:
+        return self._jacobians
+
+    def get_task_commands_input_port(self) -> InputPort:
+        return self._commands
+
+    def get_task_activations_input_port(self) -> InputPort:
+        return self._activations
+
+    def get_task_command_input_port(self, task_name: str) -> InputPort:
+        raise ValueError(
+            "MergedTaskSpaceInverseDynamics: the commands come stacked on 'task_commands'"
+        )
+
+    def get_activation_input_port(self, task_name: str) -> InputPort:
+        raise ValueError(
+            "MergedTaskSpaceInverseDynamics: the activations come stacked on "
+            "'task_activations'"
+        )
+
+    def _read_inputs(self, context: Context):
+        x = self._plant_state.Eval(context)
+        if not np.isfinite(x).all():
+            raise SimulationDivergedError(
+                f"t = {context.get_time():.6g} s, system '{self.get_name()}': the plant_state "
+                f"input is not finite"
+            )
+        commands = self._commands.Eval(context)
+        activations = self._activations.Eval(context)
+        if not (np.isfinite(commands).all() and np.isfinite(activations).all()):
+            rows = np.repeat(np.arange(len(self._tasks)), self._row_sizes)
+            bad = sorted(
+                {self._tasks[int(i)].name for i in rows[~np.isfinite(commands)]}
+                | {self._tasks[int(i)].name for i in np.flatnonzero(~np.isfinite(activations))}
+            )
+            raise SimulationDivergedError(
+                f"t = {context.get_time():.6g} s, system '{self.get_name()}': the command or "
+                f"activation of task(s) {bad} is not finite (their movement primitive or "
+                f"activation dynamics diverged)"
+            )
+        if activations.size and (activations.min() < 0.0 or activations.max() > 1.0):
+            k = int(np.flatnonzero((activations < 0.0) | (activations > 1.0))[0])
+            self._fail_input(
+                context, self._activations,
+                f"must be in [0, 1] (task {self._tasks[k].name!r})", [activations[k]],
+            )
+        return x, commands, activations
+
+    def _merged_acceleration(self, context: Context, x, commands, activations) -> np.ndarray:
+        cfg = self._config
+        J_all, bias_all = self._jacobians.Eval(context)
+        if not self._tasks:
+            return self._solve(x, np.zeros((0, self._n_R)), np.zeros(0), np.zeros(0),
+                               np.zeros(0))
+        v = x[self._nq :]
+        J = J_all[self._used_rows]
+        J_R = J @ self._G
+        n2 = np.einsum("ij,ij->i", J_R, J_R)
+        merged = self._merged_row
+        a = np.repeat(activations, self._row_sizes)
+        n2_rows = n2[merged]
+        w = blending_weights(a, n2_rows, cfg.regularization, cfg.blending)
+        w_N = blending_weights(a, n2_rows, cfg.null_space_regularization, cfg.blending)
+        a_y = -self._row_gain * ((J @ v)[merged] - commands)
+        m = self._num_merged
+        W = np.bincount(merged, weights=w, minlength=m)
+        W_N = np.bincount(merged, weights=w_N, minlength=m)
+        wt = np.bincount(merged, weights=w * a_y, minlength=m)
+        T = np.divide(wt, W, out=np.zeros(m), where=W > 0.0)
+        return self._solve(x, J_R, T - bias_all[self._used_rows], W, W_N)
+
+    def CalcDesiredAcceleration(self, context: Context) -> np.ndarray:
+        x, commands, activations = self._read_inputs(context)
+        return self._merged_acceleration(context, x, commands, activations)
+
+    def CalcTorques(self, context: Context) -> tuple[np.ndarray, np.ndarray]:
+        x, commands, activations = self._read_inputs(context)
+        vdot_R = self._merged_acceleration(context, x, commands, activations)
+        self._plant.SetPositionsAndVelocities(self._plant_context, x)
+        return self._torques(context, vdot_R)
 
 
 def AddTaskSpaceController(

@@ -794,3 +794,155 @@ class TaskCoordinateSystem(LeafSystem):
                 [coordinate.CalcY(plant, plant_context), coordinate.CalcYdot(plant, plant_context)]
             )
         )
+
+
+class TaskKinematics(LeafSystem):
+    """Every task coordinate of a hierarchy on one plant, evaluated once per plant state.
+
+    .. pydrake_system::
+
+        name: TaskKinematics
+        input_ports:
+        - plant_state
+        output_ports:
+        - task_states
+        - jacobians
+
+    Coordinates that always agree (same :meth:`TaskCoordinate.EquivalenceKey`) are evaluated
+    once; :meth:`coordinate_index` maps each coordinate given to its evaluated one. For the
+    K evaluated coordinates, in order:
+
+    - ``task_states`` (sum_k num_y_k + num_ydot_k): [y_0; ydot_0; y_1; ydot_1; ...], with
+      ydot = J v; :meth:`task_state_slice` gives coordinate k's part. It is what the
+      movement primitives read (a Demultiplexer with :attr:`task_state_sizes` splits it).
+    - ``jacobians`` (abstract): the tuple (J, Jdot v) of the stacked Jacobians
+      (sum_k num_ydot_k x nv) and biases (sum_k num_ydot_k), rows in the same order;
+      :meth:`rows` gives coordinate k's rows. It is what the task-space controller reads.
+
+    Both come from one pass over the coordinates on a scratch context of the plant that the
+    system holds (one SetPositionsAndVelocities per plant state), cached on the plant state
+    input: with a discrete plant they are computed once per plant step, and neither depends
+    on the time or on any state of the hierarchy. The arrays of ``jacobians`` are the cache's
+    own; a consumer must not modify them.
+    """
+
+    def __init__(self, plant: MultibodyPlant, coordinates: Sequence[TaskCoordinate]):
+        super().__init__()
+        _check_plant("TaskKinematics", plant)
+        self.set_name("task_kinematics")
+        self._plant = plant
+        self._plant_context = plant.CreateDefaultContext()
+        self._nv = plant.num_velocities()
+        self._coordinates: list[TaskCoordinate] = []
+        self._index: dict[str, int] = {}
+        first: dict[object, int] = {}
+        for coordinate in coordinates:
+            if not isinstance(coordinate, TaskCoordinate):
+                raise ValueError(
+                    f"TaskKinematics.coordinates: expected TaskCoordinate objects, got "
+                    f"{coordinate!r}"
+                )
+            if coordinate.name in self._index:
+                raise ValueError(
+                    f"TaskKinematics.coordinates: the name {coordinate.name!r} repeats"
+                )
+            key = coordinate.EquivalenceKey()
+            if key is not None and key in first:
+                self._index[coordinate.name] = first[key]
+                continue
+            k = len(self._coordinates)
+            self._coordinates.append(coordinate)
+            self._index[coordinate.name] = k
+            if key is not None:
+                first[key] = k
+        self._state_sizes = [c.num_y + c.num_ydot for c in self._coordinates]
+        self._state_starts = np.concatenate([[0], np.cumsum(self._state_sizes)]).astype(int)
+        ydot_sizes = [c.num_ydot for c in self._coordinates]
+        self._row_starts = np.concatenate([[0], np.cumsum(ydot_sizes)]).astype(int)
+        num_rows = int(self._row_starts[-1])
+        self._plant_state = self.DeclareVectorInputPort(
+            name="plant_state", size=plant.num_positions() + plant.num_velocities()
+        )
+        self._cache = self.DeclareCacheEntry(
+            description="task states, Jacobians and biases",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(
+                    (np.zeros(int(self._state_starts[-1])), np.zeros((num_rows, self._nv)),
+                     np.zeros(num_rows))
+                ),
+                calc=self._calc_all,
+            ),
+            prerequisites_of_calc={self._plant_state.ticket()},
+        )
+        tickets = {self._cache.ticket()}
+        self._task_states = self.DeclareVectorOutputPort(
+            "task_states", int(self._state_starts[-1]), self._calc_task_states,
+            prerequisites_of_calc=tickets,
+        )
+        self._jacobians = self.DeclareAbstractOutputPort(
+            "jacobians",
+            lambda: AbstractValue.Make((np.zeros((num_rows, self._nv)), np.zeros(num_rows))),
+            self._calc_jacobians,
+            prerequisites_of_calc=tickets,
+        )
+
+    @property
+    def coordinates(self) -> tuple[TaskCoordinate, ...]:
+        """The K evaluated coordinates, in output order."""
+        return tuple(self._coordinates)
+
+    @property
+    def task_state_sizes(self) -> list[int]:
+        """num_y + num_ydot of each evaluated coordinate, in output order."""
+        return list(self._state_sizes)
+
+    def coordinate_index(self, name: str) -> int:
+        """k of the evaluated coordinate that the coordinate named ``name`` maps to."""
+        if name not in self._index:
+            raise ValueError(
+                f"TaskKinematics: unknown coordinate {name!r}; the coordinates are "
+                f"{list(self._index)}"
+            )
+        return self._index[name]
+
+    def task_state_slice(self, k: int) -> slice:
+        return slice(int(self._state_starts[k]), int(self._state_starts[k + 1]))
+
+    def rows(self, k: int) -> slice:
+        return slice(int(self._row_starts[k]), int(self._row_starts[k + 1]))
+
+    def get_plant_state_input_port(self):
+        return self._plant_state
+
+    def get_task_states_output_port(self):
+        return self._task_states
+
+    def get_jacobians_output_port(self):
+        return self._jacobians
+
+    def _calc_all(self, context: Context, abstract_value) -> None:
+        x = self._plant_state.Eval(context)
+        if not np.isfinite(x).all():
+            raise SimulationDivergedError(
+                f"t = {context.get_time():.6g} s, system '{self.get_name()}': the plant_state "
+                f"input is not finite"
+            )
+        plant, pc = self._plant, self._plant_context
+        plant.SetPositionsAndVelocities(pc, x)
+        v = x[plant.num_positions():]
+        states, J_all, bias = abstract_value.get_mutable_value()
+        for k, coordinate in enumerate(self._coordinates):
+            rows = slice(int(self._row_starts[k]), int(self._row_starts[k + 1]))
+            J = coordinate.CalcJacobian(plant, pc)
+            J_all[rows] = J
+            bias[rows] = coordinate.CalcBias(plant, pc)
+            start, n = int(self._state_starts[k]), coordinate.num_y
+            states[start : start + n] = coordinate.CalcY(plant, pc)
+            states[start + n : int(self._state_starts[k + 1])] = J @ v
+
+    def _calc_task_states(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._cache.Eval(context)[0])
+
+    def _calc_jacobians(self, context: Context, output) -> None:
+        _, J_all, bias = self._cache.Eval(context)
+        output.set_value((J_all, bias))
