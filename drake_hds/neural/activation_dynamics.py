@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydrake.symbolic import Expression, Variable
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
@@ -484,9 +485,78 @@ def ActivationDynamics_(T):
 #: The float instantiation of :func:`ActivationDynamics_`.
 ActivationDynamics = ActivationDynamics_[None]
 
+
+@dataclass(frozen=True)
+class ActivationDynamicsExpressions:
+    """The equations of one :class:`ActivationDynamics`, as symbolic expressions.
+
+    Attributes:
+        state: the state variables [u; c] (2 N), in the order of the system's state.
+        derivatives: d/dt [u; c] (2 N), in the state variables and the inputs' expressions.
+        outputs: output port name -> its expressions, for every output port of the system
+            (``child_activation``, ``potential``, ``cost_inhibition``, ``stimulus``,
+            ``stimulus_terms``, ``goal_distance``, ``responsibility``, ``prediction_error``).
+    """
+
+    state: np.ndarray
+    derivatives: np.ndarray
+    outputs: dict
+
+
+def ActivationDynamicsAsExpressions(
+    params: ActivationDynamicsParams,
+    *,
+    activation,
+    child_goal_distance,
+    child_responsibility,
+    child_prediction_error,
+    predicted_cost=0.0,
+    name: str = "ad",
+) -> ActivationDynamicsExpressions:
+    """Evaluates the :class:`ActivationDynamics` system's own equations on Expression.
+
+    The inputs are expressions (or numbers) in variables that the caller chose, for instance
+    the input variables of a SymbolicVectorSystem, and can combine several signals (a
+    probabilistic OR of several parents' activations, the max over a child primitive's
+    parts). The ``ActivationDynamics_[Expression]`` instantiation computes the derivatives
+    and outputs, so the expressions are the float system's equations, term for term.
+    """
+    system = ActivationDynamics_[Expression](params)
+    n = system.num_neurons
+    context = system.CreateDefaultContext()
+    u = np.array([Variable(f"{name}.u[{i}]") for i in range(n)])
+    c = np.array([Variable(f"{name}.c[{i}]") for i in range(n)])
+    state = np.concatenate([u, c])
+    context.SetContinuousState([Expression(x) for x in state])
+
+    def as_expressions(values, size):
+        values = np.atleast_1d(np.asarray(values, dtype=object))
+        if values.shape != (size,):
+            raise ValueError(f"ActivationDynamicsAsExpressions: expected {size} values, "
+                             f"got {values.shape}")
+        return np.array([Expression(v) for v in values], dtype=object)
+
+    system.get_activation_input_port().FixValue(context, as_expressions(activation, 1))
+    system.get_child_goal_distance_input_port().FixValue(
+        context, as_expressions(child_goal_distance, n))
+    system.get_child_responsibility_input_port().FixValue(
+        context, as_expressions(child_responsibility, n))
+    system.get_child_prediction_error_input_port().FixValue(
+        context, as_expressions(child_prediction_error, n))
+    system.get_predicted_cost_input_port().FixValue(context, as_expressions(predicted_cost, 1))
+    with np.errstate(all="ignore"):
+        derivatives = system.EvalTimeDerivatives(context).CopyToVector()
+        outputs = {
+            system.get_output_port(i).get_name(): system.get_output_port(i).Eval(context)
+            for i in range(system.num_output_ports())
+        }
+    return ActivationDynamicsExpressions(state=state, derivatives=derivatives, outputs=outputs)
+
 __all__ = [
     "AGGREGATIONS",
     "ActivationDynamics",
+    "ActivationDynamicsAsExpressions",
+    "ActivationDynamicsExpressions",
     "ActivationDynamicsParams",
     "ActivationDynamics_",
     "STIMULUS_TERM_NAMES",
