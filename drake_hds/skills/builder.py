@@ -337,7 +337,9 @@ def box_corners(scene_graph, plant, body: RigidBody) -> np.ndarray:
     return np.array(corners)
 
 
-def _coordinate(scene: RobotScene, name: str, part: PrimitivePart, where: str) -> TaskCoordinate:
+def make_coordinate(
+    scene: RobotScene, name: str, part: PrimitivePart, where: str
+) -> TaskCoordinate:
     plant = scene.plant
     c = part.coordinate
     key = f"{where}.coordinate"
@@ -419,7 +421,7 @@ def _coordinate_system(
     return system
 
 
-def _primitive(name: str, part: PrimitivePart) -> MovementPrimitive:
+def make_primitive(name: str, part: PrimitivePart) -> MovementPrimitive:
     config = dataclasses.replace(part.primitive, name=name)
     if isinstance(config, FingersCloseConfig):
         return FingersClosePrimitive(config)
@@ -432,6 +434,82 @@ def _primitive(name: str, part: PrimitivePart) -> MovementPrimitive:
     if isinstance(config, LinearAttractorConfig):
         return LinearAttractorPrimitive(config)
     raise ValueError(f"{name}: unsupported primitive config {config!r}")  # pragma: no cover
+
+
+def _named_bodies(spec: SkillSpec, plant):
+    """The bodies that situations and grasp forces name, keyed by (primitive, part index),
+    checked before anything is added."""
+    where = spec.source or "<skill spec>"
+    situation_bodies: dict[tuple[str, int], RigidBody] = {}
+    grasped: dict[tuple[str, int], RigidBody] = {}
+    for mp_name, mp_spec in spec.primitives.items():
+        for k, part in enumerate(mp_spec.parts):
+            key = f"{where}: primitives.{mp_name}.parts[{k}]"
+            if part.situation is not None:
+                situation_bodies[(mp_name, k)] = find_in_plant(
+                    plant, part.situation.body, "body", f"{key}.situation.body"
+                )
+            if isinstance(part.primitive, FingersCloseConfig):
+                grasped[(mp_name, k)] = find_in_plant(
+                    plant, part.primitive.grasped_body, "body", f"{key}.primitive.grasped_body"
+                )
+    return situation_bodies, grasped
+
+
+def _situation_system(spec: SkillSpec, plant, situation_bodies) -> BodySituation:
+    return BodySituation(plant, [
+        (body, spec.primitives[mp].parts[k].situation.signal)
+        for (mp, k), body in situation_bodies.items()
+    ])
+
+
+def _add_grasp_force_sensors(
+    builder: DiagramBuilder, scene: RobotScene, grasped: dict[tuple[str, int], RigidBody]
+) -> dict[int, GraspForceSensor]:
+    """One GraspForceSensor per grasped body (keyed by body index); not yet connected."""
+    plant = scene.plant
+    fingers = [
+        plant.get_body(b)
+        for b in plant.GetBodyIndices(scene.hand)
+        if plant.get_body(b).name().startswith("bh_finger")
+    ]
+    sensors: dict[int, GraspForceSensor] = {}
+    for body in grasped.values():
+        if int(body.index()) not in sensors:
+            sensors[int(body.index())] = builder.AddSystem(
+                GraspForceSensor(plant, finger_bodies=fingers, object_body=body)
+            )
+    return sensors
+
+
+def part_name(mp_name: str, mp_spec, part: PrimitivePart) -> str:
+    """The system and task name of a primitive's part: the primitive's own name when it has
+    one part, else ``<primitive>.<part>``."""
+    return mp_name if len(mp_spec.parts) == 1 else f"{mp_name}.{part.name}"
+
+
+def hand_couplings(scene: RobotScene) -> list[tuple[Joint, Joint, float]]:
+    """(follower, leader, ratio) of the hand joints that the plant couples."""
+    plant = scene.plant
+    return [
+        (plant.GetJointByName(f, scene.hand), plant.GetJointByName(leader, scene.hand), ratio)
+        for f, (leader, ratio) in HAND_COUPLINGS.items()
+    ]
+
+
+def controller_config_of(
+    spec: SkillSpec, controller_config: TaskSpaceControllerConfig | None
+) -> TaskSpaceControllerConfig:
+    """The caller's controller config with the spec's per-part task gains (the caller's
+    ``task_gains`` take precedence)."""
+    config = controller_config or TaskSpaceControllerConfig()
+    gains = dict(config.task_gains)
+    for mp_name, mp_spec in spec.primitives.items():
+        for part in mp_spec.parts:
+            name = part_name(mp_name, mp_spec, part)
+            if part.task_gain > 0.0 and name not in gains:
+                gains[name] = float(part.task_gain)
+    return dataclasses.replace(config, task_gains=gains)
 
 
 def add_skill_hierarchy(
@@ -455,42 +533,14 @@ def add_skill_hierarchy(
     validate_skill_spec(spec)
     where = spec.source or "<skill spec>"
     plant = scene.plant
-
-    # The bodies that situations and grasp forces name, checked before anything is added.
-    situation_bodies: dict[tuple[str, int], RigidBody] = {}
-    grasped: dict[tuple[str, int], RigidBody] = {}
-    for mp_name, mp_spec in spec.primitives.items():
-        for k, part in enumerate(mp_spec.parts):
-            key = f"{where}: primitives.{mp_name}.parts[{k}]"
-            if part.situation is not None:
-                situation_bodies[(mp_name, k)] = find_in_plant(
-                    plant, part.situation.body, "body", f"{key}.situation.body"
-                )
-            if isinstance(part.primitive, FingersCloseConfig):
-                grasped[(mp_name, k)] = find_in_plant(
-                    plant, part.primitive.grasped_body, "body", f"{key}.primitive.grasped_body"
-                )
-    situation = builder.AddSystem(BodySituation(plant, [
-        (body, spec.primitives[mp].parts[k].situation.signal)
-        for (mp, k), body in situation_bodies.items()
-    ]))
+    situation_bodies, grasped = _named_bodies(spec, plant)
+    situation = builder.AddSystem(_situation_system(spec, plant, situation_bodies))
     builder.Connect(plant.get_state_output_port(), situation.get_plant_state_input_port())
-    fingers = [
-        plant.get_body(b)
-        for b in plant.GetBodyIndices(scene.hand)
-        if plant.get_body(b).name().startswith("bh_finger")
-    ]
-    grasp_force: dict[int, GraspForceSensor] = {}
-    for body in grasped.values():
-        if int(body.index()) in grasp_force:
-            continue
-        sensor = builder.AddSystem(
-            GraspForceSensor(plant, finger_bodies=fingers, object_body=body)
-        )
+    grasp_force = _add_grasp_force_sensors(builder, scene, grasped)
+    for sensor in grasp_force.values():
         builder.Connect(
             plant.get_contact_results_output_port(), sensor.get_contact_results_input_port()
         )
-        grasp_force[int(body.index())] = sensor
 
     # Primitives: one task coordinate and one MP system per part; parts on equivalent
     # coordinates (Pre-Grasp and Grasp on the hand position in the book frame) read one
@@ -506,12 +556,12 @@ def add_skill_hierarchy(
         for k, part in enumerate(mp_spec.parts):
             name = mp_name if single else f"{mp_name}.{part.name}"
             key = f"{where}: primitives.{mp_name}.parts[{k}]"
-            coordinate = _coordinate(scene, name, part, key)
+            coordinate = make_coordinate(scene, name, part, key)
             coordinate_system = _coordinate_system(
                 builder, plant, coordinate, kind=type(part.coordinate).__name__,
                 shared=coordinate_systems,
             )
-            mp = builder.AddSystem(_primitive(name, part))
+            mp = builder.AddSystem(make_primitive(name, part))
             connect_task_state(
                 builder,
                 y=coordinate_system.get_y_output_port(),
@@ -614,19 +664,8 @@ def add_skill_hierarchy(
             for mp in primitives[child]:
                 builder.Connect(port, mp.get_activation_input_port())
 
-    couplings = [
-        (plant.GetJointByName(f, scene.hand), plant.GetJointByName(leader, scene.hand), ratio)
-        for f, (leader, ratio) in HAND_COUPLINGS.items()
-    ]
-    # Per-part task gains of the spec, over those of the caller's config.
-    config = controller_config or TaskSpaceControllerConfig()
-    gains = dict(config.task_gains)
-    for mp_name, mp_spec in spec.primitives.items():
-        for part in mp_spec.parts:
-            name = mp_name if len(mp_spec.parts) == 1 else f"{mp_name}.{part.name}"
-            if part.task_gain > 0.0 and name not in gains:
-                gains[name] = float(part.task_gain)
-    config = dataclasses.replace(config, task_gains=gains)
+    couplings = hand_couplings(scene)
+    config = controller_config_of(spec, controller_config)
     controller = AddTaskSpaceController(
         builder,
         plant=plant,
