@@ -428,3 +428,58 @@ def test_system_keeps_its_own_copy_of_the_parameters():
     system = ActivationDynamics(params)
     params.W_g[1][0] = -100.0
     assert system.params.W_g[1][0] == -0.8
+
+
+def test_expressions_of_the_equations_agree_with_the_float_system():
+    """ActivationDynamicsAsExpressions evaluates the system's own equations on Expression; a
+    SymbolicVectorSystem of them gives the float system's derivatives and outputs to 1e-12,
+    for composed inputs (an OR of two parents' activations, a max over two parts)."""
+    from pydrake.symbolic import Variable
+    from pydrake.symbolic import max as symbolic_max
+    from pydrake.systems.primitives import SymbolicVectorSystem
+
+    from drake_hds.neural import ActivationDynamicsAsExpressions
+
+    params = ActivationDynamicsParams(
+        children=["a", "b", "c"],
+        W_i=[[3.6, -2.0, -1.0], [0.5, 3.6, -2.0], [0.0, 0.0, 3.6]],
+        W_g=[[0.0, 0.0, 0.0], [-3.0, 0.0, 0.0], [0.0, -3.0, 0.0]],
+        tau=[0.1, 0.2, 0.15], kappa=0.3, w_c=4.0, aggregation="competition",
+    )
+    a1, a2, C = Variable("a1"), Variable("a2"), Variable("C")
+    g = [Variable(f"g{i}") for i in range(4)]  # child 0 has two parts
+    r = [Variable(f"r{i}") for i in range(3)]
+    p = [Variable(f"p{i}") for i in range(3)]
+    e = ActivationDynamicsAsExpressions(
+        params, activation=1 - (1 - a1) * (1 - a2),
+        child_goal_distance=[symbolic_max(g[0], g[1]), g[2], g[3]],
+        child_responsibility=r, child_prediction_error=p, predicted_cost=C,
+    )
+    names = ["child_activation", "potential", "cost_inhibition", "stimulus", "stimulus_terms",
+             "goal_distance", "responsibility", "prediction_error"]
+    svs = SymbolicVectorSystem(
+        state=e.state, input=np.array([a1, a2, *g, *r, *p, C]), dynamics=e.derivatives,
+        output=np.concatenate([e.outputs[k] for k in names]),
+    )
+    system = ActivationDynamics(params)
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        x = np.concatenate([rng.normal(0, 2, 3), rng.uniform(0, 1, 3)])
+        u = rng.uniform(0, 1, 13)
+        s_context = svs.CreateDefaultContext()
+        s_context.SetContinuousState(x)
+        svs.get_input_port().FixValue(s_context, u)
+        context = system.CreateDefaultContext()
+        context.SetContinuousState(x)
+        system.get_activation_input_port().FixValue(context, [1 - (1 - u[0]) * (1 - u[1])])
+        system.get_child_goal_distance_input_port().FixValue(
+            context, [max(u[2], u[3]), u[4], u[5]])
+        system.get_child_responsibility_input_port().FixValue(context, u[6:9])
+        system.get_child_prediction_error_input_port().FixValue(context, u[9:12])
+        system.get_predicted_cost_input_port().FixValue(context, [u[12]])
+        np.testing.assert_allclose(
+            svs.EvalTimeDerivatives(s_context).CopyToVector(),
+            system.EvalTimeDerivatives(context).CopyToVector(), rtol=0, atol=1e-12)
+        expected = np.concatenate([system.GetOutputPort(k).Eval(context) for k in names])
+        np.testing.assert_allclose(svs.get_output_port().Eval(s_context), expected,
+                                   rtol=0, atol=1e-12)

@@ -534,7 +534,9 @@ def ActivationDynamicsAsExpressions(
         if values.shape != (size,):
             raise ValueError(f"ActivationDynamicsAsExpressions: expected {size} values, "
                              f"got {values.shape}")
-        return np.array([Expression(v) for v in values], dtype=object)
+        return np.array(
+            [v if isinstance(v, Expression) else Expression(v) for v in values], dtype=object
+        )
 
     system.get_activation_input_port().FixValue(context, as_expressions(activation, 1))
     system.get_child_goal_distance_input_port().FixValue(
