@@ -1,6 +1,9 @@
 """Movement primitives with the extended interface (paper Section II), and their task coordinates.
 
-- :class:`MovementPrimitive`: the interface (activation in; task command, g, r, p, y_hat out).
+- :class:`MovementPrimitive`: the interface (activation in; task command, g, r, p, y_hat out);
+  :meth:`MovementPrimitive.MakeSymbolicSystem` gives the same equations as a C++
+  SymbolicVectorSystem (:class:`SymbolicPrimitive`), and :func:`activation_or` is the OR of
+  the activations of several parents.
 - :class:`LinearAttractorPrimitive`: saturated linear attractor (the paper's experiments), and
   :class:`OrientationAttractorPrimitive` for orientations (quaternion y, angular-velocity ydot).
 - :class:`DmpPrimitive` and :func:`fit_dmp`: discrete dynamic movement primitive.
@@ -32,7 +35,12 @@ from drake_hds.primitives.hand import (
     FingersOpenPrimitive,
     GraspForceSensor,
 )
-from drake_hds.primitives.movement_primitive import MovementPrimitive, connect_task_state
+from drake_hds.primitives.movement_primitive import (
+    MovementPrimitive,
+    SymbolicPrimitive,
+    activation_or,
+    connect_task_state,
+)
 from drake_hds.primitives.task_coordinates import (
     HeightAboveSurface,
     HeightAboveTable,
@@ -71,8 +79,10 @@ __all__ = [
     "RelativePosition",
     "ResponsibilityConfig",
     "SigmoidResponsibility",
+    "SymbolicPrimitive",
     "TaskCoordinate",
     "TaskCoordinateSystem",
+    "activation_or",
     "connect_task_state",
     "fit_dmp",
 ]

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from drake_hds.primitives import scalar_math as sm
 from drake_hds.primitives.config import LinearAttractorConfig, OrientationAttractorConfig
 from drake_hds.primitives.movement_primitive import MovementPrimitive
 
@@ -62,41 +63,42 @@ class LinearAttractorPrimitive(MovementPrimitive):
             **kwargs,
         )
 
-    def _target(self, context, xc) -> np.ndarray:
-        """y*: the goal parameter, plus y_L for a latched goal."""
+    def _target(self, goal: list, x: list) -> list:
+        """y*: the goal, plus y_L for a latched goal."""
         if self._latched:
-            return self._goal(context) + xc[self._n :]
-        return self._goal(context)
+            n = self._n
+            return [goal[i] + x[n + i] for i in range(n)]
+        return goal
 
-    def _calc_ydot_des(self, context, y, xc) -> np.ndarray:
-        v = self._K * (self._target(context, xc) - y)
-        speed = math.sqrt(v @ v)
-        if speed > self._v_max:
-            v *= self._v_max / speed
-        return v
+    def _command(self, goal, y, x) -> list:
+        target = self._target(goal, x)
+        K = self._K
+        v = [K * (t - y_i) for t, y_i in zip(target, y, strict=True)]
+        # sat(v) = v min(1, v_max / |v|), written without a branch or a division by zero.
+        scale = self._v_max / sm.maximum(sm.norm(v), self._v_max)
+        return [v_i * scale for v_i in v]
 
-    def _calc_goal_distance(self, context, y, xc) -> float:
-        e = self._target(context, xc) - y
-        return math.sqrt(e @ e) * self._inv_goal_range
+    def _raw_goal_distance(self, goal, y, x, extra):
+        target = self._target(goal, x)
+        return sm.norm([t - y_i for t, y_i in zip(target, y, strict=True)]) * self._inv_goal_range
 
-    def _calc_ds_derivatives(self, context, y, ydot, xc, a) -> np.ndarray:
+    def _ds_derivatives(self, goal, y, ydot, x, a, extra) -> list:
         if not self._latched:
-            return super()._calc_ds_derivatives(context, y, ydot, xc, a)
-        return (1.0 - a) * self._inv_T_L * (y - xc[self._n :])
+            return super()._ds_derivatives(goal, y, ydot, x, a, extra)
+        n = self._n
+        rate = (1.0 - a) * self._inv_T_L
+        return [rate * (y[i] - x[n + i]) for i in range(n)]
 
-    def _initialize_ds_state(self, context, y) -> np.ndarray:
+    def _ds_initial_state(self, y, extra) -> list:
         if not self._latched:
-            return super()._initialize_ds_state(context, y)
-        return np.array(y, dtype=float)
+            return super()._ds_initial_state(y, extra)
+        return list(y)
 
 
-def _quaternion_product(q, p) -> np.ndarray:
-    """q p for quaternions (w, x, y, z)."""
-    return np.array(_quaternion_product_scalars(*q, *p))
-
-
-def _quaternion_product_scalars(w1, x1, y1, z1, w2, x2, y2, z2) -> tuple:
-    # Written out in scalars: np.cross costs more than the whole product.
+def quaternion_product(q, p) -> tuple:
+    """q p for quaternions (w, x, y, z), in scalars (floats or Expressions)."""
+    w1, x1, y1, z1 = q
+    w2, x2, y2, z2 = p
     return (
         w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
         w1 * x2 + w2 * x1 + y1 * z2 - z1 * y2,
@@ -105,28 +107,56 @@ def _quaternion_product_scalars(w1, x1, y1, z1, w2, x2, y2, z2) -> tuple:
     )
 
 
-def _rotation_vector_scalars(q_from, q_to) -> tuple[float, float, float, float]:
-    """(x, y, z, norm) of :func:`rotation_vector_between`, in Python floats."""
+def _relative_quaternion(q_from, q_to) -> tuple:
+    """d = q_to conj(q_from), the rotation from q_from to q_to (in the common frame)."""
     w1, x1, y1, z1 = q_to
     w2, x2, y2, z2 = q_from
-    # d = q_to conj(q_from).
-    d0 = w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2
-    d1 = -w1 * x2 + w2 * x1 - y1 * z2 + z1 * y2
-    d2 = -w1 * y2 + w2 * y1 - z1 * x2 + x1 * z2
-    d3 = -w1 * z2 + w2 * z1 - x1 * y2 + y1 * x2
-    if d0 < 0.0:
-        d0, d1, d2, d3 = -d0, -d1, -d2, -d3
-    s = math.sqrt(d1 * d1 + d2 * d2 + d3 * d3)
-    if s < 1e-12:
-        k = 2.0 / max(d0, 1e-300)
-    else:
-        k = 2.0 * math.atan2(s, d0) / s
-    vx, vy, vz = k * d1, k * d2, k * d3
-    return vx, vy, vz, math.sqrt(vx * vx + vy * vy + vz * vz)
+    return (
+        w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2,
+        -w1 * x2 + w2 * x1 - y1 * z2 + z1 * y2,
+        -w1 * y2 + w2 * y1 - z1 * x2 + x1 * z2,
+        -w1 * z2 + w2 * z1 - x1 * y2 + y1 * x2,
+    )
 
 
-def _conjugate(q: np.ndarray) -> np.ndarray:
-    return np.array([q[0], -q[1], -q[2], -q[3]])
+def rotation_angle(q_from, q_to):
+    """The angle in [0, pi] of R_to R_from^T, for quaternions (w, x, y, z) of any norm.
+
+    2 atan2(|d_xyz|, |d_w|) of d = q_to conj(q_from): |d_w| takes the shorter of the two
+    rotations that d and -d describe. Generic in the scalar type.
+    """
+    d0, d1, d2, d3 = _relative_quaternion(q_from, q_to)
+    return 2.0 * sm.atan2(sm.sqrt(d1 * d1 + d2 * d2 + d3 * d3), abs(d0))
+
+
+def saturated_rotation_vector_factors(q_from, q_to, gain: float, max_speed: float):
+    """(c, d_xyz) with c d_xyz = gain e min(1, max_speed / (gain |e|)), e the rotation vector.
+
+    e is the rotation vector (axis times angle in [0, pi], in the common frame) of
+    R_to R_from^T, for quaternions (w, x, y, z) of any norm (the result does not depend on
+    their norms). With d = q_to conj(q_from), taken with d_w >= 0 (the sign flip: d and -d
+    are the same rotation), e = k d_xyz with k = 2 atan2(s, d_w) / s and s = |d_xyz|, so
+
+        c = sign(d_w) min(gain 2 atan2(s', |d_w|), max_speed) / s',   s' = max(s, 1e-300).
+
+    s' replaces the small-angle branch k = 2 / d_w: atan2(s', w) / s' is 1 / w to rounding
+    for every s' << w, and s' > 0 keeps the division defined at s = 0. Generic in the scalar
+    type; the sign flip is an if_then_else.
+    """
+    d0, d1, d2, d3 = _relative_quaternion(q_from, q_to)
+    s = sm.maximum(sm.sqrt(d1 * d1 + d2 * d2 + d3 * d3), 1e-300)
+    sign = sm.if_then_else(d0 < 0.0, -1.0, 1.0)
+    c = sign * sm.minimum((2.0 * gain) * sm.atan2(s, abs(d0)), max_speed) / s
+    return c, (d1, d2, d3)
+
+
+def saturated_rotation_vector(q_from, q_to, gain: float, max_speed: float) -> tuple:
+    """gain e min(1, max_speed / (gain |e|)) (3,) for e the rotation vector of R_to R_from^T.
+
+    See :func:`saturated_rotation_vector_factors`. Generic in the scalar type.
+    """
+    c, (d1, d2, d3) = saturated_rotation_vector_factors(q_from, q_to, gain, max_speed)
+    return (c * d1, c * d2, c * d3)
 
 
 def rotation_vector_between(q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
@@ -136,7 +166,7 @@ def rotation_vector_between(q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
     """
     q_from = np.asarray(q_from, dtype=float).tolist()
     q_to = np.asarray(q_to, dtype=float).tolist()
-    return np.array(_rotation_vector_scalars(q_from, q_to)[:3])
+    return np.array(saturated_rotation_vector(q_from, q_to, 1.0, math.inf))
 
 
 class OrientationAttractorPrimitive(MovementPrimitive):
@@ -169,6 +199,8 @@ class OrientationAttractorPrimitive(MovementPrimitive):
         - state
     """
 
+    _rate_reads_command = False
+
     def __init__(self, config: OrientationAttractorConfig):
         config.validate()
         self._K = float(config.gain)
@@ -188,53 +220,62 @@ class OrientationAttractorPrimitive(MovementPrimitive):
             num_ydot=3,
         )
 
-    def _target(self, context, xc) -> list[float]:
-        """The goal quaternion: the parameter, or the parameter times q_L (latched)."""
-        goal = self._goal(context).tolist()
+    def _target(self, goal: list, x: list) -> list:
+        """The goal quaternion: the goal, or the goal times q_L (latched).
+
+        q_L is not normalised: the rotation vector and the angle do not depend on the norms.
+        """
         if not self._latched:
             return goal
-        w, x, y, z = xc[4:8].tolist()
-        n = math.sqrt(w * w + x * x + y * y + z * z)
-        return list(_quaternion_product_scalars(*goal, w / n, x / n, y / n, z / n))
+        return list(quaternion_product(goal, x[4:8]))
 
-    def _calc_ydot_des(self, context, y, xc) -> np.ndarray:
-        ex, ey, ez, angle = _rotation_vector_scalars(y.tolist(), self._target(context, xc))
-        K = self._K
-        speed = K * angle
-        if speed > self._w_max:
-            K *= self._w_max / speed
-        return np.array([K * ex, K * ey, K * ez])
+    def _command(self, goal, y, x) -> list:
+        c, d = self._command_factors(goal, y, x)
+        return [c * d_i for d_i in d]
 
-    def _calc_goal_distance(self, context, y, xc) -> float:
-        return (
-            _rotation_vector_scalars(y.tolist(), self._target(context, xc))[3]
-            * self._inv_goal_range
-        )
+    def _command_factors(self, goal, y, x):
+        """(c, d) with ydot_des = c d (see :func:`saturated_rotation_vector_factors`)."""
+        return saturated_rotation_vector_factors(y, self._target(goal, x), self._K, self._w_max)
 
-    def _calc_ds_derivatives(self, context, y, ydot, xc, a) -> np.ndarray:
+    def _expected_rate(self, goal, x, task, a, ydot_des) -> list:
+        # The kinematic map is linear in v: with ydot_des = c d, the rate of
+        # v_exp = a c d + (1 - a) w is a c Q(y_hat) d + (1 - a) Q(y_hat) w. Written so that c
+        # enters each element once (a symbolic expression is not shared between elements).
+        c, d = self._command_factors(goal, task[:4], x)
+        y_hat = x[:4]
+        rate_d = self._prediction_rate(y_hat, d)
+        rate_w = self._prediction_rate(y_hat, task[4:])
+        ac = a * c
+        b = 1.0 - a
+        return [ac * rate_d[j] + b * rate_w[j] for j in range(4)]
+
+    def _raw_goal_distance(self, goal, y, x, extra):
+        return rotation_angle(y, self._target(goal, x)) * self._inv_goal_range
+
+    def _ds_derivatives(self, goal, y, ydot, x, a, extra) -> list:
         if not self._latched:
-            return super()._calc_ds_derivatives(context, y, ydot, xc, a)
-        q_L = xc[4:8]
-        y_near = y if y @ q_L >= 0.0 else -y
-        return (1.0 - a) * self._inv_T_L * (y_near - q_L)
+            return super()._ds_derivatives(goal, y, ydot, x, a, extra)
+        q_L = x[4:8]
+        # y's sign nearest to q_L.
+        sign = sm.if_then_else(sm.dot(y, q_L) >= 0.0, 1.0, -1.0)
+        rate = (1.0 - a) * self._inv_T_L
+        return [rate * (sign * y_i - q_i) for y_i, q_i in zip(y, q_L, strict=True)]
 
-    def _initialize_ds_state(self, context, y) -> np.ndarray:
+    def _ds_initial_state(self, y, extra) -> list:
         if not self._latched:
-            return super()._initialize_ds_state(context, y)
-        return np.array(y, dtype=float)
+            return super()._ds_initial_state(y, extra)
+        return list(y)
 
-    def _prediction_rate(self, y_hat, v) -> np.ndarray:
-        w, x, y, z = y_hat.tolist()
-        vx, vy, vz = v.tolist()
+    def _prediction_rate(self, y_hat, v) -> list:
+        w, x, y, z = y_hat
+        vx, vy, vz = v
         # 1/2 (0, v) y_hat.
-        return np.array(
-            [
-                -0.5 * (vx * x + vy * y + vz * z),
-                0.5 * (vx * w + vy * z - vz * y),
-                0.5 * (vy * w + vz * x - vx * z),
-                0.5 * (vz * w + vx * y - vy * x),
-            ]
-        )
+        return [
+            -0.5 * (vx * x + vy * y + vz * z),
+            0.5 * (vx * w + vy * z - vz * y),
+            0.5 * (vy * w + vz * x - vx * z),
+            0.5 * (vz * w + vx * y - vy * x),
+        ]
 
-    def _prediction_distance(self, y, y_hat) -> float:
-        return _rotation_vector_scalars(y_hat.tolist(), y.tolist())[3]
+    def _prediction_distance(self, y, y_hat):
+        return rotation_angle(y_hat, y)

@@ -11,6 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from drake_hds.primitives import scalar_math as sm
 from drake_hds.primitives.config import (
     ConstantResponsibility,
     DmpConfig,
@@ -149,8 +150,11 @@ class DmpPrimitive(MovementPrimitive):
         self._W = np.asarray(config.weights, dtype=float)  # (n, N)
         self._c, self._h = dmp_basis(self._alpha_x, self._W.shape[1])
         amplitude = np.asarray(config.demo_goal, float) - np.asarray(config.demo_start, float)
-        self._scaled = np.abs(amplitude) > _MIN_AMPLITUDE
-        self._inv_amplitude = np.where(self._scaled, 1.0 / np.where(self._scaled, amplitude, 1), 0)
+        self._scaled = (np.abs(amplitude) > _MIN_AMPLITUDE).tolist()
+        self._inv_amplitude = [
+            1.0 / a if scaled else 0.0
+            for a, scaled in zip(amplitude.tolist(), self._scaled, strict=True)
+        ]
         self._inv_goal_range = 1.0 / float(config.goal_range)
         super().__init__(
             name=config.name,
@@ -161,31 +165,38 @@ class DmpPrimitive(MovementPrimitive):
             command_uses_task_state=False,
         )
 
-    def forcing(self, x: float, goal: np.ndarray, y0: np.ndarray) -> np.ndarray:
-        """f(x) (n,) for phase x, goal y* and start y0."""
-        psi = np.exp(-self._h * (x - self._c) ** 2)
-        s = np.where(self._scaled, (goal - y0) * self._inv_amplitude, 1.0)
-        return (self._W @ psi) / psi.sum() * x * s
+    def forcing(self, x, goal, y0) -> list:
+        """f(x) (n) for phase x, goal y* (n) and start y0 (n); floats or Expressions."""
+        psi = sm.exp(-self._h * (x - self._c) ** 2)  # (N,) float or object array
+        weighted = (self._W @ psi).tolist()
+        total = psi.sum()
+        inv_amplitude = self._inv_amplitude
+        return [
+            weighted[j] / total * x * ((goal[j] - y0[j]) * inv_amplitude[j] if scaled else 1.0)
+            for j, scaled in enumerate(self._scaled)
+        ]
 
-    def _calc_ydot_des(self, context, y, xc) -> np.ndarray:
+    def _command(self, goal, y, x) -> list:
         n = self._n
-        return xc[n + 1 : 2 * n + 1] / self._tau
+        tau = self._tau
+        return [z / tau for z in x[n + 1 : 2 * n + 1]]
 
-    def _calc_goal_distance(self, context, y, xc) -> float:
-        e = self._goal(context) - y
-        return max(float(np.sqrt(e @ e)) * self._inv_goal_range, float(xc[self._n]))
+    def _raw_goal_distance(self, goal, y, x, extra):
+        e = [g - y_i for g, y_i in zip(goal, y, strict=True)]
+        return sm.maximum(sm.norm(e) * self._inv_goal_range, x[self._n])
 
-    def _calc_ds_derivatives(self, context, y, ydot, xc, a) -> np.ndarray:
+    def _ds_derivatives(self, goal, y, ydot, x, a, extra) -> list:
         n = self._n
-        x = xc[n]
-        z = xc[n + 1 : 2 * n + 1]
-        y0 = xc[2 * n + 1 :]
-        goal = self._goal(context)
-        f = self.forcing(x, goal, y0)
-        zdot = a * (self._alpha_z * (self._beta_z * (goal - y) - z) + f) / self._tau
-        xdot = -a * self._alpha_x * x / self._tau
-        return np.concatenate([[xdot], zdot, np.zeros(n)])
+        phase = x[n]
+        z = x[n + 1 : 2 * n + 1]
+        y0 = x[2 * n + 1 :]
+        f = self.forcing(phase, goal, y0)
+        alpha_z, beta_z, tau = self._alpha_z, self._beta_z, self._tau
+        zdot = [
+            a * (alpha_z * (beta_z * (goal[j] - y[j]) - z[j]) + f[j]) / tau for j in range(n)
+        ]
+        xdot = -a * self._alpha_x * phase / tau
+        return [xdot, *zdot] + [0.0] * n
 
-    def _initialize_ds_state(self, context, y) -> np.ndarray:
-        n = self._n
-        return np.concatenate([[1.0], np.zeros(n), y])
+    def _ds_initial_state(self, y, extra) -> list:
+        return [1.0] + [0.0] * self._n + list(y)

@@ -10,6 +10,7 @@ from pydrake.multibody.plant import ContactResults, MultibodyPlant
 from pydrake.multibody.tree import Body
 from pydrake.systems.framework import LeafSystem, OutputPort
 
+from drake_hds.primitives import scalar_math as sm
 from drake_hds.primitives.attractor import LinearAttractorPrimitive
 from drake_hds.primitives.config import FingersConfig
 
@@ -91,22 +92,25 @@ class FingersClosePrimitive(LinearAttractorPrimitive):
     def get_grasp_force_input_port(self):
         return self._grasp_force
 
-    def _calc_goal_distance(self, context, y, xc) -> float:
-        g_q = min(1.0, super()._calc_goal_distance(context, y, xc))
-        F = self._grasp_force.Eval(context)[0]
-        g_F = max(0.0, 1.0 - F * self._inv_grasp_force)
+    def _raw_goal_distance(self, goal, y, x, extra):
+        g_q = sm.minimum(1.0, super()._raw_goal_distance(goal, y, x, extra))
+        F = extra["grasp_force"][0]
+        g_F = sm.maximum(0.0, 1.0 - F * self._inv_grasp_force)
         return g_F * (1.0 - self._position_weight * (1.0 - g_q))
 
-    def _calc_extra_prediction_error(self, context, xc) -> float:
-        F = self._grasp_force.Eval(context)[0]
-        return (xc[self._n] - F) * self._inv_force_error
+    def _extra_prediction_error(self, x, extra):
+        return (x[self._n] - extra["grasp_force"][0]) * self._inv_force_error
 
-    def _calc_ds_derivatives(self, context, y, ydot, xc, a) -> np.ndarray:
-        F = self._grasp_force.Eval(context)[0]
-        return np.array([(F - xc[self._n]) * self._inv_force_time_constant])
+    def _ds_derivatives(self, goal, y, ydot, x, a, extra) -> list:
+        return [(extra["grasp_force"][0] - x[self._n]) * self._inv_force_time_constant]
 
-    def _initialize_ds_state(self, context, y) -> np.ndarray:
-        return np.array([self._grasp_force.Eval(context)[0]])
+    def _ds_initial_state(self, y, extra) -> list:
+        if "grasp_force" not in extra:
+            raise ValueError(
+                f"{self.get_name()}: the initial state needs the measured grasp_force "
+                "(extra_inputs['grasp_force'])"
+            )
+        return [float(extra["grasp_force"][0])]
 
 
 class GraspForceSensor(LeafSystem):

@@ -4,21 +4,35 @@ An MP is a dynamical system on task coordinates, ydot_des = f(y, p_DS) (Eq. 1), 
 an activation input a and three signals in [0, 1] for the activation dynamics: goal distance
 g, responsibility r and prediction error p. Subclasses supply f, g and any internal state of
 their DS; the base class owns the ports, the prediction y_hat and p, r, and the checks.
+
+The equations are written once, generic in the scalar type: the LeafSystem evaluates them on
+floats (the reference, with its checks), and :meth:`MovementPrimitive.MakeSymbolicSystem`
+evaluates the same functions on ``pydrake.symbolic.Expression`` into a C++
+``SymbolicVectorSystem`` (a :class:`SymbolicPrimitive`), for hierarchies where a Python
+callback per primitive and step costs too much. :func:`activation_or` combines the
+activations of several parents.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
+from pydrake.symbolic import Expression, Variable
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, OutputPort
-from pydrake.systems.primitives import Multiplexer
+from pydrake.systems.primitives import Multiplexer, SymbolicVectorSystem
 
 from drake_hds.errors import SimulationDivergedError
+from drake_hds.primitives import scalar_math as sm
 from drake_hds.primitives.config import PredictionConfig, ResponsibilityConfig
 from drake_hds.primitives.responsibility import ResponsibilityModel
 from drake_hds.primitives.task_coordinates import TaskCoordinateSystem
+
+#: The default of :meth:`MovementPrimitive.InitialState`'s extra_inputs: none.
+_NO_INPUTS: Mapping[str, Sequence[float]] = MappingProxyType({})
 
 
 class MovementPrimitive(LeafSystem):
@@ -86,9 +100,18 @@ class MovementPrimitive(LeafSystem):
     input (and its DS state, per subclass), so that p starts at 0. A look-ahead that copies
     states should suppress initialisation events.
 
-    Subclasses implement :meth:`_calc_ydot_des` and :meth:`_calc_goal_distance`, and, where
-    they have a DS state, :meth:`_calc_ds_derivatives` and :meth:`_initialize_ds_state`.
+    The equations are written once, generic in the scalar type (Python floats or
+    ``pydrake.symbolic.Expression``, see :mod:`drake_hds.primitives.scalar_math`): the calc
+    callbacks of this LeafSystem evaluate them on floats, and :meth:`MakeSymbolicSystem`
+    evaluates them on Expressions to build an equivalent C++ ``SymbolicVectorSystem``.
+    Subclasses implement the hooks :meth:`_command` and :meth:`_raw_goal_distance`, and, where
+    they have a DS state, :meth:`_ds_derivatives` and :meth:`_ds_initial_state`; each takes
+    and returns lists of scalars of either type.
     """
+
+    #: Whether the derivatives read the task_command output (False: the subclass's
+    #: :meth:`_expected_rate` evaluates the command in a form of its own).
+    _rate_reads_command = True
 
     def __init__(
         self,
@@ -136,9 +159,11 @@ class MovementPrimitive(LeafSystem):
         self._rate_is_velocity = type(self)._prediction_rate is MovementPrimitive._prediction_rate
         self._inv_error_scale = 1.0 / float(prediction.error_scale)
         self._responsibility_model = ResponsibilityModel(responsibility)
-        self._ds_initial_state = np.asarray(ds_initial_state, dtype=float)
-        self._num_ds = self._ds_initial_state.size
+        self._ds_default = [float(v) for v in ds_initial_state]
+        self._num_ds = len(self._ds_default)
+        self._default_goal = [float(v) for v in goal]
         self._command_uses_task_state = bool(command_uses_task_state)
+        self._prediction_uses_extra_inputs = bool(prediction_uses_extra_inputs)
 
         # Inputs.
         self._activation = self.DeclareVectorInputPort("activation", 1)
@@ -266,85 +291,145 @@ class MovementPrimitive(LeafSystem):
             )
         context.get_mutable_numeric_parameter(self._goal_index).SetFromVector(goal)
 
+    def InitialState(
+        self, y: Sequence[float], extra_inputs: Mapping[str, Sequence[float]] = _NO_INPUTS
+    ) -> np.ndarray:
+        """The continuous state that Simulator initialisation sets for a measured y.
+
+        [y_hat = y; the DS's initial state]; a subclass's DS state may read its extra inputs
+        (Fingers Close starts F_hat at the measured ``grasp_force``), given by name in
+        ``extra_inputs``. The initialisation event of this system uses it, and so does a
+        builder that initialises the state of :meth:`MakeSymbolicSystem`'s system.
+        """
+        y = np.asarray(y, dtype=float)
+        if y.shape != (self._n,):
+            raise ValueError(
+                f"{self.get_name()}: InitialState: y: expected {self._n} numbers, got {y!r}"
+            )
+        extra = {name: sm.as_list(np.asarray(v, dtype=float)) for name, v in extra_inputs.items()}
+        ds = self._ds_initial_state(y.tolist(), extra)
+        return np.concatenate([y, np.asarray(ds, dtype=float)])
+
     def InitializeFromTaskState(self, context, y: Sequence[float]) -> None:
         """Sets the MP's state as Simulator initialisation would, for task coordinate y."""
-        xc = context.get_mutable_continuous_state_vector()
-        x = xc.CopyToVector()
-        x[: self._n] = y
-        x[self._n :] = self._initialize_ds_state(context, np.asarray(y, float))
-        xc.SetFromVector(x)
+        context.SetContinuousState(self.InitialState(y, self._extra_values(context)))
 
-    def _goal(self, context) -> np.ndarray:
-        return context.get_numeric_parameter(self._goal_index).value()
+    def _goal(self, context) -> list[float]:
+        return context.get_numeric_parameter(self._goal_index).value().tolist()
+
+    def _extra_values(self, context) -> dict[str, list[float]]:
+        return {name: port.Eval(context).tolist() for name, port in self._extra_inputs.items()}
 
     # ---------------------------------------------------------------------------------------
-    # Subclass hooks.
+    # Subclass hooks: the equations, generic in the scalar type. Vectors are lists of floats
+    # or of Expressions: goal y* (n), x the continuous state [y_hat; DS state], y and ydot the
+    # task state, a the activation in [0, 1], extra the extra inputs by name.
 
-    def _calc_ydot_des(self, context, y: np.ndarray, xc: np.ndarray) -> np.ndarray:
-        """ydot_des = f(y, DS state) (n,). y is None if command_uses_task_state is False."""
+    def _command(self, goal: list, y: list | None, x: list) -> list:
+        """ydot_des = f(y, DS state) (m). y is None if command_uses_task_state is False."""
         raise NotImplementedError
 
-    def _calc_goal_distance(self, context, y: np.ndarray, xc: np.ndarray) -> float:
+    def _raw_goal_distance(self, goal: list, y: list, x: list, extra: dict):
         """g before clipping to [0, 1]."""
         raise NotImplementedError
 
-    def _prediction_rate(self, y_hat: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """d(y_hat)/dt (n,) for a task velocity v (m,), before the correction; v itself."""
+    def _prediction_rate(self, y_hat: list, v: list) -> list:
+        """d(y_hat)/dt (n) for a task velocity v (m), before the correction; v itself."""
         return v
 
-    def _prediction_distance(self, y: np.ndarray, y_hat: np.ndarray) -> float:
+    def _prediction_distance(self, y: list, y_hat: list):
         """|y - y_hat| in the units of error_scale."""
-        e = y - y_hat
-        return float(np.sqrt(e @ e))
+        return sm.norm([y_i - y_hat_i for y_i, y_hat_i in zip(y, y_hat, strict=True)])
 
-    def _calc_extra_prediction_error(self, context, xc: np.ndarray) -> float:
-        """A subclass's further prediction-error term (e.g. a force drop); 0 by default."""
-        return 0.0
+    def _expected_rate(self, goal: list, x: list, task: list, a, ydot_des: list | None) -> list:
+        """d(y_hat)/dt before the correction: the rate of v_exp = a ydot_des + (1 - a) ydot.
 
-    def _calc_ds_derivatives(
-        self, context, y: np.ndarray, ydot: np.ndarray, xc: np.ndarray, a: float
-    ) -> np.ndarray:
-        """Derivatives of the DS state (num_ds,). May use a: derivatives are not outputs."""
-        return self._ds_initial_state[:0]
+        ydot_des is None if the subclass sets ``_rate_reads_command = False`` (it then
+        evaluates its command itself, in a form that suits it).
+        """
+        b = 1.0 - a
+        v = [a * v_des + b * v for v_des, v in zip(ydot_des, task[self._n :], strict=True)]
+        return self._prediction_rate(x[: self._n], v)
 
-    def _initialize_ds_state(self, context, y: np.ndarray) -> np.ndarray:
-        """DS state at initialisation, given the measured y."""
-        return self._ds_initial_state.copy()
+    def _extra_prediction_error(self, x: list, extra: dict):
+        """A subclass's further prediction-error term (e.g. a force drop), or None."""
+        return None
+
+    def _ds_derivatives(
+        self, goal: list, y: list, ydot: list, x: list, a, extra: dict
+    ) -> list:
+        """Derivatives of the DS state (num_ds). May use a: derivatives are not outputs."""
+        return []
+
+    def _ds_initial_state(self, y: list[float], extra: dict[str, list[float]]) -> list[float]:
+        """DS state at initialisation (floats), given the measured y and extra inputs."""
+        return list(self._ds_default)
 
     # ---------------------------------------------------------------------------------------
-    # Dynamics and outputs.
+    # The equations of the interface, from the hooks (generic in the scalar type).
+
+    def _state_derivatives(self, goal: list, x: list, task: list, a, extra: dict, ydot_des):
+        """d/dt [y_hat; DS state] for activation a (clipped), given ydot_des = _command()."""
+        n = self._n
+        T_p = self._T_p
+        b = 1.0 - a
+        if self._rate_is_velocity:
+            xdot = [
+                a * ydot_des[i] + b * task[n + i] + (task[i] - x[i]) / T_p for i in range(n)
+            ]
+        else:
+            rate = self._expected_rate(goal, x, task, a, ydot_des)
+            xdot = [rate[i] + (task[i] - x[i]) / T_p for i in range(n)]
+        if self._num_ds:
+            xdot += self._ds_derivatives(goal, task[:n], task[n:], x, a, extra)
+        return xdot
+
+    def _goal_distance_value(self, goal: list, x: list, task: list, extra: dict):
+        """g in [0, 1]."""
+        return sm.clip(self._raw_goal_distance(goal, task[: self._n], x, extra), 0.0, 1.0)
+
+    def _responsibility_value(self, task: list, situation: list | None):
+        """r from the responsibility model (its source: the situation or y)."""
+        model = self._responsibility_model
+        if self._situation is not None:
+            return model(situation)
+        if model.source == "task_state" and model.reads_input:
+            return model(task[: self._n])
+        return model(None)
+
+    def _prediction_error_value(self, x: list, task: list, extra: dict):
+        """p in [0, 1]."""
+        n = self._n
+        p = self._prediction_distance(task[:n], x[:n]) * self._inv_error_scale
+        extra_p = self._extra_prediction_error(x, extra)
+        if extra_p is not None:
+            p = sm.maximum(p, extra_p)
+        return sm.minimum(1.0, p)
+
+    # ---------------------------------------------------------------------------------------
+    # Dynamics and outputs of the LeafSystem: the equations on floats.
 
     def _on_initialize(self, context, state) -> None:
         y = self._task_state.Eval(context)[: self._n]
-        x = np.concatenate([y, self._initialize_ds_state(context, y)])
+        x = self.InitialState(y, self._extra_values(context))
         state.get_mutable_continuous_state().get_mutable_vector().SetFromVector(x)
 
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
-        n = self._n
         xc = context.get_continuous_state_vector().value()
         task = self._task_state.Eval(context)
-        a = min(1.0, max(0.0, self._activation.Eval(context)[0]))
-        y = task[:n]
-        ydot = task[n:]
-        ydot_des = self._task_command.Eval(context)
-        T_p = self._T_p
-        if self._rate_is_velocity:
-            # The same operations as below, on Python floats (n is small).
-            t, y_hat, v_des = task.tolist(), xc.tolist(), ydot_des.tolist()
-            b = 1.0 - a
-            yhat_dot = [a * v_des[i] + b * t[n + i] + (t[i] - y_hat[i]) / T_p for i in range(n)]
-        else:
-            y_hat = xc[:n]
-            v_expected = self._prediction_rate(y_hat, a * ydot_des + (1.0 - a) * ydot)
-            yhat_dot = v_expected + (y - y_hat) / T_p
-        if self._num_ds:
-            xdot = np.concatenate([yhat_dot, self._calc_ds_derivatives(context, y, ydot, xc, a)])
-        else:
-            xdot = yhat_dot
-        total = sum(xdot) if isinstance(xdot, list) else sum(xdot.tolist())
+        a = activation_or(self._activation.Eval(context).tolist())
+        ydot_des = self._task_command.Eval(context).tolist() if self._rate_reads_command else None
+        xdot = self._state_derivatives(
+            self._goal(context),
+            xc.tolist(),
+            task.tolist(),
+            a,
+            self._extra_values(context) if self._extra_inputs else {},
+            ydot_des,
+        )
         # A finite sum means every element is finite (inf and nan propagate through sums);
         # only otherwise is each element checked.
-        if not math.isfinite(total) and not np.isfinite(xdot).all():
+        if not math.isfinite(sum(xdot)) and not np.isfinite(xdot).all():
             raise SimulationDivergedError(
                 f"t = {context.get_time():.6g} s: movement primitive '{self.get_name()}' "
                 f"has a non-finite state derivative (task_state = {task}, state = {xc})"
@@ -352,43 +437,261 @@ class MovementPrimitive(LeafSystem):
         derivatives.SetFromVector(xdot)
 
     def _calc_task_command(self, context, output) -> None:
-        xc = context.get_continuous_state_vector().value()
-        y = self._task_state.Eval(context)[: self._n] if self._command_uses_task_state else None
-        output.SetFromVector(self._calc_ydot_des(context, y, xc))
+        x = context.get_continuous_state_vector().value().tolist()
+        y = (
+            self._task_state.Eval(context)[: self._n].tolist()
+            if self._command_uses_task_state
+            else None
+        )
+        output.SetFromVector(self._command(self._goal(context), y, x))
 
     def _calc_command_weight(self, context, output) -> None:
-        a = self._activation.Eval(context)[0]
-        output.SetAtIndex(0, min(1.0, max(0.0, a)))
+        output.SetAtIndex(0, activation_or(self._activation.Eval(context).tolist()))
 
     def _calc_goal_distance_output(self, context, output) -> None:
-        xc = context.get_continuous_state_vector().value()
-        y = self._task_state.Eval(context)[: self._n]
-        g = self._calc_goal_distance(context, y, xc)
-        output.SetAtIndex(0, min(1.0, max(0.0, g)))
+        x = context.get_continuous_state_vector().value().tolist()
+        task = self._task_state.Eval(context).tolist()
+        extra = self._extra_values(context) if self._extra_inputs else {}
+        output.SetAtIndex(0, self._goal_distance_value(self._goal(context), x, task, extra))
 
     def _calc_responsibility(self, context, output) -> None:
-        model = self._responsibility_model
         if self._situation is not None:
-            r = model(self._situation.Eval(context))
-        elif model.source == "task_state":
-            r = model(self._task_state.Eval(context)[: self._n])
+            r = self._responsibility_value(None, self._situation.Eval(context).tolist())
+        elif self._responsibility_model.source == "task_state":
+            r = self._responsibility_value(self._task_state.Eval(context).tolist(), None)
         else:
-            r = model(None)
+            r = self._responsibility_value(None, None)
         output.SetAtIndex(0, r)
 
     def _calc_prediction_error_output(self, context, output) -> None:
-        n = self._n
-        xc = context.get_continuous_state_vector().value()
-        p = self._prediction_distance(self._task_state.Eval(context)[:n], xc[:n])
-        p *= self._inv_error_scale
-        extra = self._calc_extra_prediction_error(context, xc)
-        output.SetAtIndex(0, min(1.0, max(p, extra)))
+        x = context.get_continuous_state_vector().value().tolist()
+        task = self._task_state.Eval(context).tolist()
+        extra = self._extra_values(context) if self._prediction_uses_extra_inputs else {}
+        output.SetAtIndex(0, self._prediction_error_value(x, task, extra))
 
     def _calc_y_hat(self, context, output) -> None:
         output.SetFromVector(context.get_continuous_state_vector().value()[: self._n])
 
     def _calc_state(self, context, output) -> None:
         output.SetFromVector(context.get_continuous_state_vector().value())
+
+    # ---------------------------------------------------------------------------------------
+    # The same equations on Expressions: a C++ system.
+
+    def MakeSymbolicSystem(
+        self, num_parents: int = 1, *, goal: Sequence[float] | None = None
+    ) -> SymbolicPrimitive:
+        """This MP's equations as a C++ ``SymbolicVectorSystem``, for a fast hierarchy.
+
+        The system evaluates the equations of this LeafSystem (the same Python functions,
+        evaluated once on ``pydrake.symbolic.Expression``), without a Python callback per
+        evaluation. It has one vector input, one vector output and the continuous state of
+        this MP (same order and meaning, see :meth:`InitialState`); their layout is recorded
+        in the returned :class:`SymbolicPrimitive`:
+
+        - input u = [a_1 ... a_P (the activations that the P = ``num_parents`` parents give
+          the MP); task_state (n + m); situation (if the responsibility model reads it);
+          the extra inputs in declaration order (``grasp_force`` of Fingers Close)]. The
+          MP's activation is their probabilistic OR, :func:`activation_or`.
+        - output y = [task_command (m); command_weight (1); goal_distance (1);
+          responsibility (1); prediction_error (1); state (n + num_ds)]: what this system's
+          ports of those names give (command_weight = the OR of the activations).
+
+        The goal y* is baked in as constants (the config's goal, or ``goal``); the system
+        has no parameters, and no initialisation event: set its initial state with
+        :meth:`InitialState`. Unlike this LeafSystem, it cannot raise
+        SimulationDivergedError on a non-finite derivative (NaN and inf propagate): its
+        consumer (the controller) checks its inputs. Drake sees every output element as
+        depending on the whole input (one port each), including g, r and p, which here read
+        no activation either.
+
+        Raises:
+            ValueError: num_parents < 1, or a goal of the wrong size.
+        """
+        if int(num_parents) != num_parents or num_parents < 1:
+            raise ValueError(
+                f"{self.get_name()}: MakeSymbolicSystem: num_parents: expected an integer >= 1,"
+                f" got {num_parents!r}"
+            )
+        num_parents = int(num_parents)
+        goal = self._default_goal if goal is None else [float(v) for v in goal]
+        if len(goal) != self._n or not all(math.isfinite(v) for v in goal):
+            raise ValueError(
+                f"{self.get_name()}: MakeSymbolicSystem: goal: expected {self._n} finite "
+                f"numbers, got {goal!r}"
+            )
+        name = self.get_name()
+        n, m, num_ds = self._n, self._m, self._num_ds
+
+        def variables(label: str, size: int) -> list[Variable]:
+            return [Variable(f"{name}.{label}[{i}]") for i in range(size)]
+
+        x_vars = variables("x", n + num_ds)
+        input_parts: list[tuple[str, list[Variable]]] = [
+            ("activation", variables("activation", num_parents)),
+            ("task_state", variables("task_state", n + m)),
+        ]
+        if self._situation is not None:
+            input_parts.append(("situation", variables("situation", self._situation.size())))
+        for input_name, port in self._extra_inputs.items():
+            input_parts.append((input_name, variables(input_name, port.size())))
+        u = {part: [Expression(v) for v in part_vars] for part, part_vars in input_parts}
+        x = [Expression(v) for v in x_vars]
+        task = u["task_state"]
+        extra = {input_name: u[input_name] for input_name in self._extra_inputs}
+
+        a = activation_or(u["activation"])
+        y = task[:n] if self._command_uses_task_state else None
+        ydot_des = self._command(goal, y, x)
+        xdot = self._state_derivatives(goal, x, task, a, extra, ydot_des)
+        outputs = [
+            ("task_command", list(ydot_des)),
+            ("command_weight", [a]),
+            ("goal_distance", [self._goal_distance_value(goal, x, task, extra)]),
+            ("responsibility", [self._responsibility_value(task, u.get("situation"))]),
+            ("prediction_error", [self._prediction_error_value(x, task, extra)]),
+            ("state", x),
+        ]
+        system = SymbolicVectorSystem(
+            state=np.array(x_vars, dtype=object),
+            input=np.array([v for _, part_vars in input_parts for v in part_vars], dtype=object),
+            dynamics=np.array([sm.to_expression(e) for e in xdot], dtype=object),
+            output=np.array(
+                [sm.to_expression(e) for _, values in outputs for e in values], dtype=object
+            ),
+        )
+        system.set_name(name)
+        return SymbolicPrimitive(
+            system=system,
+            num_parents=num_parents,
+            num_y=n,
+            num_ydot=m,
+            num_ds=num_ds,
+            inputs=_layout((part, len(part_vars)) for part, part_vars in input_parts),
+            outputs=_layout((part, len(values)) for part, values in outputs),
+        )
+
+
+def activation_or(values):
+    """The activation of a child of several parents: a = 1 - prod_k (1 - clip(a_k, 0, 1)).
+
+    The probabilistic OR of the parents' activations, each clipped to [0, 1] first; for one
+    parent exactly clip(a_1, 0, 1). Generic in the scalar type (floats or Expressions).
+    """
+    values = sm.as_list(values)
+    if not values:
+        raise ValueError("activation_or: expected at least one activation")
+    first = sm.clip(values[0], 0.0, 1.0)
+    if len(values) == 1:
+        return first
+    rest = 1.0 - first
+    for value in values[1:]:
+        rest = rest * (1.0 - sm.clip(value, 0.0, 1.0))
+    return 1.0 - rest
+
+
+def _layout(parts) -> tuple[tuple[str, slice], ...]:
+    layout, offset = [], 0
+    for part, size in parts:
+        layout.append((part, slice(offset, offset + size)))
+        offset += size
+    return tuple(layout)
+
+
+@dataclass(frozen=True)
+class SymbolicPrimitive:
+    """A movement primitive as a ``SymbolicVectorSystem``, and the layout of its vectors.
+
+    Made by :meth:`MovementPrimitive.MakeSymbolicSystem`. ``inputs`` and ``outputs`` list the
+    parts of the input vector u and of the output vector y in order, each as (name, slice):
+    inputs ``activation`` (num_parents), ``task_state`` (n + m), ``situation`` (if read) and
+    the extra inputs by name; outputs ``task_command`` (m), ``command_weight``,
+    ``goal_distance``, ``responsibility``, ``prediction_error`` (1 each) and ``state``
+    (n + num_ds, [y_hat; DS state]). :meth:`input_sizes` and :meth:`output_sizes` are the
+    sizes for a Multiplexer in front of the system and a Demultiplexer after it.
+    """
+
+    system: SymbolicVectorSystem
+    num_parents: int
+    num_y: int
+    num_ydot: int
+    num_ds: int
+    inputs: tuple[tuple[str, slice], ...]
+    outputs: tuple[tuple[str, slice], ...]
+
+    def input_slice(self, part: str) -> slice:
+        """Where input ``part`` sits in u; KeyError if the system has no such input."""
+        return dict(self.inputs)[part]
+
+    def output_slice(self, part: str) -> slice:
+        """Where output ``part`` sits in y; KeyError if there is no such output."""
+        return dict(self.outputs)[part]
+
+    def has_input(self, part: str) -> bool:
+        return part in dict(self.inputs)
+
+    def input_sizes(self) -> list[int]:
+        return [s.stop - s.start for _, s in self.inputs]
+
+    def output_sizes(self) -> list[int]:
+        return [s.stop - s.start for _, s in self.outputs]
+
+    @property
+    def num_inputs(self) -> int:
+        """The size of u."""
+        return self.inputs[-1][1].stop
+
+    @property
+    def num_outputs(self) -> int:
+        """The size of y."""
+        return self.outputs[-1][1].stop
+
+    @property
+    def num_states(self) -> int:
+        return self.num_y + self.num_ds
+
+    @property
+    def activation(self) -> slice:
+        return self.input_slice("activation")
+
+    @property
+    def task_state(self) -> slice:
+        return self.input_slice("task_state")
+
+    @property
+    def situation(self) -> slice | None:
+        """The situation input's slice, or None if the responsibility model reads none."""
+        return dict(self.inputs).get("situation")
+
+    @property
+    def task_command(self) -> slice:
+        return self.output_slice("task_command")
+
+    @property
+    def command_weight(self) -> slice:
+        return self.output_slice("command_weight")
+
+    @property
+    def goal_distance(self) -> slice:
+        return self.output_slice("goal_distance")
+
+    @property
+    def responsibility(self) -> slice:
+        return self.output_slice("responsibility")
+
+    @property
+    def prediction_error(self) -> slice:
+        return self.output_slice("prediction_error")
+
+    @property
+    def state(self) -> slice:
+        return self.output_slice("state")
+
+    @property
+    def y_hat(self) -> slice:
+        """y_hat, the first n elements of the state output."""
+        start = self.state.start
+        return slice(start, start + self.num_y)
 
 
 def connect_task_state(
