@@ -7,6 +7,7 @@ driven by a learned forcing term that a canonical phase x fades out.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Sequence
 
 import numpy as np
@@ -167,9 +168,13 @@ class DmpPrimitive(MovementPrimitive):
 
     def forcing(self, x, goal, y0) -> list:
         """f(x) (n) for phase x, goal y* (n) and start y0 (n); floats or Expressions."""
-        psi = sm.exp(-self._h * (x - self._c) ** 2)  # (N,) float or object array
-        weighted = (self._W @ psi).tolist()
-        total = psi.sum()
+        # numpy's object-array loops report floating-point flags that Drake's symbolic code
+        # leaves set: spurious warnings, silenced for Expressions only.
+        quiet = np.errstate(all="ignore") if sm.is_symbolic(x) else contextlib.nullcontext()
+        with quiet:
+            psi = sm.exp(-self._h * (x - self._c) ** 2)  # (N,) float or object array
+            weighted = (self._W @ psi).tolist()
+            total = psi.sum()
         inv_amplitude = self._inv_amplitude
         return [
             weighted[j] / total * x * ((goal[j] - y0[j]) * inv_amplitude[j] if scaled else 1.0)
