@@ -457,3 +457,27 @@ def test_across_coordinates_match_finite_differences(seed):
     np.testing.assert_allclose(
         orientation.CalcJacobian(plant, context0) @ x0[nq:], w_fd, rtol=1e-5, atol=1e-5
     )
+
+
+@pytest.mark.parametrize("seed", [20, 21])
+def test_calc_all_gives_y_J_and_bias_of_the_separate_calls(seed):
+    """CalcAll (what TaskKinematics calls, sharing a heading frame between coordinates
+    through its memo) gives exactly CalcY, CalcJacobian and CalcBias, for every kind."""
+    plant, _, box = make_test_plant()
+    rng = np.random.default_rng(seed)
+    x = random_state(plant, rng)
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, x)
+    coordinates = [
+        *_coordinates(plant, box), *_heading_coordinates(plant, box),
+        _across(plant, box), _across(plant, box, "orientation"),
+    ]
+    memo = {}
+    for coordinate in coordinates:
+        y, J, bias = coordinate.CalcAll(plant, context, memo)
+        np.testing.assert_allclose(y, coordinate.CalcY(plant, context), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(J, coordinate.CalcJacobian(plant, context), rtol=0,
+                                   atol=1e-13)
+        np.testing.assert_allclose(bias, coordinate.CalcBias(plant, context), rtol=0,
+                                   atol=1e-13)
+    assert any(key[0] == "heading_frame" for key in memo)

@@ -87,6 +87,21 @@ class TaskCoordinate(abc.ABC):
         """Returns ydot = J v, shape (num_ydot,)."""
         return self.CalcJacobian(plant, plant_context) @ plant.GetVelocities(plant_context)
 
+    def CalcAll(
+        self, plant: MultibodyPlant, plant_context: Context, memo: dict | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(y, J, Jdot v) in one call; the same values as CalcY, CalcJacobian and CalcBias.
+
+        ``memo`` is a dict that the caller empties whenever the plant state changes; a
+        coordinate may keep there what other coordinates of the same pass can reuse (an
+        object's heading frame, say), under keys of its own.
+        """
+        return (
+            self.CalcY(plant, plant_context),
+            self.CalcJacobian(plant, plant_context),
+            self.CalcBias(plant, plant_context),
+        )
+
     def EquivalenceKey(self):
         """A hashable value that two coordinates share only if they always give the same y, J
         and Jdot v (same class, plant, frames and points), or None: never shared.
@@ -303,13 +318,14 @@ class _HeadingFrame:
         self.origin_on_top = bool(origin_on_top)
         self._extent = np.ptp(p, axis=0)
         self._world = plant.world_frame()
+        facing = None if frame_F is None else int(frame_F.index())
+        self._key = (
+            int(frame_A.index()), axes, facing, self.origin_on_top,
+            tuple(np.round(p, 12).ravel()),
+        )
 
     def key(self) -> tuple:
-        facing = None if self.frame_F is None else int(self.frame_F.index())
-        return (
-            int(self.frame_A.index()), self.axes, facing, self.origin_on_top,
-            tuple(np.round(self.p_AP_A, 12).ravel()),
-        )
+        return self._key
 
     def _x_axis(self, plant_context, X_WA, R_WA) -> np.ndarray:
         if self.axes == "heading":
@@ -321,6 +337,16 @@ class _HeadingFrame:
         d = self.frame_F.CalcPoseInWorld(plant_context).translation() - X_WA.translation()
         # y = e_z x x = (-x_y, x_x, 0) towards the facing frame.
         return x if -x[1] * d[0] + x[0] * d[1] >= 0.0 else -x
+
+    def CalcMemo(self, plant, plant_context, memo: dict | None):
+        """Calc with Jacobians, kept in ``memo`` (see TaskCoordinate.CalcAll) for other
+        coordinates on the same heading frame."""
+        if memo is None:
+            return self.Calc(plant, plant_context, True)
+        key = ("heading_frame", self.key())
+        if key not in memo:
+            memo[key] = self.Calc(plant, plant_context, True)
+        return memo[key]
 
     def Calc(self, plant, plant_context, with_jacobians: bool):
         """(p_WO, R_WAh (3x3), J_v_WO (3 x nv) or None, J_psi (1 x nv) or None)."""
@@ -350,8 +376,9 @@ class _HeadingFrame:
             plant_context, _kV, self.frame_A, np.zeros((3, 1)), W, W
         )
         if self.origin_on_top:
-            # d/dt (R_WA p_AP)_z = w_WA . (r x e_z) for the highest point P.
-            Jv_WO[2] += np.cross(r[:, i], _EZ) @ Jw_WA
+            # d/dt (R_WA p_AP)_z = w_WA . (r x e_z) for the highest point P, r x e_z =
+            # (r_y, -r_x, 0).
+            Jv_WO[2] += r[1, i] * Jw_WA[0] - r[0, i] * Jw_WA[1]
         if x is not None:
             # psidot = w_z - x_z (x_x w_x + x_y w_y) / rho^2 for x turning with w = w_WA.
             J_psi = Jw_WA[2] - x[2] * (x[0] * Jw_WA[0] + x[1] * Jw_WA[1]) / rho2
@@ -418,6 +445,27 @@ class PositionInHeadingFrame(TaskCoordinate):
             plant_context, self._frame_B, self._p_BQ_B, plant.world_frame()
         ).reshape(3)
 
+    @staticmethod
+    def _turn(y: np.ndarray, J_psi: np.ndarray) -> np.ndarray:
+        """(e_z x y) J_psi, with e_z x y = (-y_1, y_0, 0)."""
+        return np.outer([-y[1], y[0], 0.0], J_psi)
+
+    def CalcAll(self, plant, plant_context, memo=None):
+        p_WO, R_WAh, Jv_WO, J_psi = self._heading.CalcMemo(plant, plant_context, memo)
+        W = plant.world_frame()
+        R_AhW = R_WAh.T
+        y = R_AhW @ (self._p_WQ(plant, plant_context) - p_WO)
+        Jv_WQ = plant.CalcJacobianTranslationalVelocity(
+            plant_context, _kV, self._frame_B, self._p_BQ_B, W, W
+        )
+        J = R_AhW @ (Jv_WQ - Jv_WO)
+        if J_psi is not None:
+            J -= self._turn(y, J_psi)
+        a = plant.CalcBiasTranslationalAcceleration(
+            plant_context, _kV, self._frame_B, self._p_BQ_B, W, W
+        ).reshape(3)
+        return y, J, R_AhW @ a
+
     def CalcY(self, plant, plant_context):
         p_WO, R_WAh, _, _ = self._heading.Calc(plant, plant_context, False)
         return R_WAh.T @ (self._p_WQ(plant, plant_context) - p_WO)
@@ -431,7 +479,7 @@ class PositionInHeadingFrame(TaskCoordinate):
         J = R_WAh.T @ (Jv_WQ - Jv_WO)
         if J_psi is not None:
             y = R_WAh.T @ (self._p_WQ(plant, plant_context) - p_WO)
-            J -= np.outer(np.cross(_EZ, y), J_psi)
+            J -= self._turn(y, J_psi)
         return J
 
     def CalcBias(self, plant, plant_context):
@@ -494,9 +542,24 @@ class OrientationInHeadingFrame(TaskCoordinate):
 
     def CalcY(self, plant, plant_context):
         _, R_WAh, _, _ = self._heading.Calc(plant, plant_context, False)
+        return self._y(plant_context, R_WAh)
+
+    def _y(self, plant_context, R_WAh) -> np.ndarray:
         R_WB = self._frame_B.CalcRotationMatrixInWorld(plant_context).matrix()
         q = RotationMatrix(self._R_RAh @ R_WAh.T @ R_WB).ToQuaternion().wxyz()
         return -q if q[0] < 0 else q
+
+    def CalcAll(self, plant, plant_context, memo=None):
+        _, R_WAh, _, J_psi = self._heading.CalcMemo(plant, plant_context, memo)
+        W = plant.world_frame()
+        R_AhW = R_WAh.T
+        Jw_WB = plant.CalcJacobianAngularVelocity(plant_context, _kV, self._frame_B, W, W)
+        J = R_AhW @ Jw_WB
+        J[2] -= J_psi
+        a = plant.CalcBiasSpatialAcceleration(
+            plant_context, _kV, self._frame_B, np.zeros(3), W, W
+        ).rotational()
+        return self._y(plant_context, R_WAh), self._R_RAh @ J, self._R_RAh @ (R_AhW @ a)
 
     def CalcJacobian(self, plant, plant_context):
         _, R_WAh, _, J_psi = self._heading.Calc(plant, plant_context, True)
@@ -931,13 +994,14 @@ class TaskKinematics(LeafSystem):
         plant.SetPositionsAndVelocities(pc, x)
         v = x[plant.num_positions():]
         states, J_all, bias = abstract_value.get_mutable_value()
+        memo = {}
         for k, coordinate in enumerate(self._coordinates):
             rows = slice(int(self._row_starts[k]), int(self._row_starts[k + 1]))
-            J = coordinate.CalcJacobian(plant, pc)
+            y, J, b = coordinate.CalcAll(plant, pc, memo)
             J_all[rows] = J
-            bias[rows] = coordinate.CalcBias(plant, pc)
+            bias[rows] = b
             start, n = int(self._state_starts[k]), coordinate.num_y
-            states[start : start + n] = coordinate.CalcY(plant, pc)
+            states[start : start + n] = y
             states[start + n : int(self._state_starts[k + 1])] = J @ v
 
     def _calc_task_states(self, context: Context, output: BasicVector) -> None:
