@@ -7,6 +7,7 @@ loggers, optionally Meshcat), simulates it and writes the results.
 """
 
 
+import dataclasses
 import math
 import sys
 import time
@@ -25,8 +26,9 @@ from pydrake.systems.analysis import (
     Simulator,
     SimulatorConfig,
 )
-from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus, LeafSystem
-from pydrake.systems.primitives import VectorLogSink
+from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
+from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource, VectorLogSink
+from pydrake.trajectories import PiecewisePolynomial
 
 from drake_hds._yaml import apply_overrides, load_typed
 from drake_hds.control import TaskSpaceControllerConfig
@@ -45,6 +47,7 @@ from drake_hds.robot import (
 )
 from drake_hds.skills import SkillHierarchy, add_skill_hierarchy, load_skill_spec
 from drake_hds.skills.builder import box_corners
+from drake_hds.skills.lean import BuildSkillHierarchyDiagram, SkillHierarchyDiagram
 
 #: The project's declarative skill hierarchies and scenarios.
 DIAGRAMS_DIR: Path = Path(__file__).resolve().parents[1] / "diagrams"
@@ -56,6 +59,10 @@ SCENARIOS_DIR: Path = DIAGRAMS_DIR / "scenarios"
 CONTACT_MODELS: tuple[str, ...] = ("point", "hydroelastic", "hydroelastic_with_fallback")
 #: The values of MultibodyPlantConfig.contact_surface_representation that Drake accepts.
 CONTACT_SURFACE_REPRESENTATIONS: tuple[str, ...] = ("triangle", "polygon")
+
+
+#: The two builds of a skill hierarchy; see Scenario.hierarchy.
+HIERARCHIES: tuple[str, ...] = ("lean", "python")
 
 
 def _default_simulator_config() -> SimulatorConfig:
@@ -95,7 +102,18 @@ class Scenario:
         plant_config: the MultibodyPlant (discrete SAP).
         simulator_config: the integrator of the MP and AD continuous states between plant
             steps, and the simulator's settings.
-        controller: the task-space inverse-dynamics controller (paper Eq. 2).
+        controller: the task-space inverse-dynamics controller (paper Eq. 2). Its
+            ``hand_joint_inertia`` is the value for a 1 ms control step; the run scales it by
+            1 ms / step (the plant step, or ``controller_period`` where longer), which keeps
+            I_h k dt, the margin of the fingers' explicit torque loop, the same: a 2 ms step
+            with the 1 ms value throws the book.
+        controller_period: 0: the controller is evaluated whenever the plant steps; > 0: it
+            is sampled by a zero-order hold with this period [s], like the real WAM's 500 Hz
+            loop (``hierarchy: lean`` only).
+        hierarchy: ``"lean"`` (default): the hierarchy as one sub-Diagram whose MPs and ADs
+            are SymbolicVectorSystems of the same equations
+            (:func:`drake_hds.skills.BuildSkillHierarchyDiagram`); ``"python"``: the
+            reference hierarchy of Python systems (:func:`drake_hds.skills.add_skill_hierarchy`).
         log_period: sampling period of the logged signals [s].
         random_seed: seed of every random choice of the run.
     """
@@ -115,6 +133,8 @@ class Scenario:
     plant_config: MultibodyPlantConfig = field(default_factory=default_plant_config)
     simulator_config: SimulatorConfig = field(default_factory=_default_simulator_config)
     controller: TaskSpaceControllerConfig = field(default_factory=TaskSpaceControllerConfig)
+    controller_period: float = 0.0
+    hierarchy: str = "lean"
     log_period: float = 0.005
     random_seed: int = 0
 
@@ -136,6 +156,14 @@ class Scenario:
             value = getattr(self, key)
             if not math.isfinite(value) or value <= 0:
                 fail(key, "a finite number > 0", value)
+        if not math.isfinite(self.controller_period) or self.controller_period < 0:
+            fail("controller_period", "a finite period >= 0 s (0: every plant step)",
+                 self.controller_period)
+        if self.hierarchy not in HIERARCHIES:
+            fail("hierarchy", f"one of {list(HIERARCHIES)}", self.hierarchy)
+        if self.controller_period > 0 and self.hierarchy != "lean":
+            fail("controller_period", "0 with hierarchy 'python' (the zero-order hold is part "
+                 "of the lean hierarchy)", self.controller_period)
         if self.start_posture not in POSTURES:
             fail("start_posture", f"one of {sorted(POSTURES)}", self.start_posture)
         for key, size in (("q_arm_start", 7), ("q_hand_start", 4), ("book_position", 3),
@@ -243,37 +271,73 @@ def resolve_skill_spec(scenario: Scenario) -> Path:
     return path
 
 
-class _Step(LeafSystem):
-    """Activation of the root skill: 0 before ``t_on``, 1 from then on.
-
-    .. pydrake_system::
-
-        name: root_activation
-        output_ports:
-        - activation
-    """
-
-    def __init__(self, t_on: float):
-        super().__init__()
-        self._t_on = float(t_on)
-        self.DeclareVectorOutputPort(
-            "activation", 1, self._calc, prerequisites_of_calc={self.time_ticket()}
-        )
-
-    def _calc(self, context, output) -> None:
-        output.SetAtIndex(0, 1.0 if context.get_time() >= self._t_on else 0.0)
+def _add_root_activation(builder: DiagramBuilder, t_on: float):
+    """The root skill's activation: 0 before ``t_on``, 1 from then on (a C++ zero-order-hold
+    trajectory: the only time-based input of the hierarchy)."""
+    t_end = max(t_on, 0.0) + 1.0
+    step = PiecewisePolynomial.ZeroOrderHold(
+        [0.0, t_on, t_end] if t_on > 0 else [0.0, t_end], [[0.0, 1.0, 1.0]] if t_on > 0 else
+        [[1.0, 1.0]]
+    )
+    return builder.AddNamedSystem("root_activation", TrajectorySource(step, 0, True))
 
 
 @dataclass
 class ScenarioDiagram:
-    """The built diagram of a scenario and the handles needed to run and read it."""
+    """The built diagram of a scenario and the handles needed to run and read it.
+
+    ``hierarchy`` is a :class:`~drake_hds.skills.SkillHierarchyDiagram` (``hierarchy:
+    lean``) or a :class:`~drake_hds.skills.SkillHierarchy` (``python``).
+    """
 
     scenario: Scenario
     diagram: Diagram
     scene: RobotScene
-    hierarchy: SkillHierarchy
+    hierarchy: SkillHierarchy | SkillHierarchyDiagram
     logs: dict[str, VectorLogSink]
     meshcat: Meshcat | None
+
+    @property
+    def spec(self):
+        return self.hierarchy.spec
+
+
+def _control_step(scenario: Scenario) -> float:
+    return max(scenario.plant_config.time_step, scenario.controller_period)
+
+
+def effective_controller_config(scenario: Scenario) -> TaskSpaceControllerConfig:
+    """The scenario's controller config with the hand's virtual inertia scaled from its 1 ms
+    value to the control step (see Scenario.controller)."""
+    config = scenario.controller
+    return dataclasses.replace(
+        config, hand_joint_inertia=config.hand_joint_inertia * 1e-3 / _control_step(scenario)
+    )
+
+
+def _signal_ports(hierarchy) -> dict[str, object]:
+    """Log key -> output port (of the hierarchy's own systems, or of the sub-Diagram as
+    added) for every signal the figures and the summary read."""
+    ports = {}
+    if isinstance(hierarchy, SkillHierarchyDiagram):
+        d = hierarchy.diagram
+        for name in hierarchy.names:
+            ports[f"{name}.activation"] = d.GetOutputPort(f"{name}.activation")
+            ports[f"{name}.signals"] = d.GetOutputPort(f"{name}.signals")
+        for name in hierarchy.skills:
+            for port in ("child_activation", "potential", "stimulus", "stimulus_terms",
+                         "cost_inhibition"):
+                ports[f"{name}.{port}"] = d.GetOutputPort(f"{name}.{port}")
+        return ports
+    for name, ad in hierarchy.activation_dynamics.items():
+        for port in ("child_activation", "potential", "stimulus", "stimulus_terms",
+                     "cost_inhibition"):
+            ports[f"{name}.{port}"] = ad.GetOutputPort(port)
+    for name, (g, r, p) in hierarchy.signals.items():
+        ports[f"{name}.g"], ports[f"{name}.r"], ports[f"{name}.p"] = g, r, p
+    for name, port in hierarchy.activation.items():
+        ports[f"{name}.activation"] = port
+    return ports
 
 
 def build_scenario_diagram(
@@ -286,20 +350,37 @@ def build_scenario_diagram(
     spec = load_skill_spec(resolve_skill_spec(scenario))
     builder = DiagramBuilder()
     scene = add_robot_scene(builder, scene=scenario.scene, plant_config=scenario.plant_config)
-    hierarchy = add_skill_hierarchy(
-        builder, spec=spec, scene=scene, controller_config=scenario.controller
-    )
-    step = builder.AddNamedSystem("root_activation", _Step(scenario.activation_time))
-    builder.Connect(step.get_output_port(), hierarchy.root_activation_input)
+    plant = scene.plant
+    controller_config = effective_controller_config(scenario)
+    step = _add_root_activation(builder, scenario.activation_time)
+    if scenario.hierarchy == "lean":
+        hierarchy = BuildSkillHierarchyDiagram(
+            spec, scene, controller_config=controller_config,
+            controller_period=scenario.controller_period,
+        )
+        sub = builder.AddSystem(hierarchy.diagram)
+        builder.Connect(plant.get_state_output_port(), sub.GetInputPort("plant_state"))
+        if sub.HasInputPort("contact_results"):
+            builder.Connect(plant.get_contact_results_output_port(),
+                            sub.GetInputPort("contact_results"))
+        builder.Connect(step.get_output_port(), sub.GetInputPort("root_activation"))
+        cost = builder.AddNamedSystem(
+            "no_predicted_cost", ConstantVectorSource(np.zeros(len(hierarchy.skills)))
+        )
+        builder.Connect(cost.get_output_port(), sub.GetInputPort("predicted_cost"))
+        builder.Connect(sub.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    else:
+        hierarchy = add_skill_hierarchy(
+            builder, spec=spec, scene=scene, controller_config=controller_config
+        )
+        builder.Connect(step.get_output_port(), hierarchy.root_activation_input)
     if scenario.disturbances:
         try:
-            pushes = PushDisturbances(scene.plant, scenario.disturbances)
+            pushes = PushDisturbances(plant, scenario.disturbances)
         except ValueError as e:
             raise InputError(f"scenario: {e}") from None
         builder.AddNamedSystem("disturbances", pushes)
-        builder.Connect(
-            pushes.get_output_port(), scene.plant.get_applied_spatial_force_input_port()
-        )
+        builder.Connect(pushes.get_output_port(), plant.get_applied_spatial_force_input_port())
 
     logs: dict[str, VectorLogSink] = {}
 
@@ -310,19 +391,12 @@ def build_scenario_diagram(
         builder.Connect(port, sink.get_input_port())
         logs[key] = sink
 
-    log("plant.state", scene.plant.get_state_output_port())
+    log("plant.state", plant.get_state_output_port())
     if log_signals:
-        for name, ad in hierarchy.activation_dynamics.items():
-            for port in ("child_activation", "potential", "stimulus", "stimulus_terms",
-                         "cost_inhibition"):
-                log(f"{name}.{port}", ad.GetOutputPort(port))
-        for name, (g, r, p) in hierarchy.signals.items():
-            log(f"{name}.g", g)
-            log(f"{name}.r", r)
-            log(f"{name}.p", p)
-        for name, port in hierarchy.activation.items():
-            log(f"{name}.activation", port)
-        log(f"{spec.root}.activation", step.get_output_port())
+        for key, port in _signal_ports(hierarchy).items():
+            log(key, port)
+        if scenario.hierarchy == "python":
+            log(f"{spec.root}.activation", step.get_output_port())
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(
             builder, scene.scene_graph, meshcat,
@@ -434,6 +508,8 @@ def simulate(
         simulator = make_simulator(built)
     context = simulator.get_mutable_context()
     initialize_context(scenario, built.scene, context)
+    if isinstance(built.hierarchy, SkillHierarchyDiagram):
+        built.hierarchy.InitializeState(context)
     plant = built.scene.plant
     start = time.perf_counter()
 
@@ -486,6 +562,10 @@ def collect_signals(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
         if key == "plant.state":
             continue
         data = sink.FindLog(context).data()[:, : len(t)]
+        if key.endswith(".signals"):
+            name = key.removesuffix(".signals")
+            signals[f"{name}.g"], signals[f"{name}.r"], signals[f"{name}.p"] = data
+            continue
         if key.endswith(".stimulus_terms"):
             data = data.reshape(6, -1, data.shape[-1])
         elif data.shape[0] == 1 and not key.endswith((".child_activation", ".potential",
@@ -562,7 +642,7 @@ def summarize(
     """
     t = signals["t"]
     spec = built.hierarchy.spec
-    names = list(built.hierarchy.activation) + [spec.root]
+    names = [*spec.primitives, *spec.skills]
     activations = {n: signals[f"{n}.activation"] for n in names if f"{n}.activation" in signals}
     events = metrics.activation_events(t, activations)
     sequences = {
@@ -646,8 +726,8 @@ def run_scenario(
     summary = summarize(built, signals, context, wall_time=wall_time, error=error)
     write_atomically(out_dir / "signals.npz", lambda tmp: np.savez_compressed(
         tmp.open("wb"), **signals))
-    for name, ad in built.hierarchy.activation_dynamics.items():
-        children = ad.names
+    for name, skill in built.spec.skills.items():
+        children = list(skill.children)
         fig = figure_skill_signals(
             signals["t"],
             names=children,

@@ -4,6 +4,9 @@
   :func:`load_skill_spec`.
 - :mod:`drake_hds.skills.builder`: :func:`add_skill_hierarchy`, which turns a spec and a robot
   scene into task coordinates, primitives, activation dynamics and the Eq. 2 controller.
+- :mod:`drake_hds.skills.lean`: :func:`BuildSkillHierarchyDiagram`, the same hierarchy as one
+  sub-Diagram whose MPs and ADs are SymbolicVectorSystems of the same equations (the fast
+  path that scenarios run by default), with a state vector to copy and restore.
 - :mod:`drake_hds.skills.compile`: :func:`compile_precedence`, a sequence skill's W_i and W_g
   from precedence relations, certified by the stage walk of
   :mod:`drake_hds.neural.skill_analysis`.
@@ -25,6 +28,11 @@ from drake_hds.skills.compile import (
     compile_precedence,
     load_precedence,
 )
+from drake_hds.skills.lean import (
+    BuildSkillHierarchyDiagram,
+    SkillHierarchyDiagram,
+    StateBlock,
+)
 from drake_hds.skills.spec import (
     PrimitivePart,
     PrimitiveSpec,
@@ -37,6 +45,7 @@ from drake_hds.skills.spec import (
 __all__ = [
     "ActivationOr",
     "BodySituation",
+    "BuildSkillHierarchyDiagram",
     "CompiledSkill",
     "PrecedenceSpec",
     "PrimitivePart",
@@ -44,7 +53,9 @@ __all__ = [
     "PrimitiveSpec",
     "SkillEntry",
     "SkillHierarchy",
+    "SkillHierarchyDiagram",
     "SkillSpec",
+    "StateBlock",
     "add_skill_hierarchy",
     "compile_precedence",
     "load_precedence",

@@ -1,0 +1,561 @@
+"""The skill hierarchy as one named sub-Diagram whose per-step path runs in C++.
+
+:func:`BuildSkillHierarchyDiagram` builds the same hierarchy as
+:func:`~drake_hds.skills.builder.add_skill_hierarchy` (same spec, same equations, same
+controller law), in a form that costs a fraction per step:
+
+- every movement primitive part and every activation dynamics is still its own LeafSystem
+  with continuous state: a ``SymbolicVectorSystem`` built by evaluating the Python system's
+  own equations on ``Expression`` (:meth:`MovementPrimitive.MakeSymbolicSystem`,
+  :func:`~drake_hds.neural.ActivationDynamicsAsExpressions`), so its derivatives and outputs
+  are evaluated in C++;
+- one :class:`~drake_hds.primitives.task_coordinates.TaskKinematics` evaluates every task
+  coordinate and the controller's J and Jdot v once per plant state;
+- what the Python hierarchy does in helper systems is folded into the systems that need it:
+  a primitive combines its parents' activations (probabilistic OR) in its own expressions, an
+  activation dynamics takes the max / min over a child primitive's parts in its own;
+- the controller is :class:`~drake_hds.control.MergedTaskSpaceInverseDynamics`, which reads
+  four ports and merges the rows of tasks on one coordinate; optionally it is sampled by a
+  zero-order hold (``controller_period``, like the real WAM's 500 Hz loop).
+
+The Python systems stay the reference: for tests, AutoDiff, ``Linearize`` and the fixed-point
+analysis. ``tests/test_lean_hierarchy.py`` checks that both give the same activations.
+
+**Ports of the sub-Diagram** (named ``"skill_hierarchy"``):
+
+- inputs ``plant_state`` (the plant's [q; v]), ``contact_results`` (the plant's contact
+  results, for the grasp-force sensors), ``root_activation`` (1) and ``predicted_cost``
+  (one C per activation dynamics, in :attr:`SkillHierarchyDiagram.skills` order);
+- output ``actuation`` (the plant's actuation input);
+- for logging: ``<name>.activation`` (1) and ``<name>.signals`` (3: g, r, p as its parents
+  see them) for every primitive and skill, and per skill ``<skill>.child_activation``,
+  ``<skill>.potential``, ``<skill>.cost_inhibition`` (N each), ``<skill>.stimulus`` (N) and
+  ``<skill>.stimulus_terms`` (6 N, term-major). Outputs that nothing reads cost nothing;
+- ``state``: every MP and AD state, in the order of :meth:`SkillHierarchyDiagram.StateLayout`.
+
+**The state vector.** :meth:`SkillHierarchyDiagram.GetStateVector` and
+:meth:`SkillHierarchyDiagram.SetStateVector` read and write those states in a root context;
+it is the ``state`` output's vector. (The sub-Diagram's continuous state also holds one
+constant per stateless helper system, see ``_stateless``, which they leave alone.) A copy of
+the hierarchy (the predictor's) restores the live one's state through them. A fresh context
+holds zeros (a
+``SymbolicVectorSystem`` has no default state of its own):
+:meth:`SkillHierarchyDiagram.InitializeState` sets what the Python systems' initialisation
+events would (MPs: y_hat = y; ADs: u = h, c = 0), from the plant state in the context.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.symbolic import Expression, Variable
+from pydrake.symbolic import max as symbolic_max
+from pydrake.symbolic import min as symbolic_min
+from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
+from pydrake.systems.primitives import (
+    Demultiplexer,
+    Multiplexer,
+    SymbolicVectorSystem,
+    ZeroOrderHold,
+)
+
+from drake_hds.control import MergedTaskSpaceInverseDynamics, TaskSpaceControllerConfig
+from drake_hds.errors import InputError
+from drake_hds.neural import ActivationDynamicsAsExpressions
+from drake_hds.primitives import FingersClosePrimitive, MovementPrimitive
+from drake_hds.primitives.task_coordinates import TaskKinematics
+from drake_hds.robot import RobotScene
+from drake_hds.skills.builder import (
+    _add_grasp_force_sensors,
+    _named_bodies,
+    _situation_system,
+    controller_config_of,
+    hand_couplings,
+    make_coordinate,
+    make_primitive,
+    part_name,
+)
+from drake_hds.skills.spec import SkillSpec, validate_skill_spec
+
+#: Names of the three signals a child reports to its parents, in port order.
+SIGNALS = ("goal_distance", "responsibility", "prediction_error")
+
+
+def combine_part_signals(parts: Sequence[Sequence]) -> tuple:
+    """(g, r, p) of a primitive from its parts' (g, r, p): g = max (at its goal when every
+    part is), r = min (responsible only where every part is), p = max. Works on floats and
+    on Expressions."""
+    if len(parts) == 1:
+        return tuple(parts[0])
+    if isinstance(parts[0][0], (Expression, Variable)):
+        g, r, p = (x if isinstance(x, Expression) else Expression(x) for x in parts[0])
+        for gk, rk, pk in parts[1:]:
+            g, r, p = symbolic_max(g, gk), symbolic_min(r, rk), symbolic_max(p, pk)
+        return g, r, p
+    return (max(x[0] for x in parts), min(x[1] for x in parts), max(x[2] for x in parts))
+
+
+@dataclass
+class StateBlock:
+    """Where one system's state sits in the hierarchy's state vector."""
+
+    name: str
+    kind: str  # "primitive" or "activation_dynamics"
+    start: int
+    size: int
+
+
+@dataclass
+class SkillHierarchyDiagram:
+    """What :func:`BuildSkillHierarchyDiagram` built.
+
+    Attributes:
+        diagram: the sub-Diagram (add it to a builder, then wire its ports by name).
+        spec: the spec it was built from.
+        scene: the robot scene whose plant it controls.
+        skills: the skill names, in the order of the ``predicted_cost`` input.
+        primitives: primitive name -> its part names (each part is one system).
+        names: every primitive and skill that has ``<name>.activation`` / ``.signals``
+            outputs.
+        mp_systems: part name -> its SymbolicVectorSystem.
+        ad_systems: skill name -> its SymbolicVectorSystem.
+        reference_primitives: part name -> the Python MP whose equations it runs (not in
+            the diagram; for InitializeState and tests).
+        kinematics: the TaskKinematics system.
+        controller: the controller system.
+    """
+
+    diagram: Diagram
+    spec: SkillSpec
+    scene: RobotScene
+    skills: list[str]
+    primitives: dict[str, list[str]]
+    names: list[str]
+    mp_systems: dict[str, SymbolicVectorSystem]
+    ad_systems: dict[str, SymbolicVectorSystem]
+    reference_primitives: dict[str, MovementPrimitive]
+    kinematics: TaskKinematics
+    controller: MergedTaskSpaceInverseDynamics
+    blocks: list[StateBlock] = field(default_factory=list)
+    _task_state_index: dict[str, int] = field(default_factory=dict)
+    _grasp_sensors: dict[str, object] = field(default_factory=dict)
+    _ad_initial: dict[str, np.ndarray] = field(default_factory=dict)
+    _index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+
+    def StateLayout(self) -> list[StateBlock]:
+        """The blocks of the state vector: one per MP part and per AD, in vector order."""
+        return list(self.blocks)
+
+    @property
+    def num_states(self) -> int:
+        return sum(b.size for b in self.blocks)
+
+    def _own_context(self, root_context):
+        return self.diagram.GetMyContextFromRoot(root_context)
+
+    def GetStateVector(self, root_context) -> np.ndarray:
+        """Every MP and AD state, in :meth:`StateLayout` order (a copy)."""
+        x = self._own_context(root_context).get_continuous_state_vector().CopyToVector()
+        return x[self._index]
+
+    def SetStateVector(self, root_context, x: Sequence[float]) -> None:
+        """Sets every MP and AD state from a vector in :meth:`StateLayout` order.
+
+        Raises:
+            ValueError: x has the wrong size or is not finite.
+        """
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.num_states,) or not np.isfinite(x).all():
+            raise ValueError(
+                f"SkillHierarchyDiagram.SetStateVector: expected {self.num_states} finite "
+                f"numbers, got shape {x.shape}"
+            )
+        context = self.diagram.GetMyMutableContextFromRoot(root_context)
+        x_all = context.get_continuous_state_vector().CopyToVector()
+        x_all[self._index] = x
+        context.SetContinuousState(x_all)
+
+    def InitializeState(self, root_context) -> None:
+        """Sets the state that the Python systems' initialisation events would: each MP's
+        from its task coordinate (and its grasp force) in the context, each AD at rest."""
+        states = self.kinematics.get_task_states_output_port().Eval(
+            self.kinematics.GetMyContextFromRoot(root_context)
+        )
+        x = np.zeros(self.num_states)
+        for block in self.blocks:
+            if block.kind == "activation_dynamics":
+                x[block.start : block.start + block.size] = self._ad_initial[block.name]
+                continue
+            mp = self.reference_primitives[block.name]
+            k = self._task_state_index[block.name]
+            y = states[self.kinematics.task_state_slice(k)][: mp.num_y]
+            extra = {}
+            if block.name in self._grasp_sensors:
+                sensor = self._grasp_sensors[block.name]
+                extra["grasp_force"] = sensor.get_grasp_force_output_port().Eval(
+                    sensor.GetMyContextFromRoot(root_context)
+                )
+            x[block.start : block.start + block.size] = mp.InitialState(y, extra)
+        self.SetStateVector(root_context, x)
+
+
+def _mux(builder: DiagramBuilder, name: str, sources: Sequence[OutputPort]):
+    mux = builder.AddNamedSystem(name, Multiplexer([p.size() for p in sources]))
+    for i, port in enumerate(sources):
+        builder.Connect(port, mux.get_input_port(i))
+    return mux
+
+
+def _demux(builder: DiagramBuilder, name: str, source: OutputPort, sizes: Sequence[int]):
+    demux = builder.AddNamedSystem(name, Demultiplexer(list(sizes)))
+    builder.Connect(source, demux.get_input_port(0))
+    return demux
+
+
+def _stateless(name: str, inputs: np.ndarray, outputs: np.ndarray) -> SymbolicVectorSystem:
+    """A SymbolicVectorSystem that only maps its input to its output.
+
+    It carries one constant state (d/dt z = 0): a Diagram with continuous state asks every
+    subsystem for its derivatives, and a SymbolicVectorSystem without state refuses. The
+    state is not part of the hierarchy's state vector.
+    """
+    z = Variable(f"{name}.z")
+    return SymbolicVectorSystem(
+        state=np.array([z]), input=inputs, dynamics=np.array([Expression(0.0)]),
+        output=outputs,
+    )
+
+
+def _variables(name: str, size: int) -> np.ndarray:
+    return np.array([Variable(f"{name}[{i}]") for i in range(size)], dtype=object)
+
+
+def BuildSkillHierarchyDiagram(
+    spec: SkillSpec,
+    scene: RobotScene,
+    *,
+    controller_config: TaskSpaceControllerConfig | None = None,
+    controller_period: float = 0.0,
+    name: str = "skill_hierarchy",
+) -> SkillHierarchyDiagram:
+    """Builds the hierarchy of ``spec`` for ``scene``'s plant as one sub-Diagram.
+
+    Args:
+        spec: the skill spec.
+        scene: the robot scene (its plant is finalized; it is not part of the sub-Diagram).
+        controller_config: the controller's gains (the spec's task gains are added).
+        controller_period: 0 for a controller evaluated whenever the plant needs actuation;
+            > 0 for one sampled by a zero-order hold with this period (s).
+
+    Raises:
+        InputError: the spec is invalid, or names a frame, body or joint the scene lacks.
+        ValueError: a controller config or period that is not valid.
+    """
+    from drake_hds.primitives.movement_primitive import activation_or
+
+    validate_skill_spec(spec)
+    if not np.isfinite(controller_period) or controller_period < 0:
+        raise ValueError(
+            f"BuildSkillHierarchyDiagram.controller_period: expected a period >= 0 s, got "
+            f"{controller_period!r}"
+        )
+    where = spec.source or "<skill spec>"
+    plant = scene.plant
+    builder = DiagramBuilder()
+
+    skills = list(spec.skills)
+
+    # Task coordinates: one TaskKinematics for every part.
+    parts: list[tuple[str, str, int, object]] = []  # (mp name, part name, k, part)
+    coordinates = []
+    for mp_name, mp_spec in spec.primitives.items():
+        for k, part in enumerate(mp_spec.parts):
+            pname = part_name(mp_name, mp_spec, part)
+            coordinates.append(
+                make_coordinate(scene, pname, part, f"{where}: primitives.{mp_name}.parts[{k}]")
+            )
+            parts.append((mp_name, pname, k, part))
+    kinematics = builder.AddSystem(TaskKinematics(plant, coordinates))
+    task_states = _demux(
+        builder, "task_states", kinematics.get_task_states_output_port(),
+        kinematics.task_state_sizes,
+    )
+
+    situation_bodies, grasped = _named_bodies(spec, plant)
+    situation = builder.AddSystem(_situation_system(spec, plant, situation_bodies))
+    sensors = _add_grasp_force_sensors(builder, scene, grasped)
+
+    # Who activates whom.
+    parents_of: dict[str, list[tuple[str, int]]] = {}
+    for skill_name, entry in spec.skills.items():
+        for i, child in enumerate(entry.children):
+            parents_of.setdefault(child, []).append((skill_name, i))
+
+    # Activation dynamics first (the primitives read their outputs); their inputs are
+    # connected once every child's signal ports exist. Per AD: its SVS, a demux of its
+    # child activations into scalars, and two stateless SVS of the same equations: the
+    # signals its parent sees and the stimulus terms (for logging; evaluated only where
+    # read).
+    ad_out: dict[str, tuple] = {}
+    ad_systems: dict[str, SymbolicVectorSystem] = {}
+    ad_initial: dict[str, np.ndarray] = {}
+    ad_inputs: dict[str, tuple] = {}
+    for skill_name, entry in spec.skills.items():
+        n = len(entry.children)
+        parents = parents_of.get(skill_name, [])
+        num_a = max(1, len(parents))
+        # Per child, its parts' (g, r, p) count: a primitive's parts, or 1 for a skill.
+        part_counts = [
+            len(spec.primitives[c].parts) if c in spec.primitives else 1 for c in entry.children
+        ]
+        a_vars = _variables(f"{skill_name}.a", num_a)
+        grp_vars = [
+            [_variables(f"{skill_name}.child[{i}].part[{j}]", 3) for j in range(count)]
+            for i, count in enumerate(part_counts)
+        ]
+        c_var = Variable(f"{skill_name}.C")
+        child = [combine_part_signals(grp) for grp in grp_vars]
+        exprs = ActivationDynamicsAsExpressions(
+            entry,
+            activation=activation_or(list(a_vars)),
+            child_goal_distance=[c[0] for c in child],
+            child_responsibility=[c[1] for c in child],
+            child_prediction_error=[c[2] for c in child],
+            predicted_cost=c_var,
+            name=skill_name,
+        )
+        inputs = np.concatenate(
+            [a_vars, *[v for grp in grp_vars for v in grp], [c_var]]
+        )
+        outputs = np.concatenate([
+            exprs.outputs["child_activation"], exprs.outputs["potential"],
+            exprs.outputs["cost_inhibition"],
+        ])
+        ad = builder.AddNamedSystem(skill_name, SymbolicVectorSystem(
+            state=exprs.state, input=inputs, dynamics=exprs.derivatives, output=outputs,
+        ))
+        ad_systems[skill_name] = ad
+        ad_initial[skill_name] = np.concatenate([np.full(n, entry.h), np.zeros(n)])
+        o_vars = _variables(f"{skill_name}.o", 3 * n)
+        state_subs = {exprs.state[i]: o_vars[n + i] for i in range(2 * n)}
+        grp_flat = [v for grp in grp_vars for v in grp]
+        signals = builder.AddNamedSystem(f"{skill_name}.signals", _stateless(
+            f"{skill_name}.signals",
+            np.concatenate([o_vars, *grp_flat]),
+            np.array([exprs.outputs[s][0].Substitute(state_subs) for s in SIGNALS]),
+        ))
+        stimulus = builder.AddNamedSystem(f"{skill_name}.stimulus", _stateless(
+            f"{skill_name}.stimulus",
+            np.concatenate([a_vars, o_vars, *grp_flat, [c_var]]),
+            np.array([
+                e.Substitute(state_subs)
+                for e in np.concatenate([exprs.outputs["stimulus"],
+                                         exprs.outputs["stimulus_terms"]])
+            ]),
+        ))
+        split = _demux(builder, f"{skill_name}.child_activations", ad.get_output_port(),
+                       [1] * n + [n, n])
+        whole = _demux(builder, f"{skill_name}.outputs", ad.get_output_port(), [n, n, n])
+        ad_out[skill_name] = (split, whole, signals, stimulus)
+        ad_inputs[skill_name] = (num_a, part_counts, parents)
+
+    # Primitives: one SVS per part.
+    mp_systems: dict[str, SymbolicVectorSystem] = {}
+    reference: dict[str, MovementPrimitive] = {}
+    mp_out: dict[str, object] = {}
+    task_state_index: dict[str, int] = {}
+    grasp_sensor_of: dict[str, object] = {}
+    commands, weights, tasks = [], [], []
+    for (mp_name, pname, k, part), coordinate in zip(parts, coordinates, strict=True):
+        mp = make_primitive(pname, part)
+        reference[pname] = mp
+        parents = parents_of.get(mp_name, [])
+        symbolic = mp.MakeSymbolicSystem(num_parents=max(1, len(parents)))
+        system = builder.AddNamedSystem(pname, symbolic.system)
+        mp_systems[pname] = system
+        index = kinematics.coordinate_index(pname)
+        task_state_index[pname] = index
+        sources = [ad_out[skill][0].get_output_port(i) for skill, i in parents]
+        sources.append(task_states.get_output_port(index))
+        if mp.get_situation_input_port() is not None:
+            body = situation_bodies[(mp_name, k)]
+            port = situation.get_signal_output_port(body, part.situation.signal)
+            if port.size() != mp.get_situation_input_port().size():
+                raise InputError(
+                    f"{where}: primitives.{mp_name}.parts[{k}].primitive.responsibility: "
+                    f"expected a model of dimension {port.size()} (the size of the "
+                    f"situation's {part.situation.signal}), got "
+                    f"{mp.get_situation_input_port().size()}"
+                )
+            sources.append(port)
+        if isinstance(mp, FingersClosePrimitive):
+            sensor = sensors[int(grasped[(mp_name, k)].index())]
+            grasp_sensor_of[pname] = sensor
+            sources.append(sensor.get_grasp_force_output_port())
+        mux = _mux(builder, f"{pname}.inputs", sources)
+        builder.Connect(mux.get_output_port(0), system.get_input_port())
+        m = mp.num_ydot
+        n_state = system.num_continuous_states()
+        out = _demux(builder, f"{pname}.outputs", system.get_output_port(), [m, 1, 3, n_state])
+        mp_out[pname] = out
+        commands.append(out.get_output_port(0))
+        weights.append(out.get_output_port(1))
+        tasks.append(coordinate)
+
+    # Each child's (g, r, p) ports as its parents see them: a primitive's per part, a
+    # skill's from its signals system.
+    def child_signal_ports(child: str) -> list[OutputPort]:
+        if child in spec.primitives:
+            return [
+                mp_out[part_name(child, spec.primitives[child], part)].get_output_port(2)
+                for part in spec.primitives[child].parts
+            ]
+        return [ad_out[child][2].get_output_port()]
+
+    predicted_cost = builder.AddNamedSystem(
+        "predicted_cost", Demultiplexer([1] * len(skills))
+    )
+    root_pass = builder.AddNamedSystem("root_activation", Demultiplexer([1]))
+    for skill_name, entry in spec.skills.items():
+        split, whole, signals, stimulus = ad_out[skill_name]
+        num_a, part_counts, parents = ad_inputs[skill_name]
+        activation_sources = (
+            [ad_out[s][0].get_output_port(i) for s, i in parents] if parents
+            else [root_pass.get_output_port(0)]
+        )
+        grp_sources = [p for c in entry.children for p in child_signal_ports(c)]
+        cost = predicted_cost.get_output_port(skills.index(skill_name))
+        mux = _mux(builder, f"{skill_name}.inputs", [*activation_sources, *grp_sources, cost])
+        builder.Connect(mux.get_output_port(0), ad_systems[skill_name].get_input_port())
+        signals_mux = _mux(builder, f"{skill_name}.signals.inputs",
+                           [ad_systems[skill_name].get_output_port(), *grp_sources])
+        builder.Connect(signals_mux.get_output_port(0), signals.get_input_port())
+        stimulus_mux = _mux(builder, f"{skill_name}.stimulus.inputs", [
+            *activation_sources, ad_systems[skill_name].get_output_port(), *grp_sources, cost,
+        ])
+        builder.Connect(stimulus_mux.get_output_port(0), stimulus.get_input_port())
+
+    # The controller.
+    config = controller_config_of(spec, controller_config)
+    controller = builder.AddNamedSystem("task_space_controller", MergedTaskSpaceInverseDynamics(
+        plant, kinematics=kinematics, arm_joints=scene.arm_joints,
+        hand_joints=scene.hand_actuated_joints, couplings=hand_couplings(scene), tasks=tasks,
+        config=config,
+    ))
+    builder.Connect(kinematics.get_jacobians_output_port(),
+                    controller.get_task_jacobians_input_port())
+    builder.Connect(_mux(builder, "task_commands", commands).get_output_port(0),
+                    controller.get_task_commands_input_port())
+    builder.Connect(_mux(builder, "task_activations", weights).get_output_port(0),
+                    controller.get_task_activations_input_port())
+    actuation = controller.get_actuation_output_port()
+    if controller_period > 0:
+        hold = builder.AddNamedSystem(
+            "controller_hold", ZeroOrderHold(controller_period, actuation.size())
+        )
+        builder.Connect(actuation, hold.get_input_port())
+        actuation = hold.get_output_port()
+
+    # Exported ports.
+    builder.ExportInput(kinematics.get_plant_state_input_port(), "plant_state")
+    builder.ConnectInput("plant_state", situation.get_plant_state_input_port())
+    builder.ConnectInput("plant_state", controller.get_plant_state_input_port())
+    for i, sensor in enumerate(sensors.values()):
+        if i == 0:
+            builder.ExportInput(sensor.get_contact_results_input_port(), "contact_results")
+        else:
+            builder.ConnectInput("contact_results", sensor.get_contact_results_input_port())
+    builder.ExportInput(root_pass.get_input_port(0), "root_activation")
+    builder.ExportInput(predicted_cost.get_input_port(0), "predicted_cost")
+    builder.ExportOutput(actuation, "actuation")
+
+    names = [*spec.primitives, *skills]
+    for mp_name, mp_spec in spec.primitives.items():
+        first = part_name(mp_name, mp_spec, mp_spec.parts[0])
+        builder.ExportOutput(mp_out[first].get_output_port(1), f"{mp_name}.activation")
+        ports = child_signal_ports(mp_name)
+        if len(ports) == 1:
+            builder.ExportOutput(ports[0], f"{mp_name}.signals")
+        else:
+            grp = [_variables(f"{mp_name}.part[{j}]", 3) for j in range(len(ports))]
+            combined = builder.AddNamedSystem(f"{mp_name}.signals", _stateless(
+                f"{mp_name}.signals", np.concatenate(grp), np.array(combine_part_signals(grp)),
+            ))
+            builder.Connect(_mux(builder, f"{mp_name}.signals.inputs", ports).get_output_port(0),
+                            combined.get_input_port())
+            builder.ExportOutput(combined.get_output_port(), f"{mp_name}.signals")
+    for skill_name in skills:
+        split, whole, signals, stimulus = ad_out[skill_name]
+        num_a, _, parents = ad_inputs[skill_name]
+        if not parents:
+            builder.ExportOutput(root_pass.get_output_port(0), f"{skill_name}.activation")
+        elif len(parents) == 1:
+            s, i = parents[0]
+            builder.ExportOutput(ad_out[s][0].get_output_port(i), f"{skill_name}.activation")
+        else:
+            a_vars = _variables(f"{skill_name}.parents", len(parents))
+            combined = builder.AddNamedSystem(f"{skill_name}.activation", _stateless(
+                f"{skill_name}.activation", a_vars, np.array([activation_or(list(a_vars))]),
+            ))
+            builder.Connect(
+                _mux(builder, f"{skill_name}.activation.inputs",
+                     [ad_out[s][0].get_output_port(i) for s, i in parents]).get_output_port(0),
+                combined.get_input_port())
+            builder.ExportOutput(combined.get_output_port(), f"{skill_name}.activation")
+        builder.ExportOutput(signals.get_output_port(), f"{skill_name}.signals")
+        for j, port_name in enumerate(("child_activation", "potential", "cost_inhibition")):
+            builder.ExportOutput(whole.get_output_port(j), f"{skill_name}.{port_name}")
+        n = len(spec.skills[skill_name].children)
+        stim = _demux(builder, f"{skill_name}.stimulus.outputs", stimulus.get_output_port(),
+                      [n, 6 * n])
+        builder.ExportOutput(stim.get_output_port(0), f"{skill_name}.stimulus")
+        builder.ExportOutput(stim.get_output_port(1), f"{skill_name}.stimulus_terms")
+
+    # The state vector: every MP and AD state, ADs first, then the MP parts; the ``state``
+    # output stacks the same pieces.
+    blocks, start, pieces = [], 0, []
+    for skill_name, ad in ad_systems.items():
+        size = ad.num_continuous_states()
+        blocks.append(StateBlock(skill_name, "activation_dynamics", start, size))
+        pieces += [ad_out[skill_name][1].get_output_port(1),
+                   ad_out[skill_name][1].get_output_port(2)]
+        start += size
+    for pname, system in mp_systems.items():
+        size = system.num_continuous_states()
+        blocks.append(StateBlock(pname, "primitive", start, size))
+        pieces.append(mp_out[pname].get_output_port(3))
+        start += size
+    builder.ExportOutput(_mux(builder, "state", pieces).get_output_port(0), "state")
+    diagram = builder.Build()
+    diagram.set_name(name)
+    # Where each block sits in the sub-Diagram's continuous state, which holds its systems'
+    # states in the order the systems were added (and the stateless systems' constants).
+    offset, offsets = 0, {}
+    for system in diagram.GetSystems():
+        offsets[system.get_name()] = offset
+        offset += system.num_continuous_states()
+    index = np.concatenate(
+        [np.arange(offsets[b.name], offsets[b.name] + b.size) for b in blocks]
+    ).astype(int)
+    return SkillHierarchyDiagram(
+        diagram=diagram, spec=spec, scene=scene, skills=skills,
+        primitives={
+            mp_name: [part_name(mp_name, s, p) for p in s.parts]
+            for mp_name, s in spec.primitives.items()
+        },
+        names=names, mp_systems=mp_systems, ad_systems=ad_systems,
+        reference_primitives=reference, kinematics=kinematics, controller=controller,
+        blocks=blocks, _task_state_index=task_state_index, _grasp_sensors=grasp_sensor_of,
+        _ad_initial=ad_initial, _index=index,
+    )
+
+
+__all__ = [
+    "SIGNALS",
+    "SkillHierarchyDiagram",
+    "StateBlock",
+    "BuildSkillHierarchyDiagram",
+    "combine_part_signals",
+]

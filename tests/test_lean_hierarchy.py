@@ -1,0 +1,124 @@
+"""The lean hierarchy (one sub-Diagram of SymbolicVectorSystems, TaskKinematics and the merged
+controller) runs the same equations as the Python reference hierarchy.
+
+The reference is the flat diagram of Python systems (``hierarchy: python``); both are built
+from the same spec by the same scenario code.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from drake_hds.scenario import (
+    build_scenario_diagram,
+    collect_signals,
+    initialize_context,
+    load_scenario,
+    make_simulator,
+    simulate,
+)
+from drake_hds.skills import SkillHierarchyDiagram
+
+
+def _run(scenario):
+    built = build_scenario_diagram(scenario)
+    simulator, _, error = simulate(built)
+    assert error is None, error
+    context = simulator.get_context()
+    signals = collect_signals(built, context)
+    signals["plant.state"] = built.logs["plant.state"].FindLog(context).data()
+    return built, signals
+
+
+@pytest.fixture(scope="module")
+def first_second():
+    scenario = dataclasses.replace(load_scenario("undisturbed"), duration=1.0)
+    return {
+        kind: _run(dataclasses.replace(scenario, hierarchy=kind)) for kind in ("lean", "python")
+    }
+
+
+def test_lean_and_python_hierarchies_give_the_same_activations(first_second):
+    """On the undisturbed scenario's first second (the root activation at 0.5 s, Frontal and
+    its first primitives coming on, the arm moving), every activation, g, r and p and the
+    plant state agree to 1e-9."""
+    (lean_built, lean), (_, python) = first_second["lean"], first_second["python"]
+    np.testing.assert_array_equal(lean["t"], python["t"])
+    spec = lean_built.spec
+    names = [*spec.primitives, *spec.skills]
+    compared = 0
+    for name in names:
+        for kind in ("activation", "g", "r", "p"):
+            key = f"{name}.{kind}"
+            np.testing.assert_allclose(lean[key], python[key], rtol=0, atol=1e-9, err_msg=key)
+            compared += 1
+    assert compared == 4 * len(names)
+    for skill in spec.skills:
+        for port in ("child_activation", "potential", "cost_inhibition", "stimulus"):
+            key = f"{skill}.{port}"
+            np.testing.assert_allclose(lean[key], python[key], rtol=0, atol=1e-9, err_msg=key)
+    np.testing.assert_allclose(lean["plant.state"], python["plant.state"], rtol=0, atol=1e-9)
+    # Something happened: the root came on, Frontal rose and the hand moved.
+    assert lean[f"{spec.root}.activation"][-1] == 1.0
+    assert lean["Frontal.activation"].max() > 0.5
+    assert np.abs(lean["plant.state"][:, -1] - lean["plant.state"][:, 0]).max() > 0.05
+
+
+def test_state_vector_layout_and_round_trip():
+    scenario = load_scenario("undisturbed")
+    built = build_scenario_diagram(scenario, log_signals=False)
+    hierarchy = built.hierarchy
+    assert isinstance(hierarchy, SkillHierarchyDiagram)
+    context = built.diagram.CreateDefaultContext()
+    initialize_context(scenario, built.scene, context)
+    hierarchy.InitializeState(context)
+    layout = hierarchy.StateLayout()
+    assert {b.name for b in layout if b.kind == "activation_dynamics"} == set(hierarchy.skills)
+    assert {b.name for b in layout if b.kind == "primitive"} == {
+        p for parts in hierarchy.primitives.values() for p in parts
+    }
+    assert sum(b.size for b in layout) == hierarchy.num_states
+    x = np.random.default_rng(0).normal(size=hierarchy.num_states)
+    hierarchy.SetStateVector(context, x)
+    np.testing.assert_array_equal(hierarchy.GetStateVector(context), x)
+    sub_context = hierarchy.diagram.GetMyContextFromRoot(context)
+    np.testing.assert_array_equal(hierarchy.diagram.GetOutputPort("state").Eval(sub_context), x)
+    systems = {**hierarchy.mp_systems, **hierarchy.ad_systems}
+    for block in layout:
+        system = systems[block.name]
+        own = system.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
+        np.testing.assert_array_equal(own, x[block.start : block.start + block.size])
+    with pytest.raises(ValueError, match="expected .* finite numbers"):
+        hierarchy.SetStateVector(context, x[:-1])
+
+
+def test_initial_state_is_what_the_python_systems_initialise():
+    """InitializeState sets what the Python MPs' and ADs' initialisation events set."""
+    scenario = load_scenario("undisturbed")
+    built = {
+        kind: build_scenario_diagram(dataclasses.replace(scenario, hierarchy=kind),
+                                     log_signals=False)
+        for kind in ("lean", "python")
+    }
+    lean_sim = make_simulator(built["lean"])
+    lean_context = lean_sim.get_mutable_context()
+    initialize_context(scenario, built["lean"].scene, lean_context)
+    built["lean"].hierarchy.InitializeState(lean_context)
+    python_sim = make_simulator(built["python"])
+    python_context = python_sim.get_mutable_context()
+    initialize_context(scenario, built["python"].scene, python_context)
+    python_sim.Initialize()
+    reference = built["python"].hierarchy
+    python_systems = {
+        **{mp.get_name(): mp for parts in reference.primitives.values() for mp in parts},
+        **reference.activation_dynamics,
+    }
+    x = built["lean"].hierarchy.GetStateVector(lean_context)
+    for block in built["lean"].hierarchy.StateLayout():
+        system = python_systems[block.name]
+        expected = system.GetMyContextFromRoot(python_context).get_continuous_state_vector()
+        np.testing.assert_allclose(
+            x[block.start : block.start + block.size], expected.CopyToVector(),
+            rtol=0, atol=1e-12, err_msg=block.name,
+        )
