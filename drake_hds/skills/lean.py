@@ -50,10 +50,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.symbolic import Expression, Variable
 from pydrake.symbolic import max as symbolic_max
 from pydrake.symbolic import min as symbolic_min
-from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, OutputPort, ValueProducer
 from pydrake.systems.primitives import (
     Demultiplexer,
     Multiplexer,
@@ -63,8 +64,9 @@ from pydrake.systems.primitives import (
 
 from drake_hds.control import MergedTaskSpaceInverseDynamics, TaskSpaceControllerConfig
 from drake_hds.errors import InputError
-from drake_hds.neural import ActivationDynamicsAsExpressions
+from drake_hds.neural import ActivationDynamics, ActivationDynamicsAsExpressions
 from drake_hds.primitives import FingersClosePrimitive, MovementPrimitive
+from drake_hds.primitives.movement_primitive import activation_or
 from drake_hds.primitives.task_coordinates import TaskKinematics
 from drake_hds.robot import RobotScene
 from drake_hds.skills.builder import (
@@ -201,6 +203,105 @@ class SkillHierarchyDiagram:
         self.SetStateVector(root_context, x)
 
 
+class _PartSignals(LeafSystem):
+    """g, r, p of a primitive from its parts' (g, r, p) (:func:`combine_part_signals`), for
+    logging: the activation dynamics computes the same in its own expressions.
+
+    .. pydrake_system::
+
+        name: _PartSignals
+        input_ports:
+        - part0
+        - ...
+        output_ports:
+        - signals
+    """
+
+    def __init__(self, num_parts: int):
+        super().__init__()
+        self._parts = [self.DeclareVectorInputPort(f"part{j}", 3) for j in range(num_parts)]
+        self.DeclareVectorOutputPort("signals", 3, self._calc)
+
+    def _calc(self, context, output) -> None:
+        output.SetFromVector(
+            combine_part_signals([tuple(p.Eval(context)) for p in self._parts])
+        )
+
+
+class _ActivationDynamicsProbe(LeafSystem):
+    """The logged signals of one activation dynamics (its activation, potential, cost
+    inhibition and stimulus terms), from the Python :class:`ActivationDynamics` evaluated on
+    the state and inputs of its SymbolicVectorSystem.
+
+    .. pydrake_system::
+
+        name: _ActivationDynamicsProbe
+        input_ports:
+        - ad_input
+        - ad_output
+        output_ports:
+        - activation
+        - child_activation
+        - potential
+        - cost_inhibition
+        - stimulus
+        - stimulus_terms
+
+    ``ad_input`` is the AD system's input vector ([parents' activations; per child its parts'
+    (g, r, p); C]), ``ad_output`` its output ([f(u); u; c]). Nothing in the control loop
+    reads this system, so it runs only when a logger does.
+    """
+
+    def __init__(self, params, num_parents: int, part_counts: Sequence[int]):
+        super().__init__()
+        self._system = ActivationDynamics(params)
+        self._scratch = self._system.CreateDefaultContext()
+        self._num_parents = num_parents
+        self._part_counts = list(part_counts)
+        n = len(part_counts)
+        self._n = n
+        self._input = self.DeclareVectorInputPort(
+            "ad_input", num_parents + 3 * sum(part_counts) + 1)
+        self._output = self.DeclareVectorInputPort("ad_output", 3 * n)
+        cache = self.DeclareCacheEntry(
+            description="the Python AD's outputs",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make({}), calc=self._calc_all),
+            prerequisites_of_calc={self.all_input_ports_ticket()},
+        )
+        for name, size in (("activation", 1), ("child_activation", n), ("potential", n),
+                           ("cost_inhibition", n), ("stimulus", n), ("stimulus_terms", 6 * n)):
+            self.DeclareVectorOutputPort(
+                name, size,
+                lambda context, output, name=name: output.SetFromVector(
+                    cache.Eval(context)[name]),
+                prerequisites_of_calc={cache.ticket()},
+            )
+
+    def _calc_all(self, context, abstract_value) -> None:
+        u = self._input.Eval(context)
+        o = self._output.Eval(context)
+        n, P = self._n, self._num_parents
+        a = float(activation_or(list(u[:P])))
+        grp, k = [], P
+        for count in self._part_counts:
+            parts = [tuple(u[k + 3 * j : k + 3 * j + 3]) for j in range(count)]
+            grp.append(combine_part_signals(parts))
+            k += 3 * count
+        system, scratch = self._system, self._scratch
+        scratch.SetContinuousState(o[n:])
+        system.get_activation_input_port().FixValue(scratch, [a])
+        system.get_child_goal_distance_input_port().FixValue(scratch, [x[0] for x in grp])
+        system.get_child_responsibility_input_port().FixValue(scratch, [x[1] for x in grp])
+        system.get_child_prediction_error_input_port().FixValue(scratch, [x[2] for x in grp])
+        system.get_predicted_cost_input_port().FixValue(scratch, [u[-1]])
+        values = {"activation": np.array([a])}
+        for name in ("child_activation", "potential", "cost_inhibition", "stimulus",
+                     "stimulus_terms"):
+            values[name] = system.GetOutputPort(name).Eval(scratch).copy()
+        abstract_value.set_value(values)
+
+
 def _mux(builder: DiagramBuilder, name: str, sources: Sequence[OutputPort]):
     mux = builder.AddNamedSystem(name, Multiplexer([p.size() for p in sources]))
     for i, port in enumerate(sources):
@@ -253,8 +354,6 @@ def BuildSkillHierarchyDiagram(
         InputError: the spec is invalid, or names a frame, body or joint the scene lacks.
         ValueError: a controller config or period that is not valid.
     """
-    from drake_hds.primitives.movement_primitive import activation_or
-
     validate_skill_spec(spec)
     if not np.isfinite(controller_period) or controller_period < 0:
         raise ValueError(
@@ -346,19 +445,9 @@ def BuildSkillHierarchyDiagram(
             np.concatenate([o_vars, *grp_flat]),
             np.array([exprs.outputs[s][0].Substitute(state_subs) for s in SIGNALS]),
         ))
-        stimulus = builder.AddNamedSystem(f"{skill_name}.stimulus", _stateless(
-            f"{skill_name}.stimulus",
-            np.concatenate([a_vars, o_vars, *grp_flat, [c_var]]),
-            np.array([
-                e.Substitute(state_subs)
-                for e in np.concatenate([exprs.outputs["stimulus"],
-                                         exprs.outputs["stimulus_terms"]])
-            ]),
-        ))
         split = _demux(builder, f"{skill_name}.child_activations", ad.get_output_port(),
                        [1] * n + [n, n])
-        whole = _demux(builder, f"{skill_name}.outputs", ad.get_output_port(), [n, n, n])
-        ad_out[skill_name] = (split, whole, signals, stimulus)
+        ad_out[skill_name] = (split, signals)
         ad_inputs[skill_name] = (num_a, part_counts, parents)
 
     # Primitives: one SVS per part.
@@ -412,14 +501,15 @@ def BuildSkillHierarchyDiagram(
                 mp_out[part_name(child, spec.primitives[child], part)].get_output_port(2)
                 for part in spec.primitives[child].parts
             ]
-        return [ad_out[child][2].get_output_port()]
+        return [ad_out[child][1].get_output_port()]
 
     predicted_cost = builder.AddNamedSystem(
         "predicted_cost", Demultiplexer([1] * len(skills))
     )
     root_pass = builder.AddNamedSystem("root_activation", Demultiplexer([1]))
+    ad_input_mux = {}
     for skill_name, entry in spec.skills.items():
-        split, whole, signals, stimulus = ad_out[skill_name]
+        split, signals = ad_out[skill_name]
         num_a, part_counts, parents = ad_inputs[skill_name]
         activation_sources = (
             [ad_out[s][0].get_output_port(i) for s, i in parents] if parents
@@ -429,13 +519,10 @@ def BuildSkillHierarchyDiagram(
         cost = predicted_cost.get_output_port(skills.index(skill_name))
         mux = _mux(builder, f"{skill_name}.inputs", [*activation_sources, *grp_sources, cost])
         builder.Connect(mux.get_output_port(0), ad_systems[skill_name].get_input_port())
+        ad_input_mux[skill_name] = mux
         signals_mux = _mux(builder, f"{skill_name}.signals.inputs",
                            [ad_systems[skill_name].get_output_port(), *grp_sources])
         builder.Connect(signals_mux.get_output_port(0), signals.get_input_port())
-        stimulus_mux = _mux(builder, f"{skill_name}.stimulus.inputs", [
-            *activation_sources, ad_systems[skill_name].get_output_port(), *grp_sources, cost,
-        ])
-        builder.Connect(stimulus_mux.get_output_port(0), stimulus.get_input_port())
 
     # The controller.
     config = controller_config_of(spec, controller_config)
@@ -471,6 +558,8 @@ def BuildSkillHierarchyDiagram(
     builder.ExportInput(predicted_cost.get_input_port(0), "predicted_cost")
     builder.ExportOutput(actuation, "actuation")
 
+    # Outputs for logging, from Python systems that nothing in the loop reads: they are
+    # evaluated only where (and when) a logger reads them.
     names = [*spec.primitives, *skills]
     for mp_name, mp_spec in spec.primitives.items():
         first = part_name(mp_name, mp_spec, mp_spec.parts[0])
@@ -478,40 +567,24 @@ def BuildSkillHierarchyDiagram(
         ports = child_signal_ports(mp_name)
         if len(ports) == 1:
             builder.ExportOutput(ports[0], f"{mp_name}.signals")
-        else:
-            grp = [_variables(f"{mp_name}.part[{j}]", 3) for j in range(len(ports))]
-            combined = builder.AddNamedSystem(f"{mp_name}.signals", _stateless(
-                f"{mp_name}.signals", np.concatenate(grp), np.array(combine_part_signals(grp)),
-            ))
-            builder.Connect(_mux(builder, f"{mp_name}.signals.inputs", ports).get_output_port(0),
-                            combined.get_input_port())
-            builder.ExportOutput(combined.get_output_port(), f"{mp_name}.signals")
-    for skill_name in skills:
-        split, whole, signals, stimulus = ad_out[skill_name]
-        num_a, _, parents = ad_inputs[skill_name]
-        if not parents:
-            builder.ExportOutput(root_pass.get_output_port(0), f"{skill_name}.activation")
-        elif len(parents) == 1:
-            s, i = parents[0]
-            builder.ExportOutput(ad_out[s][0].get_output_port(i), f"{skill_name}.activation")
-        else:
-            a_vars = _variables(f"{skill_name}.parents", len(parents))
-            combined = builder.AddNamedSystem(f"{skill_name}.activation", _stateless(
-                f"{skill_name}.activation", a_vars, np.array([activation_or(list(a_vars))]),
-            ))
-            builder.Connect(
-                _mux(builder, f"{skill_name}.activation.inputs",
-                     [ad_out[s][0].get_output_port(i) for s, i in parents]).get_output_port(0),
-                combined.get_input_port())
-            builder.ExportOutput(combined.get_output_port(), f"{skill_name}.activation")
+            continue
+        combined = builder.AddNamedSystem(f"{mp_name}.signals", _PartSignals(len(ports)))
+        for j, port in enumerate(ports):
+            builder.Connect(port, combined.get_input_port(j))
+        builder.ExportOutput(combined.get_output_port(), f"{mp_name}.signals")
+    for skill_name, entry in spec.skills.items():
+        split, signals = ad_out[skill_name]
+        num_a, part_counts, _ = ad_inputs[skill_name]
+        probe = builder.AddNamedSystem(
+            f"{skill_name}.probe", _ActivationDynamicsProbe(entry, num_a, part_counts)
+        )
+        builder.Connect(ad_input_mux[skill_name].get_output_port(0),
+                        probe.get_input_port(0))
+        builder.Connect(ad_systems[skill_name].get_output_port(), probe.get_input_port(1))
+        for port_name in ("activation", "child_activation", "potential", "cost_inhibition",
+                          "stimulus", "stimulus_terms"):
+            builder.ExportOutput(probe.GetOutputPort(port_name), f"{skill_name}.{port_name}")
         builder.ExportOutput(signals.get_output_port(), f"{skill_name}.signals")
-        for j, port_name in enumerate(("child_activation", "potential", "cost_inhibition")):
-            builder.ExportOutput(whole.get_output_port(j), f"{skill_name}.{port_name}")
-        n = len(spec.skills[skill_name].children)
-        stim = _demux(builder, f"{skill_name}.stimulus.outputs", stimulus.get_output_port(),
-                      [n, 6 * n])
-        builder.ExportOutput(stim.get_output_port(0), f"{skill_name}.stimulus")
-        builder.ExportOutput(stim.get_output_port(1), f"{skill_name}.stimulus_terms")
 
     # The state vector: every MP and AD state, ADs first, then the MP parts; the ``state``
     # output stacks the same pieces.
@@ -519,8 +592,9 @@ def BuildSkillHierarchyDiagram(
     for skill_name, ad in ad_systems.items():
         size = ad.num_continuous_states()
         blocks.append(StateBlock(skill_name, "activation_dynamics", start, size))
-        pieces += [ad_out[skill_name][1].get_output_port(1),
-                   ad_out[skill_name][1].get_output_port(2)]
+        n = size // 2
+        pieces += [ad_out[skill_name][0].get_output_port(n),
+                   ad_out[skill_name][0].get_output_port(n + 1)]
         start += size
     for pname, system in mp_systems.items():
         size = system.num_continuous_states()
