@@ -146,7 +146,9 @@ def saturated_rotation_vector_factors(q_from, q_to, gain: float, max_speed: floa
     d0, d1, d2, d3 = _relative_quaternion(q_from, q_to)
     s = sm.maximum(sm.sqrt(d1 * d1 + d2 * d2 + d3 * d3), 1e-300)
     sign = sm.if_then_else(d0 < 0.0, -1.0, 1.0)
-    c = sign * sm.minimum((2.0 * gain) * sm.atan2(s, abs(d0)), max_speed) / s
+    # Divided by sign (+-1, exact) rather than multiplied: a symbolic product costs a pow()
+    # per factor when evaluated, a quotient does not.
+    c = sm.minimum((2.0 * gain) * sm.atan2(s, abs(d0)), max_speed) / sign / s
     return c, (d1, d2, d3)
 
 
