@@ -258,10 +258,10 @@ class OrientationAttractorPrimitive(MovementPrimitive):
         if not self._latched:
             return super()._ds_derivatives(goal, y, ydot, x, a, extra)
         q_L = x[4:8]
-        # y's sign nearest to q_L.
+        # y's sign nearest to q_L (y_i / sign: a quotient is the cheaper symbolic node).
         sign = sm.if_then_else(sm.dot(y, q_L) >= 0.0, 1.0, -1.0)
         rate = (1.0 - a) * self._inv_T_L
-        return [rate * (sign * y_i - q_i) for y_i, q_i in zip(y, q_L, strict=True)]
+        return [rate * (y_i / sign - q_i) for y_i, q_i in zip(y, q_L, strict=True)]
 
     def _ds_initial_state(self, y, extra) -> list:
         if not self._latched:
