@@ -26,6 +26,7 @@ from drake_hds.primitives import (
     GaussianMixtureResponsibility,
     LinearAttractorConfig,
     LinearAttractorPrimitive,
+    MovementPrimitive,
     OrientationAttractorConfig,
     OrientationAttractorPrimitive,
     PredictionConfig,
@@ -451,6 +452,18 @@ def test_symbolic_system_errors():
         close.InitialState([0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match="InitialState: y: expected 3 numbers"):
         mp.InitialState([0.0, 0.0])
+
+    class Bare(MovementPrimitive):  # no equations
+        pass
+
+    bare = Bare(
+        name="bare",
+        goal=[0.0],
+        prediction=PredictionConfig(),
+        responsibility=ConstantResponsibility(),
+    )
+    with pytest.raises(NotImplementedError, match="Bare does not implement _command"):
+        bare.MakeSymbolicSystem()
 
 
 def test_activation_or():

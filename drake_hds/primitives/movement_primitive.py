@@ -327,11 +327,11 @@ class MovementPrimitive(LeafSystem):
 
     def _command(self, goal: list, y: list | None, x: list) -> list:
         """ydot_des = f(y, DS state) (m). y is None if command_uses_task_state is False."""
-        raise NotImplementedError
+        raise NotImplementedError(f"{type(self).__name__} does not implement _command")
 
     def _raw_goal_distance(self, goal: list, y: list, x: list, extra: dict):
         """g before clipping to [0, 1]."""
-        raise NotImplementedError
+        raise NotImplementedError(f"{type(self).__name__} does not implement _raw_goal_distance")
 
     def _prediction_rate(self, y_hat: list, v: list) -> list:
         """d(y_hat)/dt (n) for a task velocity v (m), before the correction; v itself."""
@@ -609,6 +609,11 @@ class SymbolicPrimitive:
     ``goal_distance``, ``responsibility``, ``prediction_error`` (1 each) and ``state``
     (n + num_ds, [y_hat; DS state]). :meth:`input_sizes` and :meth:`output_sizes` are the
     sizes for a Multiplexer in front of the system and a Demultiplexer after it.
+
+    The system has no initialisation event (set its state with
+    :meth:`MovementPrimitive.InitialState`) and no parameters (the goal is a constant), and it
+    cannot raise on a non-finite derivative as the LeafSystem does: NaN and inf propagate to
+    its outputs, so its consumer (the controller) must check what it reads.
     """
 
     system: SymbolicVectorSystem
