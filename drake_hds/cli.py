@@ -181,7 +181,16 @@ def _run_render(args) -> int:
 
 def _add_bench_parser(subparsers) -> None:
     parser = subparsers.add_parser(
-        "bench", help="Real-time factors of the plant alone and of the full hierarchy."
+        "bench",
+        help="Real-time factors of the full hierarchy against the physics floor (its plant "
+        "replaying the hierarchy's actuation) and the plant alone.",
+        description="Runs the scenario's hierarchy once to record the actuation at every "
+        "plant step and the first hand-book contact, then times the hierarchy (no recording) "
+        "and the physics floor (the same plant driven by the recorded actuation, C++ systems "
+        "only) back to back, each split at the contact start. --json writes plant_alone, "
+        "hierarchy and physics_floor ({wall_time, real_time_factor, ms_per_step, "
+        "before_contact, in_contact}), overhead_ratio (hierarchy / floor wall), cost_ratio "
+        "(hierarchy / plant alone) and contact_time.",
     )
     parser.add_argument("--scenario", default="undisturbed", metavar="NAME|FILE")
     parser.add_argument("--duration", type=float, default=None, metavar="S",
@@ -203,13 +212,9 @@ def _run_bench(args) -> int:
         raise InputError(f"--duration: expected a time > 0 s, got {args.duration}")
     figures = run_bench(load_scenario(args.scenario), duration=args.duration,
                         profile=args.profile)
-    plant, full = figures["plant_alone"], figures["hierarchy"]
-    print(f"{figures['scenario']}, {figures['sim_time']:g} s simulated")
-    print(f"  plant alone (C++ joint PD + gravity torque): real-time factor "
-          f"{plant['real_time_factor']:.2f} ({plant['wall_time']:.1f} s wall)")
-    print(f"  full hierarchy ({figures['num_python_systems']} Python systems): real-time "
-          f"factor {full['real_time_factor']:.2f} ({full['wall_time']:.1f} s wall)")
-    print(f"  cost ratio hierarchy / plant alone: {figures['cost_ratio']:.2f}")
+    from drake_hds.bench import format_figures
+
+    print(format_figures(figures))
     if "profile" in figures:
         print(figures["profile"])
     if args.json:
