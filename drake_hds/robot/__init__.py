@@ -5,7 +5,9 @@ Models live in the project's ``models/`` directory and resolve as ``package://dr
 ``scene/{table,book,obstacle_box}.sdf`` and the scenes ``scenes/*.dmd.yaml``.
 
 - :func:`add_robot_scene` builds plant + scene graph from a scene and returns :class:`RobotScene`,
-  the named handles a controller needs.
+  the named handles a controller needs.  :class:`HandContact` says how the hand's pads touch
+  the book: point contacts by default, compliant hydroelastic in the ``<scene>_hydroelastic``
+  variants (:data:`HAND_CONTACTS`).
 - :func:`set_robot_configuration` / :func:`set_default_robot_configuration` set the arm and hand
   (with the coupled hand joints consistent); :func:`solve_arm_ik` solves for a hand pose.
 - :data:`POSTURES`: named arm postures; :data:`READY_Q_ARM`, the book-independent ready posture
@@ -22,30 +24,41 @@ from drake_hds.robot._control import JointPdController, JointPdGains, add_joint_
 from drake_hds.robot._demo import GraspPlanConfig, add_frontal_grasp_demo, frontal_grasp_plan
 from drake_hds.robot._ik import solve_arm_ik
 from drake_hds.robot._scene import (
+    DEFAULT_HAND_CONTACT,
     FRONTAL_PRE_GRASP_Q_ARM,
+    HAND_CONTACTS,
     HAND_COUPLINGS,
+    HAND_PAD_RESOLUTION_HINTS,
     MODELS_DIR,
     POSTURES,
     READY_Q_ARM,
     SCENES,
+    HandContact,
     RobotScene,
     add_robot_scene,
     default_plant_config,
     hand_coupling_matrix,
+    hand_pad_geometries,
+    resolve_scene,
     resolve_scene_file,
+    scene_names,
     set_default_robot_configuration,
     set_robot_configuration,
 )
 from drake_hds.robot._sensing import hand_contact_forces_on_book, wrist_wrench_in_world
 
 __all__ = [
+    "DEFAULT_HAND_CONTACT",
     "FRONTAL_PRE_GRASP_Q_ARM",
+    "HAND_CONTACTS",
     "HAND_COUPLINGS",
+    "HAND_PAD_RESOLUTION_HINTS",
     "MODELS_DIR",
     "POSTURES",
     "READY_Q_ARM",
     "SCENES",
     "GraspPlanConfig",
+    "HandContact",
     "JointPdController",
     "JointPdGains",
     "RobotScene",
@@ -56,7 +69,10 @@ __all__ = [
     "frontal_grasp_plan",
     "hand_contact_forces_on_book",
     "hand_coupling_matrix",
+    "hand_pad_geometries",
+    "resolve_scene",
     "resolve_scene_file",
+    "scene_names",
     "set_default_robot_configuration",
     "set_robot_configuration",
     "solve_arm_ik",

@@ -7,7 +7,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, SceneGraph
+from pydrake.geometry import (
+    AddCompliantHydroelasticProperties,
+    AddRigidHydroelasticProperties,
+    CollisionFilterDeclaration,
+    GeometrySet,
+    ProximityProperties,
+    RoleAssign,
+    SceneGraph,
+)
 from pydrake.multibody.parsing import LoadModelDirectives, Parser, ProcessModelDirectives
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import Frame, Joint, ModelInstanceIndex, RigidBody, WeldJoint
@@ -25,6 +33,63 @@ SCENES: dict[str, str] = {
     "book_flat": "book_flat.dmd.yaml",
     "book_upright_obstacle": "book_upright_obstacle.dmd.yaml",
 }
+
+#: Pad collision geometries of the hand (the palm and the six finger links), by geometry name,
+#: and their mesh resolution hints [m] when they are hydroelastic.
+HAND_PAD_RESOLUTION_HINTS: dict[str, float] = {
+    "palm_collision": 0.01,
+    "proximal_collision": 0.006,
+    "distal_collision": 0.005,
+}
+
+
+@dataclass(frozen=True)
+class HandContact:
+    """How the hand's pads (palm and finger links) touch the book, and which hand pairs collide.
+
+    With the plant's default ``contact_model`` (``hydroelastic_with_fallback``) the book
+    (compliant hydroelastic) rests on the table (rigid hydroelastic) with a hydroelastic
+    contact either way; the pads decide the hand-book contacts:
+
+    Attributes:
+        pads: ``"point"``: no hydroelastic representation, so a pad touches the book with one
+            point contact per pair (the pads' point stiffness 2e4 N/m in series with the
+            book's 1e5 N/m; SAP relaxation time 0.01 s; mu 1.0 with the book's 0.8).
+            ``"compliant"``: compliant hydroelastic pads (``hydroelastic_modulus``), a
+            compliant-compliant contact patch with the book whose every polygon is one SAP
+            constraint (about 70 per finger).  ``"rigid"``: rigid hydroelastic pads.
+        hydroelastic_modulus: of compliant pads [Pa].
+        resolution_scale: the pads' mesh resolution hints are
+            :data:`HAND_PAD_RESOLUTION_HINTS` times this (hydroelastic pads only).
+        filter_hand_self_collisions: exclude contact among all the hand's bodies (fingers
+            with fingers, fingers with the palm and the sensor), pairs that a grasp of the
+            book never uses.  Off by default: it saves no measurable time (the broad phase
+            already discards those pairs while the fingers are apart).
+    """
+
+    pads: str = "point"
+    hydroelastic_modulus: float = 1.0e6
+    resolution_scale: float = 1.0
+    filter_hand_self_collisions: bool = False
+
+    def __post_init__(self):
+        if self.pads not in ("point", "compliant", "rigid"):
+            raise ValueError(
+                f"HandContact.pads: expected 'point', 'compliant' or 'rigid', got {self.pads!r}"
+            )
+
+
+#: Named hand contact configurations: a scene name ``<scene>_<name>`` (e.g.
+#: ``book_upright_hydroelastic``) builds ``<scene>`` with that configuration; a plain scene
+#: name uses :data:`DEFAULT_HAND_CONTACT`.  ``"point"``: point-contact pads (the default, an
+#: in-contact plant step costs about a free-motion step); ``"hydroelastic"``: compliant
+#: hydroelastic pads, 1e6 Pa (the finer contact patches, about 8 times the plant's cost in
+#: contact); see ``models/README.md``.
+HAND_CONTACTS: dict[str, HandContact] = {
+    "point": HandContact(),
+    "hydroelastic": HandContact(pads="compliant"),
+}
+DEFAULT_HAND_CONTACT = "point"
 
 #: Model instance names every scene file must define.
 ARM_MODEL = "arm"
@@ -88,7 +153,9 @@ def default_plant_config() -> MultibodyPlantConfig:
     """The plant settings of every scene: discrete SAP, 1 ms, hydroelastic with point fallback.
 
     SAP is required: the hand's ``<drake:mimic>`` couplings become coupler constraints, which
-    only the SAP solver enforces.
+    only the SAP solver enforces.  Hydroelastic with fallback: the book stands and slides on
+    the table with a hydroelastic patch; the hand's pads, without a hydroelastic
+    representation by default (:class:`HandContact`), touch it with point contacts.
     """
     return MultibodyPlantConfig(
         time_step=1e-3,
@@ -127,6 +194,7 @@ class RobotScene:
             reaction wrench (``plant.get_reaction_forces_output_port()``) is the wrench the
             sensor applies on the hand, at the hand base frame, expressed in that frame.
         scene_file: the model directives file the scene was built from.
+        hand_contact: the hand's contact configuration the scene was built with.
     """
 
     plant: MultibodyPlant
@@ -146,6 +214,7 @@ class RobotScene:
     nominal_q_hand: np.ndarray
     wrist_ft_joint: Joint
     scene_file: Path = dataclasses.field(default_factory=Path)
+    hand_contact: HandContact = dataclasses.field(default_factory=HandContact)
 
     @property
     def arm_position_indices(self) -> list[int]:
@@ -183,23 +252,41 @@ class RobotScene:
         return [j.velocity_start() for j in self.actuated_joints]
 
 
-def resolve_scene_file(scene: str | Path) -> Path:
-    """The model directives file of ``scene``: a shipped scene name or a ``*.dmd.yaml`` path.
+def scene_names() -> list[str]:
+    """Every scene name :func:`add_robot_scene` accepts: the shipped scenes and their
+    ``<scene>_<hand contact>`` variants (:data:`HAND_CONTACTS`)."""
+    return [*SCENES, *(f"{s}_{c}" for s in SCENES for c in HAND_CONTACTS)]
+
+
+def resolve_scene(scene: str | Path) -> tuple[Path, HandContact]:
+    """The model directives file and the hand contact configuration of ``scene``: a shipped
+    scene name, a ``<scene>_<hand contact>`` variant of one, or a ``*.dmd.yaml`` path (with
+    the default hand contact).
 
     Raises:
         InputError: ``scene`` is neither a known name nor an existing ``*.dmd.yaml`` file.
     """
     name = str(scene)
     if name in SCENES:
-        return MODELS_DIR / "scenes" / SCENES[name]
+        return MODELS_DIR / "scenes" / SCENES[name], HAND_CONTACTS[DEFAULT_HAND_CONTACT]
+    for base, file in SCENES.items():
+        contact = name.removeprefix(f"{base}_") if name.startswith(f"{base}_") else None
+        if contact in HAND_CONTACTS:
+            return MODELS_DIR / "scenes" / file, HAND_CONTACTS[contact]
     path = Path(name)
     if not name.endswith(".dmd.yaml"):
         raise InputError(
-            f"scene: expected one of {sorted(SCENES)} or a path to a *.dmd.yaml file, got {name!r}"
+            f"scene: expected one of {sorted(SCENES)}, such a name + one of "
+            f"{['_' + c for c in HAND_CONTACTS]} or a path to a *.dmd.yaml file, got {name!r}"
         )
     if not path.is_file():
         raise InputError(f"scene: {name}: no such model directives file")
-    return path
+    return path, HAND_CONTACTS[DEFAULT_HAND_CONTACT]
+
+
+def resolve_scene_file(scene: str | Path) -> Path:
+    """The model directives file of ``scene`` (see :func:`resolve_scene`)."""
+    return resolve_scene(scene)[0]
 
 
 def add_robot_scene(
@@ -207,17 +294,22 @@ def add_robot_scene(
     *,
     scene: str | Path = "book_upright",
     plant_config: MultibodyPlantConfig | None = None,
+    hand_contact: HandContact | None = None,
 ) -> RobotScene:
     """Adds the WAM + BarrettHand scene ``scene`` to ``builder`` and finalises the plant.
 
     Args:
         builder: the diagram builder that receives the MultibodyPlant and SceneGraph.
-        scene: ``"book_upright"``, ``"book_flat"``, ``"book_upright_obstacle"`` or a path to a
-            Drake model directives file (``*.dmd.yaml``) that defines the model instances
-            ``arm``, ``hand``, ``book`` and ``table`` from ``package://drake_hds/...``.
+        scene: ``"book_upright"``, ``"book_flat"``, ``"book_upright_obstacle"``, one of
+            those with a hand contact suffix (``"book_upright_hydroelastic"``, see
+            :data:`HAND_CONTACTS`) or a path to a Drake model directives file
+            (``*.dmd.yaml``) that defines the model instances ``arm``, ``hand``, ``book`` and
+            ``table`` from ``package://drake_hds/...``.
         plant_config: plant settings; default :func:`default_plant_config` (discrete SAP, 1 ms).
             It must be discrete and use the SAP approximation (the hand's couplings are SAP
             coupler constraints).
+        hand_contact: the hand's contact configuration; default the scene's (its name's
+            suffix, else :data:`DEFAULT_HAND_CONTACT`).
 
     Returns:
         The :class:`RobotScene` handles.
@@ -237,7 +329,8 @@ def add_robot_scene(
             "plant_config.discrete_contact_approximation: expected 'sap' (the hand's couplings "
             f"are SAP coupler constraints), got {config.discrete_contact_approximation!r}"
         )
-    scene_file = resolve_scene_file(scene)
+    scene_file, scene_contact = resolve_scene(scene)
+    hand_contact = scene_contact if hand_contact is None else hand_contact
     plant, scene_graph = AddMultibodyPlant(config, builder)
     parser = Parser(plant)
     parser.package_map().Add("drake_hds", str(MODELS_DIR))
@@ -255,6 +348,7 @@ def add_robot_scene(
 
     arm, hand, book, table = (instance(n) for n in (ARM_MODEL, HAND_MODEL, BOOK_MODEL, TABLE_MODEL))
     _filter_wrist_collisions(plant, scene_graph, arm=arm, hand=hand)
+    _apply_hand_contact(plant, scene_graph, hand=hand, contact=hand_contact)
     plant.Finalize()
 
     arm_joints = [plant.GetJointByName(n, arm) for n in ARM_JOINT_NAMES]
@@ -293,6 +387,7 @@ def add_robot_scene(
         nominal_q_hand=NOMINAL_Q_HAND.copy(),
         wrist_ft_joint=wrist_ft,
         scene_file=scene_file,
+        hand_contact=hand_contact,
     )
 
 
@@ -316,6 +411,54 @@ def _filter_wrist_collisions(
     scene_graph.collision_filter_manager().Apply(
         CollisionFilterDeclaration().ExcludeWithin(geometries)
     )
+
+
+def hand_pad_geometries(plant: MultibodyPlant, scene_graph: SceneGraph,
+                        hand: ModelInstanceIndex) -> list:
+    """The GeometryIds of the hand's pads (see :data:`HAND_PAD_RESOLUTION_HINTS`)."""
+    inspector = scene_graph.model_inspector()
+    pads = []
+    for index in plant.GetBodyIndices(hand):
+        for geometry in plant.GetCollisionGeometriesForBody(plant.get_body(index)):
+            if inspector.GetName(geometry).split("::")[-1] in HAND_PAD_RESOLUTION_HINTS:
+                pads.append(geometry)
+    return pads
+
+
+def _apply_hand_contact(
+    plant: MultibodyPlant,
+    scene_graph: SceneGraph,
+    *,
+    hand: ModelInstanceIndex,
+    contact: HandContact,
+) -> None:
+    """Gives the hand's pads the hydroelastic representation ``contact`` asks for (their
+    friction, point stiffness and dissipation stay those of the model file), and filters the
+    hand's self-collisions if asked."""
+    inspector = scene_graph.model_inspector()
+    source = plant.get_source_id()
+    for geometry in hand_pad_geometries(plant, scene_graph, hand):
+        old = inspector.GetProximityProperties(geometry)
+        props = ProximityProperties()
+        for group in old.GetGroupNames():
+            if group == "hydroelastic":
+                continue
+            for key, value in old.GetPropertiesInGroup(group).items():
+                props.AddProperty(group, key, value.get_value())
+        hint = (HAND_PAD_RESOLUTION_HINTS[inspector.GetName(geometry).split("::")[-1]]
+                * contact.resolution_scale)
+        if contact.pads == "compliant":
+            AddCompliantHydroelasticProperties(hint, contact.hydroelastic_modulus, props)
+        elif contact.pads == "rigid":
+            AddRigidHydroelasticProperties(hint, props)
+        scene_graph.AssignRole(source, geometry, props, RoleAssign.kReplace)
+    if contact.filter_hand_self_collisions:
+        geometries = GeometrySet()
+        for index in plant.GetBodyIndices(hand):
+            geometries.Add(plant.GetCollisionGeometriesForBody(plant.get_body(index)))
+        scene_graph.collision_filter_manager().Apply(
+            CollisionFilterDeclaration().ExcludeWithin(geometries)
+        )
 
 
 def set_robot_configuration(

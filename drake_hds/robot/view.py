@@ -25,7 +25,8 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
         nargs="?",
         default="book_upright",
         metavar="SCENE",
-        help=f"one of {', '.join(SCENES)} or a *.dmd.yaml file (default: book_upright)",
+        help=f"one of {', '.join(SCENES)}, one of those + _hydroelastic (the hand's pads "
+        "compliant hydroelastic) or a *.dmd.yaml file (default: book_upright)",
     )
     parser.add_argument("--html", metavar="FILE", help="also write a static HTML of the scene")
     parser.add_argument(
