@@ -6,7 +6,8 @@ derivatives, a cache entry's value producer, the simulator's monitor): cProfile 
 as a call whose caller is a built-in. Its cost is the time spent in it and below, including
 any C++ it calls back (a plant Jacobian, say). The figures come from cProfile and carry its
 overhead (roughly 1 µs per Python function call), so they are for comparing kinds and the two
-hierarchies with each other, not absolute wall times; ``drake-hds bench`` gives those.
+hierarchies with each other, not absolute wall times; ``drake-hds bench`` gives those. The C++
+SymbolicVectorSystems of the lean hierarchy make no callbacks; they are timed one by one.
 
     python3 benchmarks/bench_callbacks.py [--scenario undisturbed] [--duration 1.0] [--json]
         [--set key=value ...]
@@ -17,6 +18,7 @@ import cProfile
 import dataclasses
 import json
 import pstats
+import time
 from collections import defaultdict
 
 from drake_hds.scenario import build_scenario_diagram, load_scenario, simulate
@@ -88,6 +90,43 @@ def measure(scenario) -> dict:
     }
 
 
+def symbolic_costs(scenario, repeats: int = 5, count: int = 300) -> dict:
+    """µs per evaluation of the lean hierarchy's C++ systems, by kind, each timed on its own
+    context with its inputs fixed at the start state (no upstream evaluation): what the
+    SymbolicVectorSystems themselves cost, without the diagram's wiring."""
+    from drake_hds.scenario import initialize_context
+
+    built = build_scenario_diagram(scenario, meshcat=None, log_signals=False)
+    hierarchy = built.hierarchy
+    root = built.diagram.CreateDefaultContext()
+    initialize_context(scenario, built.scene, root)
+    hierarchy.InitializeState(root)
+    kinds = defaultdict(lambda: [0.0, 0.0, 0])
+    systems = [("MP", s) for s in hierarchy.mp_systems.values()]
+    systems += [("AD", s) for s in hierarchy.ad_systems.values()]
+    for kind, system in systems:
+        live = system.GetMyContextFromRoot(root)
+        context = system.CreateDefaultContext()
+        context.SetContinuousState(live.get_continuous_state_vector().CopyToVector())
+        system.get_input_port().FixValue(context, system.get_input_port().Eval(live))
+        best = [1e9, 1e9]
+        for _ in range(repeats):
+            for j, call in enumerate((
+                lambda s=system, c=context: s.EvalTimeDerivatives(c),
+                lambda s=system, c=context: s.get_output_port().Eval(c),
+            )):
+                start = time.perf_counter()
+                for i in range(count):
+                    context.SetTime(i * 1e-3)  # invalidates the output's cache
+                    call()
+                best[j] = min(best[j], (time.perf_counter() - start) / count)
+        kinds[kind][0] += 1e6 * best[0]
+        kinds[kind][1] += 1e6 * best[1]
+        kinds[kind][2] += 1
+    return {k: {"systems": v[2], "derivatives_us": v[0], "outputs_us": v[1]}
+            for k, v in kinds.items()}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="undisturbed")
@@ -101,8 +140,9 @@ def main() -> None:
         measure(dataclasses.replace(scenario, hierarchy=kind, controller_period=0.0))
         for kind in ("python", "lean")
     ]
+    symbolic = symbolic_costs(dataclasses.replace(scenario, hierarchy="lean"))
     if args.json:
-        print(json.dumps(results, indent=2))
+        print(json.dumps({"profiles": results, "lean_symbolic_systems": symbolic}, indent=2))
         return
     for r in results:
         print(f"{r['hierarchy']} hierarchy, {r['steps']:.0f} plant steps (profiled):")
@@ -111,6 +151,11 @@ def main() -> None:
               f"{r['rest_us_per_step']:.0f} µs in the rest (plant, C++ systems, dispatch)")
         for kind, f in r["by_kind"].items():
             print(f"    {kind:30s} {f['callbacks']:6.1f} callbacks  {f['us']:7.0f} µs")
+    print("lean hierarchy's SymbolicVectorSystems, each on its own (all of a kind, per "
+          "evaluation, including ~1 µs of Python call each):")
+    for kind, f in symbolic.items():
+        print(f"    {kind}: {f['systems']} systems, derivatives {f['derivatives_us']:.0f} µs, "
+              f"outputs {f['outputs_us']:.0f} µs")
 
 
 if __name__ == "__main__":

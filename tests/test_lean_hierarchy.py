@@ -122,3 +122,33 @@ def test_initial_state_is_what_the_python_systems_initialise():
             x[block.start : block.start + block.size], expected.CopyToVector(),
             rtol=0, atol=1e-12, err_msg=block.name,
         )
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "time_step, controller_period",
+    [(0.001, 0.0), (0.002, 0.0), (0.001, 0.002), (0.002, 0.002)],
+    ids=["plant-1ms", "plant-2ms", "plant-1ms-controller-2ms", "plant-2ms-controller-2ms"],
+)
+def test_grasp_holds_at_each_plant_step_and_controller_period(time_step, controller_period):
+    """The undisturbed Frontal grasp succeeds with a 1 or 2 ms plant step and a controller
+    evaluated every plant step or sampled at 500 Hz (the hand's virtual inertia scaled with
+    the control step, Scenario.controller)."""
+    from drake_hds.scenario import summarize
+
+    scenario = dataclasses.replace(
+        load_scenario("undisturbed"),
+        plant_config=dataclasses.replace(load_scenario("undisturbed").plant_config,
+                                         time_step=time_step),
+        simulator_config=dataclasses.replace(load_scenario("undisturbed").simulator_config,
+                                             max_step_size=time_step),
+        controller_period=controller_period,
+    )
+    built = build_scenario_diagram(scenario)
+    simulator, wall, error = simulate(built)
+    assert error is None, error
+    context = simulator.get_context()
+    summary = summarize(built, collect_signals(built, context), context, wall_time=wall)
+    assert summary["success"], summary
+    assert summary["skill"] == "Frontal"
+    assert summary["dropped"] is False
