@@ -21,6 +21,7 @@ from drake_hds.primitives.task_coordinates import (
     HeightAboveTable,
     JointPositions,
     OrientationInHeadingFrame,
+    OrientationInReference,
     PositionInHeadingFrame,
     RelativeOrientation,
     RelativePosition,
@@ -468,9 +469,13 @@ def test_calc_all_gives_y_J_and_bias_of_the_separate_calls(seed):
     x = random_state(plant, rng)
     context = plant.CreateDefaultContext()
     plant.SetPositionsAndVelocities(context, x)
+    H = hand_frame(plant)
     coordinates = [
         *_coordinates(plant, box), *_heading_coordinates(plant, box),
         _across(plant, box), _across(plant, box, "orientation"),
+        *(OrientationInReference(plant, name=f"ref{k}", frame_A=box.body_frame(), frame_B=H,
+                                 R_AR=RotationMatrix(RollPitchYaw(0.1 * k, -0.2, 0.3 * k)))
+          for k in range(2)),
     ]
     memo = {}
     for coordinate in coordinates:
@@ -480,4 +485,4 @@ def test_calc_all_gives_y_J_and_bias_of_the_separate_calls(seed):
                                    atol=1e-13)
         np.testing.assert_allclose(bias, coordinate.CalcBias(plant, context), rtol=0,
                                    atol=1e-13)
-    assert any(key[0] == "heading_frame" for key in memo)
+    assert {key[0] for key in memo} == {"heading_axes", "relative_orientation"}

@@ -267,6 +267,22 @@ class OrientationInReference(TaskCoordinate):
     def CalcBias(self, plant, plant_context):
         return self._R_RA_matrix @ self._relative.CalcBias(plant, plant_context)
 
+    def CalcAll(self, plant, plant_context, memo=None):
+        # Orientations of B in references fixed to one frame A share R_AB, J and Jdot v in A.
+        key = ("relative_orientation", self._relative.EquivalenceKey())
+        if memo is None or key not in memo:
+            relative = self._relative
+            value = (
+                self._frame_B.CalcRotationMatrix(plant_context, self._frame_A),
+                relative.CalcJacobian(plant, plant_context),
+                relative.CalcBias(plant, plant_context),
+            )
+            if memo is not None:
+                memo[key] = value
+        R_AB, J_A, bias_A = memo[key] if memo is not None else value
+        q = (self._R_RA @ R_AB).ToQuaternion().wxyz()
+        return -q if q[0] < 0 else q, self._R_RA_matrix @ J_A, self._R_RA_matrix @ bias_A
+
 
 _EZ = np.array([0.0, 0.0, 1.0])
 
@@ -339,22 +355,41 @@ class _HeadingFrame:
         return x if -x[1] * d[0] + x[0] * d[1] >= 0.0 else -x
 
     def CalcMemo(self, plant, plant_context, memo: dict | None):
-        """Calc with Jacobians, kept in ``memo`` (see TaskCoordinate.CalcAll) for other
-        coordinates on the same heading frame."""
-        if memo is None:
-            return self.Calc(plant, plant_context, True)
-        key = ("heading_frame", self.key())
-        if key not in memo:
-            memo[key] = self.Calc(plant, plant_context, True)
-        return memo[key]
+        """Calc with Jacobians, its parts kept in ``memo`` (see TaskCoordinate.CalcAll) for
+        other coordinates on the same heading frame (the axes whatever the origin)."""
+        return self._calc(plant, plant_context, True, memo)
 
     def Calc(self, plant, plant_context, with_jacobians: bool):
         """(p_WO, R_WAh (3x3), J_v_WO (3 x nv) or None, J_psi (1 x nv) or None)."""
-        X_WA = self.frame_A.CalcPoseInWorld(plant_context)
-        R_WA = X_WA.rotation().matrix()
-        r = R_WA @ self.p_AP_A.T  # (3, k): the points from A's origin, in world axes.
+        return self._calc(plant, plant_context, with_jacobians, None)
+
+    def _calc(self, plant, plant_context, with_jacobians: bool, memo: dict | None):
+        axes_key = ("heading_axes", self._key[:3], self._key[4], with_jacobians)
+        if memo is not None and axes_key in memo:
+            X_WA, r, R_WAh, Jw_WA, J_psi = memo[axes_key]
+        else:
+            X_WA, r, R_WAh, Jw_WA, J_psi = self._axes(plant, plant_context, with_jacobians)
+            if memo is not None:
+                memo[axes_key] = (X_WA, r, R_WAh, Jw_WA, J_psi)
         i = int(np.argmax(r[2]))
         p_WO = X_WA.translation() + (_EZ * r[2, i] if self.origin_on_top else 0.0)
+        if not with_jacobians:
+            return p_WO, R_WAh, None, None
+        W = self._world
+        Jv_WO = plant.CalcJacobianTranslationalVelocity(
+            plant_context, _kV, self.frame_A, np.zeros((3, 1)), W, W
+        )
+        if self.origin_on_top:
+            # d/dt (R_WA p_AP)_z = w_WA . (r x e_z) for the highest point P, r x e_z =
+            # (r_y, -r_x, 0).
+            Jv_WO[2] += r[1, i] * Jw_WA[0] - r[0, i] * Jw_WA[1]
+        return p_WO, R_WAh, Jv_WO, J_psi
+
+    def _axes(self, plant, plant_context, with_jacobians: bool):
+        """(X_WA, the points from A's origin in world axes (3 x k), R_WAh, Jw_WA, J_psi)."""
+        X_WA = self.frame_A.CalcPoseInWorld(plant_context)
+        R_WA = X_WA.rotation().matrix()
+        r = R_WA @ self.p_AP_A.T
         if self.axes != "world":
             x = self._x_axis(plant_context, X_WA, R_WA)
             rho2 = x[0] * x[0] + x[1] * x[1]
@@ -369,22 +404,15 @@ class _HeadingFrame:
             x, rho2 = None, 1.0
             R_WAh = np.eye(3)
         if not with_jacobians:
-            return p_WO, R_WAh, None, None
+            return X_WA, r, R_WAh, None, None
         W = self._world
         Jw_WA = plant.CalcJacobianAngularVelocity(plant_context, _kV, self.frame_A, W, W)
-        Jv_WO = plant.CalcJacobianTranslationalVelocity(
-            plant_context, _kV, self.frame_A, np.zeros((3, 1)), W, W
-        )
-        if self.origin_on_top:
-            # d/dt (R_WA p_AP)_z = w_WA . (r x e_z) for the highest point P, r x e_z =
-            # (r_y, -r_x, 0).
-            Jv_WO[2] += r[1, i] * Jw_WA[0] - r[0, i] * Jw_WA[1]
         if x is not None:
             # psidot = w_z - x_z (x_x w_x + x_y w_y) / rho^2 for x turning with w = w_WA.
             J_psi = Jw_WA[2] - x[2] * (x[0] * Jw_WA[0] + x[1] * Jw_WA[1]) / rho2
         else:
             J_psi = None
-        return p_WO, R_WAh, Jv_WO, J_psi
+        return X_WA, r, R_WAh, Jw_WA, J_psi
 
 
 class PositionInHeadingFrame(TaskCoordinate):
