@@ -91,7 +91,9 @@ def test_without_contact_the_in_contact_segment_is_empty():
 
 def test_recording_round_trips_and_replays_the_run(tmp_path, dropped_book_scenario):
     recording = record_actuation(dropped_book_scenario)
-    assert recording.actuation.shape == (int(round(DURATION / 1e-3)), 11)
+    h = dropped_book_scenario.plant_config.time_step
+    assert recording.time_step == h
+    assert recording.actuation.shape == (int(round(DURATION / h)), 11)
     assert recording.generalized_force is None
     path = tmp_path / "recording.npz"
     recording.save(path)
@@ -113,7 +115,7 @@ def test_pushes_are_replayed_as_generalized_forces():
     ])
     recording = record_actuation(scenario)
     active = np.abs(recording.generalized_force).sum(axis=1) > 0
-    assert active.sum() == 50
+    assert active.sum() == int(round(0.05 / recording.time_step))
     replay = build_replay(scenario, recording)
     time_segments(replay.simulator, [0.1], recording.time_step)
     plant = replay.scene.plant
