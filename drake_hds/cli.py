@@ -159,6 +159,10 @@ def _add_render_parser(subparsers) -> None:
                         help="expand nested diagrams N levels deep (default all)")
     parser.add_argument("--out", default="diagram.dot", metavar="FILE.dot",
                         help="where to write the graph (default diagram.dot)")
+    parser.add_argument("--hierarchy", default="lean", choices=("lean", "python"),
+                        help="the build to draw: 'lean' (what simulate runs: one sub-Diagram "
+                        "'skill_hierarchy', its MPs and ADs one level down) or 'python' (the "
+                        "reference hierarchy of Python systems, flat)")
     parser.set_defaults(func=_run_render)
 
 
@@ -170,7 +174,9 @@ def _run_render(args) -> int:
     out = check_writable(args.out, key="--out", suffixes=(".dot",))
     if args.max_depth is not None and args.max_depth < 0:
         raise InputError(f"--max-depth: expected an integer >= 0, got {args.max_depth}")
-    scenario = Scenario(name="render", skill_spec=args.spec, scene=args.scene)
+    scenario = Scenario(
+        name="render", skill_spec=args.spec, scene=args.scene, hierarchy=args.hierarchy
+    )
     built = build_scenario_diagram(scenario, meshcat=None, log_signals=False)
     svg = write_diagram_graph(built.diagram, out, max_depth=args.max_depth)
     print(f"wrote {out}" + (f" and {svg}" if svg else ""))

@@ -65,16 +65,34 @@ CONTACT_SURFACE_REPRESENTATIONS: tuple[str, ...] = ("triangle", "polygon")
 HIERARCHIES: tuple[str, ...] = ("lean", "python")
 
 
+#: The plant step of a scenario unless it says otherwise [s]: the real WAM's 500 Hz loop.
+DEFAULT_TIME_STEP: float = 2e-3
+
+
+def _default_plant_config() -> MultibodyPlantConfig:
+    """The scene's plant settings (:func:`drake_hds.robot.default_plant_config`) at a 2 ms step.
+
+    2 ms is the real WAM's control period, and it halves the cost of a run against 1 ms (every
+    step costs about the same); the grasps hold at it with the hand's virtual inertia scaled to
+    the step (see Scenario.controller), as `tests/test_lean_hierarchy.py` checks at both.
+    """
+    config = default_plant_config()
+    config.time_step = DEFAULT_TIME_STEP
+    return config
+
+
 def _default_simulator_config() -> SimulatorConfig:
-    """Explicit Euler at the plant's 1 ms step for the MP and AD states.
+    """Explicit Euler at the plant's step for the MP and AD states.
 
     Their fastest time constant is the cost-inhibition rise of 10 ms (neurons 0.1-0.2 s, MP
-    predictions 50 ms), so one Euler step per plant step is stable and accurate, and it costs
-    one derivative evaluation of every Python system per step instead of three (RK3).
+    predictions 50 ms, latches 20 ms), so one Euler step per 2 ms plant step is stable
+    (h / tau <= 0.2) and accurate enough, and it costs one derivative evaluation per step
+    instead of three (RK3). The integrator never steps across a plant step, so a finer plant
+    step gives a finer Euler step too.
     """
     return SimulatorConfig(
-        integration_scheme="explicit_euler", max_step_size=1e-3, use_error_control=False,
-        target_realtime_rate=0.0, publish_every_time_step=False,
+        integration_scheme="explicit_euler", max_step_size=DEFAULT_TIME_STEP,
+        use_error_control=False, target_realtime_rate=0.0, publish_every_time_step=False,
     )
 
 
@@ -114,7 +132,8 @@ class Scenario:
             are SymbolicVectorSystems of the same equations
             (:func:`drake_hds.skills.BuildSkillHierarchyDiagram`); ``"python"``: the
             reference hierarchy of Python systems (:func:`drake_hds.skills.add_skill_hierarchy`).
-        log_period: sampling period of the logged signals [s].
+        log_period: sampling period of the logged signals [s], a whole number of plant steps
+            (a period between plant steps would add integrator steps of its own).
         random_seed: seed of every random choice of the run.
     """
 
@@ -130,12 +149,12 @@ class Scenario:
     book_rpy_deg: list[float] | None = None
     book_position_noise: float = 0.0
     disturbances: list[Push] = field(default_factory=list)
-    plant_config: MultibodyPlantConfig = field(default_factory=default_plant_config)
+    plant_config: MultibodyPlantConfig = field(default_factory=_default_plant_config)
     simulator_config: SimulatorConfig = field(default_factory=_default_simulator_config)
     controller: TaskSpaceControllerConfig = field(default_factory=TaskSpaceControllerConfig)
     controller_period: float = 0.0
     hierarchy: str = "lean"
-    log_period: float = 0.005
+    log_period: float = 0.004
     random_seed: int = 0
 
     def validate(self, where: str = "scenario") -> None:
@@ -185,6 +204,10 @@ class Scenario:
             raise InputError(f"{where}: controller.{message}") from None
         self._validate_plant_config(fail)
         self._validate_simulator_config(fail)
+        steps = self.log_period / self.plant_config.time_step
+        if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < 1:
+            fail("log_period", f"a whole number of plant steps "
+                 f"(plant_config.time_step = {self.plant_config.time_step:g} s)", self.log_period)
 
     def _validate_plant_config(self, fail: Callable[[str, str, object], NoReturn]) -> None:
         """The plant settings that Drake would reject only when the plant is built (with a
@@ -356,7 +379,7 @@ def build_scenario_diagram(
     if scenario.hierarchy == "lean":
         hierarchy = BuildSkillHierarchyDiagram(
             spec, scene, controller_config=controller_config,
-            controller_period=scenario.controller_period,
+            controller_period=scenario.controller_period, logging_outputs=log_signals,
         )
         sub = builder.AddSystem(hierarchy.diagram)
         builder.Connect(plant.get_state_output_port(), sub.GetInputPort("plant_state"))

@@ -92,6 +92,12 @@ def test_every_shipped_scenario_loads_and_builds(name):
          r"simulator_config\.start_time: expected a finite time < duration \(1 s\), got 1\.0"),
         (["simulator_config.target_realtime_rate=-1"],
          r"simulator_config\.target_realtime_rate: expected a finite number >= 0"),
+        (["hierarchy=fast"], r"hierarchy: expected one of \['lean', 'python'\], got 'fast'"),
+        (["controller_period=-0.002"], r"controller_period: expected a finite period >= 0 s"),
+        (["hierarchy=python", "controller_period=0.002"],
+         r"controller_period: expected 0 with hierarchy 'python'"),
+        (["log_period=0.005"], r"log_period: expected a whole number of plant steps "
+         r"\(plant_config\.time_step = 0\.002 s\), got 0\.005"),
     ],
 )
 def test_bad_override_is_one_input_error(overrides, message):
@@ -240,10 +246,18 @@ def test_bad_scenario_file_names_file_and_key(tmp_path):
 
 
 def test_render_writes_the_diagram_graph_named_after_the_spec(tmp_path):
-    result = _drake_hds("render", GRASP_BOX, "--out", tmp_path / "g.dot", "--max-depth", "1")
+    # The lean hierarchy is one sub-Diagram: its MPs and ADs are one level down.
+    result = _drake_hds("render", GRASP_BOX, "--out", tmp_path / "g.dot", "--max-depth", "2")
     assert result.returncode == 0, result.stderr
     text = (tmp_path / "g.dot").read_text()
-    for name in ("Grasp-Box", "Frontal", "Top", "Slide-and-Grasp", "Pre-Grasp", "Lift"):
+    for name in ("skill_hierarchy", "Grasp-Box", "Frontal", "Top", "Slide-and-Grasp",
+                 "Pre-Grasp", "Lift"):
+        assert name in text, name
+    result = _drake_hds("render", GRASP_BOX, "--out", tmp_path / "p.dot", "--max-depth", "1",
+                        "--hierarchy", "python")
+    assert result.returncode == 0, result.stderr
+    text = (tmp_path / "p.dot").read_text()
+    for name in ("Grasp-Box", "Frontal", "Pre-Grasp.signals", "task_space_controller"):
         assert name in text, name
     assert (tmp_path / "g.svg").exists() == ("hint: install Graphviz" not in result.stderr)
 

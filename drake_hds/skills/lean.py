@@ -339,6 +339,7 @@ def BuildSkillHierarchyDiagram(
     *,
     controller_config: TaskSpaceControllerConfig | None = None,
     controller_period: float = 0.0,
+    logging_outputs: bool = True,
     name: str = "skill_hierarchy",
 ) -> SkillHierarchyDiagram:
     """Builds the hierarchy of ``spec`` for ``scene``'s plant as one sub-Diagram.
@@ -349,6 +350,10 @@ def BuildSkillHierarchyDiagram(
         controller_config: the controller's gains (the spec's task gains are added).
         controller_period: 0 for a controller evaluated whenever the plant needs actuation;
             > 0 for one sampled by a zero-order hold with this period (s).
+        logging_outputs: whether to add the ``<name>.activation``, ``.signals`` and the
+            per-skill potential and stimulus outputs. Unread outputs are never evaluated,
+            but their systems still take part in every cache invalidation of the loop, so a
+            run that logs nothing (a benchmark, a look-ahead) leaves them out.
 
     Raises:
         InputError: the spec is invalid, or names a frame, body or joint the scene lacks.
@@ -560,8 +565,8 @@ def BuildSkillHierarchyDiagram(
 
     # Outputs for logging, from Python systems that nothing in the loop reads: they are
     # evaluated only where (and when) a logger reads them.
-    names = [*spec.primitives, *skills]
-    for mp_name, mp_spec in spec.primitives.items():
+    names = [*spec.primitives, *skills] if logging_outputs else []
+    for mp_name, mp_spec in spec.primitives.items() if logging_outputs else ():
         first = part_name(mp_name, mp_spec, mp_spec.parts[0])
         builder.ExportOutput(mp_out[first].get_output_port(1), f"{mp_name}.activation")
         ports = child_signal_ports(mp_name)
@@ -572,7 +577,7 @@ def BuildSkillHierarchyDiagram(
         for j, port in enumerate(ports):
             builder.Connect(port, combined.get_input_port(j))
         builder.ExportOutput(combined.get_output_port(), f"{mp_name}.signals")
-    for skill_name, entry in spec.skills.items():
+    for skill_name, entry in spec.skills.items() if logging_outputs else ():
         split, signals = ad_out[skill_name]
         num_a, part_counts, _ = ad_inputs[skill_name]
         probe = builder.AddNamedSystem(
