@@ -20,6 +20,8 @@ Settings (``--settings`` picks some by name):
   stands on the table on one point);
 - ``rigid_pads``: rigid hydroelastic pads;
 - ``coarse_compliant_pads``: compliant pads with 4 times coarser resolution hints;
+- ``stiff_coarse_compliant_pads``: compliant pads of 1e7 Pa with 3 times coarser hints;
+- ``coarse_rigid_pads``: rigid hydroelastic pads with 6 times coarser hints;
 - ``point_pads_sap_rigid0``: point pads, ``sap_near_rigid_threshold=0`` (no near-rigid
   regularisation);
 - ``point_pads_2ms`` and ``hydroelastic_2ms``: a 2 ms plant step;
@@ -57,6 +59,9 @@ EXTRA_HAND_CONTACTS: dict[str, HandContact] = {
     "point_filtered": HandContact(filter_hand_self_collisions=True),
     "rigid": HandContact(pads="rigid"),
     "coarse": HandContact(pads="compliant", resolution_scale=4.0),
+    "stiff_coarse": HandContact(pads="compliant", hydroelastic_modulus=1.0e7,
+                                resolution_scale=3.0),
+    "coarse_rigid": HandContact(pads="rigid", resolution_scale=6.0),
 }
 
 #: name -> (scene suffix or "", extra overrides)
@@ -67,6 +72,8 @@ SETTINGS: dict[str, tuple[str, list[str]]] = {
     "all_point": ("", ["plant_config.contact_model=point"]),
     "rigid_pads": ("_rigid", []),
     "coarse_compliant_pads": ("_coarse", []),
+    "stiff_coarse_compliant_pads": ("_stiff_coarse", []),
+    "coarse_rigid_pads": ("_coarse_rigid", []),
     "point_pads_sap_rigid0": ("", ["plant_config.sap_near_rigid_threshold=0"]),
     "point_pads_2ms": ("", ["plant_config.time_step=0.002"]),
     "hydroelastic_2ms": ("_hydroelastic", ["plant_config.time_step=0.002"]),
