@@ -75,9 +75,7 @@ def test_state_vector_layout_and_round_trip():
     hierarchy.InitializeState(context)
     layout = hierarchy.StateLayout()
     assert {b.name for b in layout if b.kind == "activation_dynamics"} == set(hierarchy.skills)
-    assert {b.name for b in layout if b.kind == "primitive"} == {
-        p for parts in hierarchy.primitives.values() for p in parts
-    }
+    assert {b.name for b in layout if b.kind == "primitive"} == set(hierarchy.primitives)
     assert sum(b.size for b in layout) == hierarchy.num_states
     x = np.random.default_rng(0).normal(size=hierarchy.num_states)
     hierarchy.SetStateVector(context, x)
@@ -110,16 +108,19 @@ def test_initial_state_is_what_the_python_systems_initialise():
     initialize_context(scenario, built["python"].scene, python_context)
     python_sim.Initialize()
     reference = built["python"].hierarchy
+    # A primitive's block holds its parts' states in order.
     python_systems = {
-        **{mp.get_name(): mp for parts in reference.primitives.values() for mp in parts},
-        **reference.activation_dynamics,
+        **{name: parts for name, parts in reference.primitives.items()},
+        **{name: [ad] for name, ad in reference.activation_dynamics.items()},
     }
     x = built["lean"].hierarchy.GetStateVector(lean_context)
     for block in built["lean"].hierarchy.StateLayout():
-        system = python_systems[block.name]
-        expected = system.GetMyContextFromRoot(python_context).get_continuous_state_vector()
+        expected = np.concatenate([
+            system.GetMyContextFromRoot(python_context).get_continuous_state_vector()
+            .CopyToVector() for system in python_systems[block.name]
+        ])
         np.testing.assert_allclose(
-            x[block.start : block.start + block.size], expected.CopyToVector(),
+            x[block.start : block.start + block.size], expected,
             rtol=0, atol=1e-12, err_msg=block.name,
         )
 

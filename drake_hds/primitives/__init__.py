@@ -37,6 +37,7 @@ from drake_hds.primitives.hand import (
 )
 from drake_hds.primitives.movement_primitive import (
     MovementPrimitive,
+    PrimitiveEquations,
     SymbolicPrimitive,
     activation_or,
     connect_task_state,
@@ -79,6 +80,7 @@ __all__ = [
     "RelativePosition",
     "ResponsibilityConfig",
     "SigmoidResponsibility",
+    "PrimitiveEquations",
     "SymbolicPrimitive",
     "TaskCoordinate",
     "TaskCoordinateSystem",

@@ -478,6 +478,59 @@ class MovementPrimitive(LeafSystem):
     # ---------------------------------------------------------------------------------------
     # The same equations on Expressions: a C++ system.
 
+    def SymbolicEquations(
+        self, activation, *, goal: Sequence[float] | None = None
+    ) -> PrimitiveEquations:
+        """This MP's equations on new symbolic variables, for an activation expression.
+
+        The same functions as the LeafSystem's, evaluated once on Expression: the state
+        variables (named ``<name>.x[i]``), the input variables by part (``task_state``, then
+        ``situation`` if the responsibility model reads it, then the extra inputs), and
+        d/dt x, ydot_des, g, r, p in them and in ``activation`` (an expression in the caller's
+        variables, e.g. :func:`activation_or` of the parents' activations).
+        :meth:`MakeSymbolicSystem` builds its system from them; a builder can combine the
+        equations of several MPs (the parts of one primitive) into one system.
+        """
+        goal = self._default_goal if goal is None else [float(v) for v in goal]
+        if len(goal) != self._n or not all(math.isfinite(v) for v in goal):
+            raise ValueError(
+                f"{self.get_name()}: SymbolicEquations: goal: expected {self._n} finite "
+                f"numbers, got {goal!r}"
+            )
+        name = self.get_name()
+        n, m, num_ds = self._n, self._m, self._num_ds
+
+        def variables(label: str, size: int) -> list[Variable]:
+            return [Variable(f"{name}.{label}[{i}]") for i in range(size)]
+
+        x_vars = variables("x", n + num_ds)
+        input_parts: list[tuple[str, list[Variable]]] = [
+            ("task_state", variables("task_state", n + m)),
+        ]
+        if self._situation is not None:
+            input_parts.append(("situation", variables("situation", self._situation.size())))
+        for input_name, port in self._extra_inputs.items():
+            input_parts.append((input_name, variables(input_name, port.size())))
+        u = {part: [Expression(v) for v in part_vars] for part, part_vars in input_parts}
+        x = [Expression(v) for v in x_vars]
+        task = u["task_state"]
+        extra = {input_name: u[input_name] for input_name in self._extra_inputs}
+        a = sm.to_expression(activation)
+        y = task[:n] if self._command_uses_task_state else None
+        ydot_des = self._command(goal, y, x)
+        xdot = self._state_derivatives(goal, x, task, a, extra, ydot_des)
+        return PrimitiveEquations(
+            state=x_vars,
+            inputs=input_parts,
+            dynamics=[sm.to_expression(e) for e in xdot],
+            activation=a,
+            task_command=[sm.to_expression(e) for e in ydot_des],
+            goal_distance=sm.to_expression(self._goal_distance_value(goal, x, task, extra)),
+            responsibility=sm.to_expression(
+                self._responsibility_value(task, u.get("situation"))),
+            prediction_error=sm.to_expression(self._prediction_error_value(x, task, extra)),
+        )
+
     def MakeSymbolicSystem(
         self, num_parents: int = 1, *, goal: Sequence[float] | None = None
     ) -> SymbolicPrimitive:
@@ -522,35 +575,20 @@ class MovementPrimitive(LeafSystem):
             )
         name = self.get_name()
         n, m, num_ds = self._n, self._m, self._num_ds
-
-        def variables(label: str, size: int) -> list[Variable]:
-            return [Variable(f"{name}.{label}[{i}]") for i in range(size)]
-
-        x_vars = variables("x", n + num_ds)
-        input_parts: list[tuple[str, list[Variable]]] = [
-            ("activation", variables("activation", num_parents)),
-            ("task_state", variables("task_state", n + m)),
-        ]
-        if self._situation is not None:
-            input_parts.append(("situation", variables("situation", self._situation.size())))
-        for input_name, port in self._extra_inputs.items():
-            input_parts.append((input_name, variables(input_name, port.size())))
-        u = {part: [Expression(v) for v in part_vars] for part, part_vars in input_parts}
-        x = [Expression(v) for v in x_vars]
-        task = u["task_state"]
-        extra = {input_name: u[input_name] for input_name in self._extra_inputs}
-
-        a = activation_or(u["activation"])
-        y = task[:n] if self._command_uses_task_state else None
-        ydot_des = self._command(goal, y, x)
-        xdot = self._state_derivatives(goal, x, task, a, extra, ydot_des)
+        activation_vars = [Variable(f"{name}.activation[{i}]") for i in range(num_parents)]
+        equations = self.SymbolicEquations(
+            activation_or([Expression(v) for v in activation_vars]), goal=goal
+        )
+        x_vars = equations.state
+        input_parts = [("activation", activation_vars), *equations.inputs]
+        xdot = equations.dynamics
         outputs = [
-            ("task_command", list(ydot_des)),
-            ("command_weight", [a]),
-            ("goal_distance", [self._goal_distance_value(goal, x, task, extra)]),
-            ("responsibility", [self._responsibility_value(task, u.get("situation"))]),
-            ("prediction_error", [self._prediction_error_value(x, task, extra)]),
-            ("state", x),
+            ("task_command", equations.task_command),
+            ("command_weight", [equations.activation]),
+            ("goal_distance", [equations.goal_distance]),
+            ("responsibility", [equations.responsibility]),
+            ("prediction_error", [equations.prediction_error]),
+            ("state", [Expression(v) for v in x_vars]),
         ]
         system = SymbolicVectorSystem(
             state=np.array(x_vars, dtype=object),
@@ -570,6 +608,29 @@ class MovementPrimitive(LeafSystem):
             inputs=_layout((part, len(part_vars)) for part, part_vars in input_parts),
             outputs=_layout((part, len(values)) for part, values in outputs),
         )
+
+
+@dataclass(frozen=True)
+class PrimitiveEquations:
+    """An MP's equations as Expressions (:meth:`MovementPrimitive.SymbolicEquations`).
+
+    Attributes:
+        state: the continuous-state variables, [y_hat; DS state].
+        inputs: (name, variables) of the inputs other than the activation, in order.
+        dynamics: d/dt state.
+        activation: the activation expression the equations were given.
+        task_command: ydot_des (m).
+        goal_distance, responsibility, prediction_error: g, r, p.
+    """
+
+    state: list
+    inputs: list
+    dynamics: list
+    activation: Expression
+    task_command: list
+    goal_distance: Expression
+    responsibility: Expression
+    prediction_error: Expression
 
 
 def activation_or(values):

@@ -4,16 +4,17 @@
 :func:`~drake_hds.skills.builder.add_skill_hierarchy` (same spec, same equations, same
 controller law), in a form that costs a fraction per step:
 
-- every movement primitive part and every activation dynamics is still its own LeafSystem
-  with continuous state: a ``SymbolicVectorSystem`` built by evaluating the Python system's
-  own equations on ``Expression`` (:meth:`MovementPrimitive.MakeSymbolicSystem`,
+- every movement primitive and every activation dynamics is still its own LeafSystem with
+  continuous state: a ``SymbolicVectorSystem`` built by evaluating the Python systems' own
+  equations on ``Expression`` (:meth:`MovementPrimitive.SymbolicEquations` of each of a
+  primitive's parts, which share its activation;
   :func:`~drake_hds.neural.ActivationDynamicsAsExpressions`), so its derivatives and outputs
   are evaluated in C++;
 - one :class:`~drake_hds.primitives.task_coordinates.TaskKinematics` evaluates every task
   coordinate and the controller's J and Jdot v once per plant state;
 - what the Python hierarchy does in helper systems is folded into the systems that need it:
-  a primitive combines its parents' activations (probabilistic OR) in its own expressions, an
-  activation dynamics takes the max / min over a child primitive's parts in its own;
+  a primitive combines its parents' activations (probabilistic OR) and its parts' g, r, p
+  (max, min, max) in its own expressions;
 - the controller is :class:`~drake_hds.control.MergedTaskSpaceInverseDynamics`, which reads
   four ports and merges the rows of tasks on one coordinate; optionally it is sampled by a
   zero-order hold (``controller_period``, like the real WAM's 500 Hz loop).
@@ -118,10 +119,10 @@ class SkillHierarchyDiagram:
         spec: the spec it was built from.
         scene: the robot scene whose plant it controls.
         skills: the skill names, in the order of the ``predicted_cost`` input.
-        primitives: primitive name -> its part names (each part is one system).
+        primitives: primitive name -> its part names (the tasks of the controller).
         names: every primitive and skill that has ``<name>.activation`` / ``.signals``
             outputs.
-        mp_systems: part name -> its SymbolicVectorSystem.
+        mp_systems: primitive name -> its SymbolicVectorSystem (all its parts).
         ad_systems: skill name -> its SymbolicVectorSystem.
         reference_primitives: part name -> the Python MP whose equations it runs (not in
             the diagram; for InitializeState and tests).
@@ -145,6 +146,7 @@ class SkillHierarchyDiagram:
     _grasp_sensors: dict[str, object] = field(default_factory=dict)
     _ad_initial: dict[str, np.ndarray] = field(default_factory=dict)
     _index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    _parts: dict[str, list[tuple[str, int]]] = field(default_factory=dict)
 
     def StateLayout(self) -> list[StateBlock]:
         """The blocks of the state vector: one per MP part and per AD, in vector order."""
@@ -190,42 +192,20 @@ class SkillHierarchyDiagram:
             if block.kind == "activation_dynamics":
                 x[block.start : block.start + block.size] = self._ad_initial[block.name]
                 continue
-            mp = self.reference_primitives[block.name]
-            k = self._task_state_index[block.name]
-            y = states[self.kinematics.task_state_slice(k)][: mp.num_y]
-            extra = {}
-            if block.name in self._grasp_sensors:
-                sensor = self._grasp_sensors[block.name]
-                extra["grasp_force"] = sensor.get_grasp_force_output_port().Eval(
-                    sensor.GetMyContextFromRoot(root_context)
-                )
-            x[block.start : block.start + block.size] = mp.InitialState(y, extra)
+            start = block.start
+            for pname, size in self._parts[block.name]:
+                mp = self.reference_primitives[pname]
+                k = self._task_state_index[pname]
+                y = states[self.kinematics.task_state_slice(k)][: mp.num_y]
+                extra = {}
+                if pname in self._grasp_sensors:
+                    sensor = self._grasp_sensors[pname]
+                    extra["grasp_force"] = sensor.get_grasp_force_output_port().Eval(
+                        sensor.GetMyContextFromRoot(root_context)
+                    )
+                x[start : start + size] = mp.InitialState(y, extra)
+                start += size
         self.SetStateVector(root_context, x)
-
-
-class _PartSignals(LeafSystem):
-    """g, r, p of a primitive from its parts' (g, r, p) (:func:`combine_part_signals`), for
-    logging: the activation dynamics computes the same in its own expressions.
-
-    .. pydrake_system::
-
-        name: _PartSignals
-        input_ports:
-        - part0
-        - ...
-        output_ports:
-        - signals
-    """
-
-    def __init__(self, num_parts: int):
-        super().__init__()
-        self._parts = [self.DeclareVectorInputPort(f"part{j}", 3) for j in range(num_parts)]
-        self.DeclareVectorOutputPort("signals", 3, self._calc)
-
-    def _calc(self, context, output) -> None:
-        output.SetFromVector(
-            combine_part_signals([tuple(p.Eval(context)) for p in self._parts])
-        )
 
 
 class _ActivationDynamicsProbe(LeafSystem):
@@ -410,10 +390,8 @@ def BuildSkillHierarchyDiagram(
         n = len(entry.children)
         parents = parents_of.get(skill_name, [])
         num_a = max(1, len(parents))
-        # Per child, its parts' (g, r, p) count: a primitive's parts, or 1 for a skill.
-        part_counts = [
-            len(spec.primitives[c].parts) if c in spec.primitives else 1 for c in entry.children
-        ]
+        # One (g, r, p) per child: a primitive combines its parts itself.
+        part_counts = [1] * n
         a_vars = _variables(f"{skill_name}.a", num_a)
         grp_vars = [
             [_variables(f"{skill_name}.child[{i}].part[{j}]", 3) for j in range(count)]
@@ -455,57 +433,81 @@ def BuildSkillHierarchyDiagram(
         ad_out[skill_name] = (split, signals)
         ad_inputs[skill_name] = (num_a, part_counts, parents)
 
-    # Primitives: one SVS per part.
+    # Primitives: one SVS per primitive, whose parts (one task coordinate each) share its
+    # activation; it reports the primitive's g, r, p (combined over the parts).
     mp_systems: dict[str, SymbolicVectorSystem] = {}
     reference: dict[str, MovementPrimitive] = {}
-    mp_out: dict[str, object] = {}
+    mp_out: dict[str, tuple] = {}
+    mp_parts: dict[str, list[tuple[str, int]]] = {}
     task_state_index: dict[str, int] = {}
     grasp_sensor_of: dict[str, object] = {}
     commands, weights, tasks = [], [], []
+    by_primitive: dict[str, list] = {}
     for (mp_name, pname, k, part), coordinate in zip(parts, coordinates, strict=True):
-        mp = make_primitive(pname, part)
-        reference[pname] = mp
+        by_primitive.setdefault(mp_name, []).append((pname, k, part, coordinate))
+    for mp_name, members in by_primitive.items():
         parents = parents_of.get(mp_name, [])
-        symbolic = mp.MakeSymbolicSystem(num_parents=max(1, len(parents)))
-        system = builder.AddNamedSystem(pname, symbolic.system)
-        mp_systems[pname] = system
-        index = kinematics.coordinate_index(pname)
-        task_state_index[pname] = index
+        a_vars = _variables(f"{mp_name}.activation", max(1, len(parents)))
+        a = activation_or([Expression(v) for v in a_vars])
         sources = [ad_out[skill][0].get_output_port(i) for skill, i in parents]
-        sources.append(task_states.get_output_port(index))
-        if mp.get_situation_input_port() is not None:
-            body = situation_bodies[(mp_name, k)]
-            port = situation.get_signal_output_port(body, part.situation.signal)
-            if port.size() != mp.get_situation_input_port().size():
-                raise InputError(
-                    f"{where}: primitives.{mp_name}.parts[{k}].primitive.responsibility: "
-                    f"expected a model of dimension {port.size()} (the size of the "
-                    f"situation's {part.situation.signal}), got "
-                    f"{mp.get_situation_input_port().size()}"
-                )
-            sources.append(port)
-        if isinstance(mp, FingersClosePrimitive):
-            sensor = sensors[int(grasped[(mp_name, k)].index())]
-            grasp_sensor_of[pname] = sensor
-            sources.append(sensor.get_grasp_force_output_port())
-        mux = _mux(builder, f"{pname}.inputs", sources)
+        inputs, states, dynamics, part_commands, signals = list(a_vars), [], [], [], []
+        mp_parts[mp_name] = []
+        for pname, k, part, coordinate in members:
+            mp = make_primitive(pname, part)
+            reference[pname] = mp
+            equations = mp.SymbolicEquations(a)
+            index = kinematics.coordinate_index(pname)
+            task_state_index[pname] = index
+            sources.append(task_states.get_output_port(index))
+            if mp.get_situation_input_port() is not None:
+                body = situation_bodies[(mp_name, k)]
+                port = situation.get_signal_output_port(body, part.situation.signal)
+                if port.size() != mp.get_situation_input_port().size():
+                    raise InputError(
+                        f"{where}: primitives.{mp_name}.parts[{k}].primitive.responsibility: "
+                        f"expected a model of dimension {port.size()} (the size of the "
+                        f"situation's {part.situation.signal}), got "
+                        f"{mp.get_situation_input_port().size()}"
+                    )
+                sources.append(port)
+            if isinstance(mp, FingersClosePrimitive):
+                sensor = sensors[int(grasped[(mp_name, k)].index())]
+                grasp_sensor_of[pname] = sensor
+                sources.append(sensor.get_grasp_force_output_port())
+            inputs += [v for _, part_vars in equations.inputs for v in part_vars]
+            states += equations.state
+            dynamics += equations.dynamics
+            part_commands.append(equations.task_command)
+            signals.append((equations.goal_distance, equations.responsibility,
+                            equations.prediction_error))
+            mp_parts[mp_name].append((pname, len(equations.state)))
+            tasks.append(coordinate)
+        outputs = [
+            *[e for command in part_commands for e in command],
+            a,
+            *combine_part_signals(signals),
+            *[Expression(v) for v in states],
+        ]
+        system = builder.AddNamedSystem(mp_name, SymbolicVectorSystem(
+            state=np.array(states), input=np.array(inputs), dynamics=np.array(dynamics),
+            output=np.array(outputs),
+        ))
+        mp_systems[mp_name] = system
+        mux = _mux(builder, f"{mp_name}.inputs", sources)
         builder.Connect(mux.get_output_port(0), system.get_input_port())
-        m = mp.num_ydot
-        n_state = system.num_continuous_states()
-        out = _demux(builder, f"{pname}.outputs", system.get_output_port(), [m, 1, 3, n_state])
-        mp_out[pname] = out
-        commands.append(out.get_output_port(0))
-        weights.append(out.get_output_port(1))
-        tasks.append(coordinate)
+        K = len(members)
+        out = _demux(builder, f"{mp_name}.outputs", system.get_output_port(),
+                     [len(c) for c in part_commands] + [1, 3, len(states)])
+        mp_out[mp_name] = (out, K)
+        commands += [out.get_output_port(j) for j in range(K)]
+        weights += [out.get_output_port(K)] * K
 
-    # Each child's (g, r, p) ports as its parents see them: a primitive's per part, a
+    # Each child's (g, r, p) as its parents see them: a primitive's from its system, a
     # skill's from its signals system.
     def child_signal_ports(child: str) -> list[OutputPort]:
         if child in spec.primitives:
-            return [
-                mp_out[part_name(child, spec.primitives[child], part)].get_output_port(2)
-                for part in spec.primitives[child].parts
-            ]
+            out, K = mp_out[child]
+            return [out.get_output_port(K + 1)]
         return [ad_out[child][1].get_output_port()]
 
     predicted_cost = builder.AddNamedSystem(
@@ -566,17 +568,10 @@ def BuildSkillHierarchyDiagram(
     # Outputs for logging, from Python systems that nothing in the loop reads: they are
     # evaluated only where (and when) a logger reads them.
     names = [*spec.primitives, *skills] if logging_outputs else []
-    for mp_name, mp_spec in spec.primitives.items() if logging_outputs else ():
-        first = part_name(mp_name, mp_spec, mp_spec.parts[0])
-        builder.ExportOutput(mp_out[first].get_output_port(1), f"{mp_name}.activation")
-        ports = child_signal_ports(mp_name)
-        if len(ports) == 1:
-            builder.ExportOutput(ports[0], f"{mp_name}.signals")
-            continue
-        combined = builder.AddNamedSystem(f"{mp_name}.signals", _PartSignals(len(ports)))
-        for j, port in enumerate(ports):
-            builder.Connect(port, combined.get_input_port(j))
-        builder.ExportOutput(combined.get_output_port(), f"{mp_name}.signals")
+    for mp_name in spec.primitives if logging_outputs else ():
+        out, K = mp_out[mp_name]
+        builder.ExportOutput(out.get_output_port(K), f"{mp_name}.activation")
+        builder.ExportOutput(out.get_output_port(K + 1), f"{mp_name}.signals")
     for skill_name, entry in spec.skills.items() if logging_outputs else ():
         split, signals = ad_out[skill_name]
         num_a, part_counts, _ = ad_inputs[skill_name]
@@ -601,10 +596,11 @@ def BuildSkillHierarchyDiagram(
         pieces += [ad_out[skill_name][0].get_output_port(n),
                    ad_out[skill_name][0].get_output_port(n + 1)]
         start += size
-    for pname, system in mp_systems.items():
+    for mp_name, system in mp_systems.items():
         size = system.num_continuous_states()
-        blocks.append(StateBlock(pname, "primitive", start, size))
-        pieces.append(mp_out[pname].get_output_port(3))
+        blocks.append(StateBlock(mp_name, "primitive", start, size))
+        out, K = mp_out[mp_name]
+        pieces.append(out.get_output_port(K + 2))
         start += size
     builder.ExportOutput(_mux(builder, "state", pieces).get_output_port(0), "state")
     diagram = builder.Build()
@@ -627,7 +623,7 @@ def BuildSkillHierarchyDiagram(
         names=names, mp_systems=mp_systems, ad_systems=ad_systems,
         reference_primitives=reference, kinematics=kinematics, controller=controller,
         blocks=blocks, _task_state_index=task_state_index, _grasp_sensors=grasp_sensor_of,
-        _ad_initial=ad_initial, _index=index,
+        _ad_initial=ad_initial, _index=index, _parts=mp_parts,
     )
 
 
