@@ -65,16 +65,19 @@ CONTACT_SURFACE_REPRESENTATIONS: tuple[str, ...] = ("triangle", "polygon")
 HIERARCHIES: tuple[str, ...] = ("lean", "python")
 
 
-#: The plant step of a scenario unless it says otherwise [s]: the real WAM's 500 Hz loop.
-DEFAULT_TIME_STEP: float = 2e-3
+#: The plant step of a scenario unless it says otherwise [s].
+DEFAULT_TIME_STEP: float = 1e-3
 
 
 def _default_plant_config() -> MultibodyPlantConfig:
-    """The scene's plant settings (:func:`drake_hds.robot.default_plant_config`) at a 2 ms step.
+    """The scene's plant settings (:func:`drake_hds.robot.default_plant_config`) at a 1 ms step.
 
-    2 ms is the real WAM's control period, and it halves the cost of a run against 1 ms (every
-    step costs about the same); the grasps hold at it with the hand's virtual inertia scaled to
-    the step (see Scenario.controller), as `tests/test_lean_hierarchy.py` checks at both.
+    A 2 ms step (the real WAM's control period, ``--set plant_config.time_step=0.002``) halves
+    the cost of a run, since every step costs about the same, and the upright grasp holds at
+    it (``tests/test_lean_hierarchy.py``). It is not the default because the hand's virtual
+    inertia must be halved with it (see Scenario.controller), so the fingers squeeze half as
+    hard, and two of the twelve flat-book poses of ``benchmarks/bench_workspace.py`` then
+    lose the book in the slide.
     """
     config = default_plant_config()
     config.time_step = DEFAULT_TIME_STEP
@@ -85,9 +88,9 @@ def _default_simulator_config() -> SimulatorConfig:
     """Explicit Euler at the plant's step for the MP and AD states.
 
     Their fastest time constant is the cost-inhibition rise of 10 ms (neurons 0.1-0.2 s, MP
-    predictions 50 ms, latches 20 ms), so one Euler step per 2 ms plant step is stable
-    (h / tau <= 0.2) and accurate enough, and it costs one derivative evaluation per step
-    instead of three (RK3). The integrator never steps across a plant step, so a finer plant
+    predictions 50 ms, latches 20 ms), so one Euler step per plant step is stable (h / tau
+    <= 0.1 at 1 ms, 0.2 at 2 ms) and accurate enough, and it costs one derivative evaluation
+    per step instead of three (RK3). The integrator never steps across a plant step, so a finer plant
     step gives a finer Euler step too.
     """
     return SimulatorConfig(
@@ -133,7 +136,8 @@ class Scenario:
             (:func:`drake_hds.skills.BuildSkillHierarchyDiagram`); ``"python"``: the
             reference hierarchy of Python systems (:func:`drake_hds.skills.add_skill_hierarchy`).
         log_period: sampling period of the logged signals [s], a whole number of plant steps
-            (a period between plant steps would add integrator steps of its own).
+            (a period between plant steps would add integrator steps of its own; the default
+            4 ms suits a 1 and a 2 ms step).
         random_seed: seed of every random choice of the run.
     """
 

@@ -96,8 +96,8 @@ def test_every_shipped_scenario_loads_and_builds(name):
         (["controller_period=-0.002"], r"controller_period: expected a finite period >= 0 s"),
         (["hierarchy=python", "controller_period=0.002"],
          r"controller_period: expected 0 with hierarchy 'python'"),
-        (["log_period=0.005"], r"log_period: expected a whole number of plant steps "
-         r"\(plant_config\.time_step = 0\.002 s\), got 0\.005"),
+        (["log_period=0.0045"], r"log_period: expected a whole number of plant steps "
+         r"\(plant_config\.time_step = 0\.001 s\), got 0\.0045"),
     ],
 )
 def test_bad_override_is_one_input_error(overrides, message):

@@ -128,7 +128,10 @@ def test_flat_book_slide_and_grasp_completes_by_contact_forces(flat):
     x_before = pose[4, t < t_push][-1]
     x_at_lift = pose[4, t < t_lift][-1]
     np.testing.assert_allclose(x_before, 0.8, atol=5e-3)
-    assert x_before - x_at_lift > 0.05, (x_before, x_at_lift)
+    # Slide-Push moves the hand 8 cm (latched goal); the book follows by friction over at
+    # least half of it (the point-contact pads let the hand slip about 3 cm over the
+    # book's edge, models/README.md).
+    assert x_before - x_at_lift > 0.04, (x_before, x_at_lift)
     assert summary["lift_time"] is not None and summary["lift_time"] > t_lift
     # Held to the end: the last second stays above 10 cm.
     assert height[t > t[-1] - 1.0].min() >= 0.10

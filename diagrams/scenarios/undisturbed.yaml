@@ -19,18 +19,20 @@ book_position: null
 book_rpy_deg: null
 book_position_noise: 0.0
 disturbances: []
-# A 2 ms plant step, the real WAM's 500 Hz control loop (--set plant_config.time_step=0.001
-# for 1 ms; the controller's hand inertia is scaled to the step either way).
+# A 1 ms plant step. With --set plant_config.time_step=0.002 and
+# --set simulator_config.max_step_size=0.002 it runs at the real WAM's 500 Hz for half the
+# cost (the controller's hand inertia is scaled to the step, so the fingers squeeze half as
+# hard; see Scenario.controller).
 plant_config:
-  time_step: 0.002
+  time_step: 0.001
   discrete_contact_approximation: sap
 # The MP and AD states: one explicit Euler step per plant step (their fastest time constant
 # is 10 ms). For an error-controlled integrator instead, e.g.
 #   --set simulator_config="{integration_scheme: runge_kutta3, accuracy: 1e-4, use_error_control: true}"
 simulator_config:
   integration_scheme: explicit_euler
-  max_step_size: 0.002
+  max_step_size: 0.001
   use_error_control: false
-# The logged signals every 2 plant steps.
+# The logged signals every 4 plant steps (a whole number of plant steps).
 log_period: 0.004
 random_seed: 0
