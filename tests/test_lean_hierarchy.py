@@ -137,14 +137,10 @@ def test_grasp_holds_at_each_plant_step_and_controller_period(time_step, control
     the control step, Scenario.controller)."""
     from drake_hds.scenario import summarize
 
-    scenario = dataclasses.replace(
-        load_scenario("undisturbed"),
-        plant_config=dataclasses.replace(load_scenario("undisturbed").plant_config,
-                                         time_step=time_step),
-        simulator_config=dataclasses.replace(load_scenario("undisturbed").simulator_config,
-                                             max_step_size=time_step),
-        controller_period=controller_period,
-    )
+    scenario = load_scenario("undisturbed", [
+        f"plant_config.time_step={time_step}", f"simulator_config.max_step_size={time_step}",
+        f"controller_period={controller_period}",
+    ])
     built = build_scenario_diagram(scenario)
     simulator, wall, error = simulate(built)
     assert error is None, error

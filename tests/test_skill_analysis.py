@@ -323,7 +323,7 @@ def test_order_disagreements_of_simulated_events(walks):
 def test_predicted_order_agrees_with_the_simulated_undisturbed_grasp(tmp_path, walks):
     out = tmp_path / "undisturbed"
     subprocess.run(
-        [str(REPO / ".venv" / "bin" / "python"), "-m", "drake_hds.cli", "simulate",
+        [sys.executable, "-m", "drake_hds.cli", "simulate",
          "undisturbed", "--out", str(out), "--no-progress"],
         check=True, capture_output=True, text=True, cwd=REPO,
     )
