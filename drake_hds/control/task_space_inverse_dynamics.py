@@ -591,14 +591,18 @@ class TaskSpaceInverseDynamics(LeafSystem):
             f"input '{port.get_name()}' {what}, got {np.asarray(value).tolist()}"
         )
 
-    def _read_inputs(self, context: Context):
-        """(x, ydot_des per task, activation per task as a float), checked."""
+    def _read_plant_state(self, context: Context) -> np.ndarray:
         x = self._plant_state.Eval(context)
         if not np.isfinite(x).all():
             raise SimulationDivergedError(
                 f"t = {context.get_time():.6g} s, system '{self.get_name()}': the plant_state "
                 f"input is not finite"
             )
+        return x
+
+    def _read_inputs(self, context: Context):
+        """(x, ydot_des per task, activation per task as a float), checked."""
+        x = self._read_plant_state(context)
         commands, activations = [], []
         for _, _, _, command_port, activation_port in self._task_rows:
             ydot_des = command_port.Eval(context)
@@ -819,12 +823,7 @@ class MergedTaskSpaceInverseDynamics(TaskSpaceInverseDynamics):
         )
 
     def _read_inputs(self, context: Context):
-        x = self._plant_state.Eval(context)
-        if not np.isfinite(x).all():
-            raise SimulationDivergedError(
-                f"t = {context.get_time():.6g} s, system '{self.get_name()}': the plant_state "
-                f"input is not finite"
-            )
+        x = self._read_plant_state(context)
         commands = self._commands.Eval(context)
         activations = self._activations.Eval(context)
         if not (np.isfinite(commands).all() and np.isfinite(activations).all()):
