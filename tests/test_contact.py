@@ -195,3 +195,47 @@ def test_the_plant_reports_point_pairs_for_point_pads():
                 and (p.bodyA_index() in hand or p.bodyB_index() in hand)]
     assert touching
     assert results.num_hydroelastic_contacts() == 0
+
+
+@pytest.mark.parametrize("variant", ["book_flat", "book_flat_hydroelastic"])
+def test_point_pads_hold_with_three_points_per_finger_link(variant):
+    """Point pads get a sphere at each end of every finger link's capsule, with the capsule's
+    radius and material, so a link lying on a face touches it at three points; the
+    hydroelastic pads, whose patches already spread the contact, get none."""
+    from pydrake.geometry import Capsule, Sphere
+
+    _, scene = _scene(variant)
+    inspector = scene.scene_graph.model_inspector()
+    plant = scene.plant
+    ends = {}
+    for index in plant.GetBodyIndices(scene.hand):
+        for geometry in plant.GetCollisionGeometriesForBody(plant.get_body(index)):
+            name = _name(scene, geometry)
+            if "_end" in name:
+                ends.setdefault(plant.get_body(index).name(), []).append(geometry)
+    if variant.endswith("_hydroelastic"):
+        assert ends == {}
+        return
+    finger_links = PAD_BODIES - {"bh_base"}
+    assert set(ends) == finger_links
+    for body_name, spheres in ends.items():
+        body = plant.GetBodyByName(body_name, scene.hand)
+        capsule = next(
+            g for g in plant.GetCollisionGeometriesForBody(body)
+            if isinstance(inspector.GetShape(g), Capsule)
+        )
+        shape = inspector.GetShape(capsule)
+        X_BC = inspector.GetPoseInFrame(capsule)
+        centres = sorted(
+            float((X_BC.inverse() @ inspector.GetPoseInFrame(g)).translation()[2])
+            for g in spheres
+        )
+        np.testing.assert_allclose(centres, [-shape.length() / 2, shape.length() / 2],
+                                   atol=1e-12)
+        for g in spheres:
+            assert isinstance(inspector.GetShape(g), Sphere)
+            assert inspector.GetShape(g).radius() == shape.radius()
+            friction = _properties(scene, g).GetProperty("material", "coulomb_friction")
+            assert friction.static_friction() == 1.0
+            assert _properties(scene, g).GetProperty(
+                "material", "point_contact_stiffness") == 2.0e4

@@ -10,12 +10,15 @@ import numpy as np
 from pydrake.geometry import (
     AddCompliantHydroelasticProperties,
     AddRigidHydroelasticProperties,
+    Capsule,
     CollisionFilterDeclaration,
     GeometrySet,
     ProximityProperties,
     RoleAssign,
     SceneGraph,
+    Sphere,
 )
+from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import LoadModelDirectives, Parser, ProcessModelDirectives
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import Frame, Joint, ModelInstanceIndex, RigidBody, WeldJoint
@@ -425,6 +428,31 @@ def hand_pad_geometries(plant: MultibodyPlant, scene_graph: SceneGraph,
     return pads
 
 
+def _add_pad_end_points(
+    plant: MultibodyPlant, scene_graph: SceneGraph, hand: ModelInstanceIndex
+) -> None:
+    """Registers a sphere at each end of every capsule pad of the hand (see
+    :func:`_apply_hand_contact`), named ``<pad>_end0`` and ``<pad>_end1``."""
+    inspector = scene_graph.model_inspector()
+    capsules = []
+    for geometry in hand_pad_geometries(plant, scene_graph, hand):
+        shape = inspector.GetShape(geometry)
+        if isinstance(shape, Capsule):
+            capsules.append((
+                shape.radius(), shape.length(), inspector.GetPoseInFrame(geometry),
+                plant.GetBodyFromFrameId(inspector.GetFrameId(geometry)),
+                ProximityProperties(inspector.GetProximityProperties(geometry)),
+                inspector.GetName(geometry).split("::")[-1],
+            ))
+    # Registering invalidates the inspector's views: read everything first.
+    for radius, length, X_BG, body, props, name in capsules:
+        for k, sign in enumerate((-1.0, 1.0)):
+            plant.RegisterCollisionGeometry(
+                body, X_BG @ RigidTransform([0.0, 0.0, sign * length / 2]), Sphere(radius),
+                f"{name}_end{k}", ProximityProperties(props),
+            )
+
+
 def _apply_hand_contact(
     plant: MultibodyPlant,
     scene_graph: SceneGraph,
@@ -434,7 +462,16 @@ def _apply_hand_contact(
 ) -> None:
     """Gives the hand's pads the hydroelastic representation ``contact`` asks for (their
     friction, point stiffness and dissipation stay those of the model file), and filters the
-    hand's self-collisions if asked."""
+    hand's self-collisions if asked.
+
+    Point pads get two more contact points each: a sphere at each end of a finger link's
+    capsule (its radius, the capsule's properties). A capsule lying on a face touches it at
+    one point, about which the book turns freely; with its ends it holds the book at three
+    points along the link, as a contact patch would (without them a flat book tips in the
+    hand during the slide at some poses of ``benchmarks/bench_workspace.py``).
+    """
+    if contact.pads == "point":
+        _add_pad_end_points(plant, scene_graph, hand)
     inspector = scene_graph.model_inspector()
     source = plant.get_source_id()
     for geometry in hand_pad_geometries(plant, scene_graph, hand):
