@@ -232,6 +232,15 @@ def test_point_pads_hold_with_three_points_per_finger_link(variant):
         )
         np.testing.assert_allclose(centres, [-shape.length() / 2, shape.length() / 2],
                                    atol=1e-12)
+        # Filtered against whatever their capsule is (the model's palm group, say).
+        from pydrake.geometry import Role
+
+        others = [o for o in inspector.GetAllGeometryIds(Role.kProximity)
+                  if o != capsule and o not in spheres]
+        for g in spheres:
+            for other in others:
+                if inspector.CollisionFiltered(capsule, other):
+                    assert inspector.CollisionFiltered(g, other), (body_name, _name(scene, other))
         for g in spheres:
             assert isinstance(inspector.GetShape(g), Sphere)
             assert inspector.GetShape(g).radius() == shape.radius()

@@ -14,6 +14,7 @@ from pydrake.geometry import (
     CollisionFilterDeclaration,
     GeometrySet,
     ProximityProperties,
+    Role,
     RoleAssign,
     SceneGraph,
     Sphere,
@@ -444,13 +445,29 @@ def _add_pad_end_points(
                 ProximityProperties(inspector.GetProximityProperties(geometry)),
                 inspector.GetName(geometry).split("::")[-1],
             ))
-    # Registering invalidates the inspector's views: read everything first.
-    for radius, length, X_BG, body, props, name in capsules:
+    # Registering invalidates the inspector's views: read everything first, including the
+    # geometries each capsule is filtered against (the model's collision filter groups were
+    # applied when it was parsed, so a new geometry is in none of them).
+    all_ids = inspector.GetAllGeometryIds(Role.kProximity)
+    filtered = [
+        [other for other in all_ids if other != capsule and
+         inspector.CollisionFiltered(capsule, other)]
+        for capsule in (g for g in hand_pad_geometries(plant, scene_graph, hand)
+                        if isinstance(inspector.GetShape(g), Capsule))
+    ]
+    manager = scene_graph.collision_filter_manager()
+    for (radius, length, X_BG, body, props, name), others in zip(
+        capsules, filtered, strict=True
+    ):
         for k, sign in enumerate((-1.0, 1.0)):
-            plant.RegisterCollisionGeometry(
+            sphere = plant.RegisterCollisionGeometry(
                 body, X_BG @ RigidTransform([0.0, 0.0, sign * length / 2]), Sphere(radius),
                 f"{name}_end{k}", ProximityProperties(props),
             )
+            if others:
+                manager.Apply(CollisionFilterDeclaration().ExcludeBetween(
+                    GeometrySet(sphere), GeometrySet(others)
+                ))
 
 
 def _apply_hand_contact(
