@@ -200,8 +200,9 @@ def test_the_plant_reports_point_pairs_for_point_pads():
 @pytest.mark.parametrize("variant", ["book_flat", "book_flat_hydroelastic"])
 def test_point_pads_hold_with_three_points_per_finger_link(variant):
     """Point pads get a sphere at each end of every finger link's capsule, with the capsule's
-    radius and material, so a link lying on a face touches it at three points; the
-    hydroelastic pads, whose patches already spread the contact, get none."""
+    radius and material and filtered against the whole hand, so a link lying on a face
+    touches it at three points; the hydroelastic pads, whose patches already spread the
+    contact, get none."""
     from pydrake.geometry import Capsule, Sphere
 
     _, scene = _scene(variant)
@@ -232,15 +233,12 @@ def test_point_pads_hold_with_three_points_per_finger_link(variant):
         )
         np.testing.assert_allclose(centres, [-shape.length() / 2, shape.length() / 2],
                                    atol=1e-12)
-        # Filtered against whatever their capsule is (the model's palm group, say).
-        from pydrake.geometry import Role
-
-        others = [o for o in inspector.GetAllGeometryIds(Role.kProximity)
-                  if o != capsule and o not in spheres]
+        # They touch what the hand holds, nothing of the hand itself.
         for g in spheres:
-            for other in others:
-                if inspector.CollisionFiltered(capsule, other):
-                    assert inspector.CollisionFiltered(g, other), (body_name, _name(scene, other))
+            for index in plant.GetBodyIndices(scene.hand):
+                for other in plant.GetCollisionGeometriesForBody(plant.get_body(index)):
+                    if other != g:
+                        assert inspector.CollisionFiltered(g, other), _name(scene, other)
         for g in spheres:
             assert isinstance(inspector.GetShape(g), Sphere)
             assert inspector.GetShape(g).radius() == shape.radius()

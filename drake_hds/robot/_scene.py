@@ -14,7 +14,6 @@ from pydrake.geometry import (
     CollisionFilterDeclaration,
     GeometrySet,
     ProximityProperties,
-    Role,
     RoleAssign,
     SceneGraph,
     Sphere,
@@ -352,8 +351,9 @@ def add_robot_scene(
 
     arm, hand, book, table = (instance(n) for n in (ARM_MODEL, HAND_MODEL, BOOK_MODEL, TABLE_MODEL))
     _filter_wrist_collisions(plant, scene_graph, arm=arm, hand=hand)
-    _apply_hand_contact(plant, scene_graph, hand=hand, contact=hand_contact)
+    end_points = _apply_hand_contact(plant, scene_graph, hand=hand, contact=hand_contact)
     plant.Finalize()
+    _filter_pad_end_points(plant, scene_graph, hand, end_points)
 
     arm_joints = [plant.GetJointByName(n, arm) for n in ARM_JOINT_NAMES]
     hand_actuated = [plant.GetJointByName(n, hand) for n in HAND_ACTUATED_JOINT_NAMES]
@@ -433,7 +433,9 @@ def _add_pad_end_points(
     plant: MultibodyPlant, scene_graph: SceneGraph, hand: ModelInstanceIndex
 ) -> None:
     """Registers a sphere at each end of every capsule pad of the hand (see
-    :func:`_apply_hand_contact`), named ``<pad>_end0`` and ``<pad>_end1``."""
+    :func:`_apply_hand_contact`), named ``<pad>_end0`` and ``<pad>_end1``; returns them by
+    their capsule's GeometryId value, for :func:`_filter_pad_end_points` once the plant is
+    finalized."""
     inspector = scene_graph.model_inspector()
     capsules = []
     for geometry in hand_pad_geometries(plant, scene_graph, hand):
@@ -445,29 +447,39 @@ def _add_pad_end_points(
                 ProximityProperties(inspector.GetProximityProperties(geometry)),
                 inspector.GetName(geometry).split("::")[-1],
             ))
-    # Registering invalidates the inspector's views: read everything first, including the
-    # geometries each capsule is filtered against (the model's collision filter groups were
-    # applied when it was parsed, so a new geometry is in none of them).
-    all_ids = inspector.GetAllGeometryIds(Role.kProximity)
-    filtered = [
-        [other for other in all_ids if other != capsule and
-         inspector.CollisionFiltered(capsule, other)]
-        for capsule in (g for g in hand_pad_geometries(plant, scene_graph, hand)
-                        if isinstance(inspector.GetShape(g), Capsule))
-    ]
-    manager = scene_graph.collision_filter_manager()
-    for (radius, length, X_BG, body, props, name), others in zip(
-        capsules, filtered, strict=True
+    # Registering invalidates the inspector's views: read everything first.
+    capsule_ids = [g for g in hand_pad_geometries(plant, scene_graph, hand)
+                   if isinstance(inspector.GetShape(g), Capsule)]
+    ends = {}
+    for capsule, (radius, length, X_BG, body, props, name) in zip(
+        capsule_ids, capsules, strict=True
     ):
-        for k, sign in enumerate((-1.0, 1.0)):
-            sphere = plant.RegisterCollisionGeometry(
+        ends[capsule.get_value()] = [
+            plant.RegisterCollisionGeometry(
                 body, X_BG @ RigidTransform([0.0, 0.0, sign * length / 2]), Sphere(radius),
                 f"{name}_end{k}", ProximityProperties(props),
             )
-            if others:
-                manager.Apply(CollisionFilterDeclaration().ExcludeBetween(
-                    GeometrySet(sphere), GeometrySet(others)
-                ))
+            for k, sign in enumerate((-1.0, 1.0))
+        ]
+    return ends
+
+
+def _filter_pad_end_points(
+    plant: MultibodyPlant, scene_graph: SceneGraph, hand: ModelInstanceIndex, ends: dict
+) -> None:
+    """Filters the end points against every geometry of the hand: they are there to touch
+    what the hand holds; contact within the hand stays with the capsules and the model's own
+    filters (a proximal link's inner end point sits by the palm, which the capsule may
+    touch only where the model allows)."""
+    points = [e for pair in ends.values() for e in pair]
+    if not points:
+        return
+    hand_geometries = GeometrySet()
+    for index in plant.GetBodyIndices(hand):
+        hand_geometries.Add(plant.GetCollisionGeometriesForBody(plant.get_body(index)))
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeBetween(GeometrySet(points), hand_geometries)
+    )
 
 
 def _apply_hand_contact(
@@ -476,7 +488,7 @@ def _apply_hand_contact(
     *,
     hand: ModelInstanceIndex,
     contact: HandContact,
-) -> None:
+) -> dict:
     """Gives the hand's pads the hydroelastic representation ``contact`` asks for (their
     friction, point stiffness and dissipation stay those of the model file), and filters the
     hand's self-collisions if asked.
@@ -485,10 +497,11 @@ def _apply_hand_contact(
     capsule (its radius, the capsule's properties). A capsule lying on a face touches it at
     one point, about which the book turns freely; with its ends it holds the book at three
     points along the link, as a contact patch would (without them a flat book tips in the
-    hand during the slide at some poses of ``benchmarks/bench_workspace.py``).
+    hand during the slide at some poses of ``benchmarks/bench_workspace.py``). They are
+    filtered against the whole hand once the plant is finalized (see
+    :func:`_filter_pad_end_points`).
     """
-    if contact.pads == "point":
-        _add_pad_end_points(plant, scene_graph, hand)
+    ends = _add_pad_end_points(plant, scene_graph, hand) if contact.pads == "point" else {}
     inspector = scene_graph.model_inspector()
     source = plant.get_source_id()
     for geometry in hand_pad_geometries(plant, scene_graph, hand):
@@ -513,6 +526,7 @@ def _apply_hand_contact(
         scene_graph.collision_filter_manager().Apply(
             CollisionFilterDeclaration().ExcludeWithin(geometries)
         )
+    return ends
 
 
 def set_robot_configuration(
