@@ -56,6 +56,7 @@ from drake_hds.primitives import (
     connect_task_state,
 )
 from drake_hds.primitives import task_coordinates as tc
+from drake_hds.primitives.movement_primitive import activation_or
 from drake_hds.primitives.task_coordinates import TaskCoordinate, TaskCoordinateSystem
 from drake_hds.robot import HAND_COUPLINGS, RobotScene
 from drake_hds.skills.spec import (
@@ -232,10 +233,9 @@ class ActivationOr(LeafSystem):
         return self._activation
 
     def _calc(self, context, output) -> None:
-        rest = 1.0
-        for port in self._inputs:
-            rest *= 1.0 - min(1.0, max(0.0, float(port.Eval(context)[0])))
-        output.SetAtIndex(0, 1.0 - rest)
+        output.SetAtIndex(
+            0, float(activation_or([float(p.Eval(context)[0]) for p in self._inputs]))
+        )
 
 
 @dataclass(frozen=True)
