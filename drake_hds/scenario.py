@@ -90,8 +90,8 @@ def _default_simulator_config() -> SimulatorConfig:
     Their fastest time constant is the cost-inhibition rise of 10 ms (neurons 0.1-0.2 s, MP
     predictions 50 ms, latches 20 ms), so one Euler step per plant step is stable (h / tau
     <= 0.1 at 1 ms, 0.2 at 2 ms) and accurate enough, and it costs one derivative evaluation
-    per step instead of three (RK3). The integrator never steps across a plant step, so a finer plant
-    step gives a finer Euler step too.
+    per step instead of three (RK3). The integrator never steps across a plant step, so a
+    finer plant step gives a finer Euler step too.
     """
     return SimulatorConfig(
         integration_scheme="explicit_euler", max_step_size=DEFAULT_TIME_STEP,
