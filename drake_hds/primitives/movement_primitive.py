@@ -567,12 +567,6 @@ class MovementPrimitive(LeafSystem):
                 f" got {num_parents!r}"
             )
         num_parents = int(num_parents)
-        goal = self._default_goal if goal is None else [float(v) for v in goal]
-        if len(goal) != self._n or not all(math.isfinite(v) for v in goal):
-            raise ValueError(
-                f"{self.get_name()}: MakeSymbolicSystem: goal: expected {self._n} finite "
-                f"numbers, got {goal!r}"
-            )
         name = self.get_name()
         n, m, num_ds = self._n, self._m, self._num_ds
         activation_vars = [Variable(f"{name}.activation[{i}]") for i in range(num_parents)]

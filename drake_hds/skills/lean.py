@@ -227,21 +227,19 @@ class _ActivationDynamicsProbe(LeafSystem):
         - stimulus
         - stimulus_terms
 
-    ``ad_input`` is the AD system's input vector ([parents' activations; per child its parts'
+    ``ad_input`` is the AD system's input vector ([parents' activations; per child its
     (g, r, p); C]), ``ad_output`` its output ([f(u); u; c]). Nothing in the control loop
     reads this system, so it runs only when a logger does.
     """
 
-    def __init__(self, params, num_parents: int, part_counts: Sequence[int]):
+    def __init__(self, params, num_parents: int):
         super().__init__()
         self._system = ActivationDynamics(params)
         self._scratch = self._system.CreateDefaultContext()
         self._num_parents = num_parents
-        self._part_counts = list(part_counts)
-        n = len(part_counts)
+        n = self._system.num_neurons
         self._n = n
-        self._input = self.DeclareVectorInputPort(
-            "ad_input", num_parents + 3 * sum(part_counts) + 1)
+        self._input = self.DeclareVectorInputPort("ad_input", num_parents + 3 * n + 1)
         self._output = self.DeclareVectorInputPort("ad_output", 3 * n)
         cache = self.DeclareCacheEntry(
             description="the Python AD's outputs",
@@ -263,17 +261,13 @@ class _ActivationDynamicsProbe(LeafSystem):
         o = self._output.Eval(context)
         n, P = self._n, self._num_parents
         a = float(activation_or(list(u[:P])))
-        grp, k = [], P
-        for count in self._part_counts:
-            parts = [tuple(u[k + 3 * j : k + 3 * j + 3]) for j in range(count)]
-            grp.append(combine_part_signals(parts))
-            k += 3 * count
+        grp = u[P : P + 3 * n].reshape(n, 3)
         system, scratch = self._system, self._scratch
         scratch.SetContinuousState(o[n:])
         system.get_activation_input_port().FixValue(scratch, [a])
-        system.get_child_goal_distance_input_port().FixValue(scratch, [x[0] for x in grp])
-        system.get_child_responsibility_input_port().FixValue(scratch, [x[1] for x in grp])
-        system.get_child_prediction_error_input_port().FixValue(scratch, [x[2] for x in grp])
+        system.get_child_goal_distance_input_port().FixValue(scratch, grp[:, 0])
+        system.get_child_responsibility_input_port().FixValue(scratch, grp[:, 1])
+        system.get_child_prediction_error_input_port().FixValue(scratch, grp[:, 2])
         system.get_predicted_cost_input_port().FixValue(scratch, [u[-1]])
         values = {"activation": np.array([a])}
         for name in ("child_activation", "potential", "cost_inhibition", "stimulus",
@@ -379,9 +373,8 @@ def BuildSkillHierarchyDiagram(
 
     # Activation dynamics first (the primitives read their outputs); their inputs are
     # connected once every child's signal ports exist. Per AD: its SVS, a demux of its
-    # child activations into scalars, and two stateless SVS of the same equations: the
-    # signals its parent sees and the stimulus terms (for logging; evaluated only where
-    # read).
+    # child activations into scalars, and a stateless SVS of the same equations that gives
+    # the signals its parent sees.
     ad_out: dict[str, tuple] = {}
     ad_systems: dict[str, SymbolicVectorSystem] = {}
     ad_initial: dict[str, np.ndarray] = {}
@@ -391,14 +384,9 @@ def BuildSkillHierarchyDiagram(
         parents = parents_of.get(skill_name, [])
         num_a = max(1, len(parents))
         # One (g, r, p) per child: a primitive combines its parts itself.
-        part_counts = [1] * n
         a_vars = _variables(f"{skill_name}.a", num_a)
-        grp_vars = [
-            [_variables(f"{skill_name}.child[{i}].part[{j}]", 3) for j in range(count)]
-            for i, count in enumerate(part_counts)
-        ]
+        child = [_variables(f"{skill_name}.child[{i}]", 3) for i in range(n)]
         c_var = Variable(f"{skill_name}.C")
-        child = [combine_part_signals(grp) for grp in grp_vars]
         exprs = ActivationDynamicsAsExpressions(
             entry,
             activation=activation_or(list(a_vars)),
@@ -408,9 +396,7 @@ def BuildSkillHierarchyDiagram(
             predicted_cost=c_var,
             name=skill_name,
         )
-        inputs = np.concatenate(
-            [a_vars, *[v for grp in grp_vars for v in grp], [c_var]]
-        )
+        inputs = np.concatenate([a_vars, *child, [c_var]])
         outputs = np.concatenate([
             exprs.outputs["child_activation"], exprs.outputs["potential"],
             exprs.outputs["cost_inhibition"],
@@ -422,16 +408,15 @@ def BuildSkillHierarchyDiagram(
         ad_initial[skill_name] = np.concatenate([np.full(n, entry.h), np.zeros(n)])
         o_vars = _variables(f"{skill_name}.o", 3 * n)
         state_subs = {exprs.state[i]: o_vars[n + i] for i in range(2 * n)}
-        grp_flat = [v for grp in grp_vars for v in grp]
         signals = builder.AddNamedSystem(f"{skill_name}.signals", _stateless(
             f"{skill_name}.signals",
-            np.concatenate([o_vars, *grp_flat]),
+            np.concatenate([o_vars, *child]),
             np.array([exprs.outputs[s][0].Substitute(state_subs) for s in SIGNALS]),
         ))
         split = _demux(builder, f"{skill_name}.child_activations", ad.get_output_port(),
                        [1] * n + [n, n])
         ad_out[skill_name] = (split, signals)
-        ad_inputs[skill_name] = (num_a, part_counts, parents)
+        ad_inputs[skill_name] = (num_a, parents)
 
     # Primitives: one SVS per primitive, whose parts (one task coordinate each) share its
     # activation; it reports the primitive's g, r, p (combined over the parts).
@@ -517,7 +502,7 @@ def BuildSkillHierarchyDiagram(
     ad_input_mux = {}
     for skill_name, entry in spec.skills.items():
         split, signals = ad_out[skill_name]
-        num_a, part_counts, parents = ad_inputs[skill_name]
+        num_a, parents = ad_inputs[skill_name]
         activation_sources = (
             [ad_out[s][0].get_output_port(i) for s, i in parents] if parents
             else [root_pass.get_output_port(0)]
@@ -574,9 +559,9 @@ def BuildSkillHierarchyDiagram(
         builder.ExportOutput(out.get_output_port(K + 1), f"{mp_name}.signals")
     for skill_name, entry in spec.skills.items() if logging_outputs else ():
         split, signals = ad_out[skill_name]
-        num_a, part_counts, _ = ad_inputs[skill_name]
+        num_a, _ = ad_inputs[skill_name]
         probe = builder.AddNamedSystem(
-            f"{skill_name}.probe", _ActivationDynamicsProbe(entry, num_a, part_counts)
+            f"{skill_name}.probe", _ActivationDynamicsProbe(entry, num_a)
         )
         builder.Connect(ad_input_mux[skill_name].get_output_port(0),
                         probe.get_input_port(0))
