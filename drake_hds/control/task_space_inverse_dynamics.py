@@ -206,6 +206,7 @@ class TaskSpaceInverseDynamics(LeafSystem):
         - actuation
         - generalized_force
         - saturation
+        - acceleration
 
     Ports:
 
@@ -221,6 +222,9 @@ class TaskSpaceInverseDynamics(LeafSystem):
       do not also feed it to the plant's ``applied_generalized_force``).
     - ``saturation`` (plant.num_actuated_dofs()): T - clip(T), how far each commanded torque
       exceeded its actuator's effort limit (0 when not saturated), N m.
+    - ``acceleration`` (arm joints + hand joints): vdot_R, the controlled joints' desired
+      accelerations from which the torques are computed (what a kinematic model of the
+      robot integrates).
 
     All outputs depend on the inputs only (no state); with a discrete plant, whose ``state``
     output has no direct feedthrough, there is no algebraic loop.
@@ -466,10 +470,20 @@ class TaskSpaceInverseDynamics(LeafSystem):
 
         self._plant_state = self.DeclareVectorInputPort(name="plant_state", size=self._nq + nv)
         self._declare_task_inputs(tasks)
+        n_R = self._n_R
+        self._acceleration_cache = self.DeclareCacheEntry(
+            description="the controlled joints' desired accelerations vdot_R",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros(n_R)),
+                calc=lambda context, value: value.set_value(
+                    self.CalcDesiredAcceleration(context)),
+            ),
+            prerequisites_of_calc={self.all_input_ports_ticket()},
+        )
         self._torque_cache = self.DeclareCacheEntry(
             description="saturated and unsaturated torques",
             value_producer=self._make_value_producer(),
-            prerequisites_of_calc={self.all_input_ports_ticket()},
+            prerequisites_of_calc={self._acceleration_cache.ticket()},
         )
         tickets = {self._torque_cache.ticket()}
         self._actuation = self.DeclareVectorOutputPort(
@@ -489,6 +503,13 @@ class TaskSpaceInverseDynamics(LeafSystem):
             size=self._nu,
             calc=self._calc_saturation,
             prerequisites_of_calc=tickets,
+        )
+        self._acceleration = self.DeclareVectorOutputPort(
+            name="acceleration",
+            size=n_R,
+            calc=lambda context, output: output.SetFromVector(
+                self._acceleration_cache.Eval(context)),
+            prerequisites_of_calc={self._acceleration_cache.ticket()},
         )
 
     def _declare_task_inputs(self, tasks: list[TaskCoordinate]) -> None:
@@ -557,6 +578,12 @@ class TaskSpaceInverseDynamics(LeafSystem):
     def get_activation_input_port(self, task_name: str) -> InputPort:
         return self._port(self._activation_ports, task_name)
 
+    def get_acceleration_output_port(self) -> OutputPort:
+        """vdot_R (arm joints, then hand joints): the accelerations that the torques
+        command, before the inverse dynamics and the effort limits. A kinematic model of the
+        robot integrates them (the predictor's)."""
+        return self._acceleration
+
     def get_actuation_output_port(self) -> OutputPort:
         return self._actuation
 
@@ -581,7 +608,10 @@ class TaskSpaceInverseDynamics(LeafSystem):
             return AbstractValue.Make((np.zeros(self._nu), np.zeros(self._nu)))
 
         def calc(context, abstract_value):
-            abstract_value.set_value(self.CalcTorques(context))
+            vdot_R = self._acceleration_cache.Eval(context)
+            x = self._plant_state.Eval(context)
+            self._plant.SetPositionsAndVelocities(self._plant_context, x)
+            abstract_value.set_value(self._torques(context, vdot_R))
 
         return ValueProducer(allocate=allocate, calc=calc)
 
@@ -725,6 +755,7 @@ class MergedTaskSpaceInverseDynamics(TaskSpaceInverseDynamics):
         - actuation
         - generalized_force
         - saturation
+        - acceleration
 
     Ports: ``plant_state`` as for the base; ``task_jacobians`` is the ``jacobians`` output of
     the :class:`~drake_hds.primitives.task_coordinates.TaskKinematics` that evaluates every

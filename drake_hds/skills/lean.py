@@ -27,7 +27,9 @@ analysis. ``tests/test_lean_hierarchy.py`` checks that both give the same activa
 - inputs ``plant_state`` (the plant's [q; v]), ``contact_results`` (the plant's contact
   results, for the grasp-force sensors), ``root_activation`` (1) and ``predicted_cost``
   (one C per activation dynamics, in :attr:`SkillHierarchyDiagram.skills` order);
-- output ``actuation`` (the plant's actuation input);
+- output ``actuation`` (the plant's actuation input), and ``acceleration``: the controlled
+  joints' desired accelerations (arm joints, then the actuated hand joints) from which the
+  controller computes it, for a kinematic model of the robot (the predictor's);
 - for logging: ``<name>.activation`` (1) and ``<name>.signals`` (3: g, r, p as its parents
   see them) for every primitive and skill, and per skill ``<skill>.child_activation``,
   ``<skill>.potential``, ``<skill>.cost_inhibition`` (N each), ``<skill>.stimulus`` (N) and
@@ -549,6 +551,7 @@ def BuildSkillHierarchyDiagram(
     builder.ExportInput(root_pass.get_input_port(0), "root_activation")
     builder.ExportInput(predicted_cost.get_input_port(0), "predicted_cost")
     builder.ExportOutput(actuation, "actuation")
+    builder.ExportOutput(controller.get_acceleration_output_port(), "acceleration")
 
     # Outputs for logging, from Python systems that nothing in the loop reads: they are
     # evaluated only where (and when) a logger reads them.
