@@ -169,13 +169,16 @@ def _add_render_parser(subparsers) -> None:
 def _run_render(args) -> int:
     from drake_hds._io import check_writable
     from drake_hds.outputs.diagram_graph import GRAPHVIZ_HINT, write_diagram_graph
+    from drake_hds.prediction import PredictorConfig
     from drake_hds.scenario import Scenario, build_scenario_diagram
 
     out = check_writable(args.out, key="--out", suffixes=(".dot",))
     if args.max_depth is not None and args.max_depth < 0:
         raise InputError(f"--max-depth: expected an integer >= 0, got {args.max_depth}")
+    # The predictor copies the lean hierarchy's state; the reference hierarchy runs without.
     scenario = Scenario(
-        name="render", skill_spec=args.spec, scene=args.scene, hierarchy=args.hierarchy
+        name="render", skill_spec=args.spec, scene=args.scene, hierarchy=args.hierarchy,
+        predictor=PredictorConfig(enabled=args.hierarchy == "lean"),
     )
     built = build_scenario_diagram(scenario, meshcat=None, log_signals=False)
     svg = write_diagram_graph(built.diagram, out, max_depth=args.max_depth)

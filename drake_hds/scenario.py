@@ -20,6 +20,7 @@ import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex
 from pydrake.systems.analysis import (
     ApplySimulatorConfig,
     GetIntegrationSchemes,
@@ -36,6 +37,7 @@ from drake_hds.disturbances import Push, PushDisturbances
 from drake_hds.errors import InputError, SimulationDivergedError
 from drake_hds.outputs import metrics
 from drake_hds.outputs.metrics import CONTACT_FORCE, SUCCESS_FINGERS, SUCCESS_HEIGHT
+from drake_hds.prediction import AddPredictor, PredictionCost, Predictor, PredictorConfig
 from drake_hds.primitives.task_coordinates import HeightAboveTable
 from drake_hds.robot import (
     POSTURES,
@@ -135,6 +137,9 @@ class Scenario:
             are SymbolicVectorSystems of the same equations
             (:func:`drake_hds.skills.BuildSkillHierarchyDiagram`); ``"python"``: the
             reference hierarchy of Python systems (:func:`drake_hds.skills.add_skill_hierarchy`).
+        predictor: the look-ahead that predicts the cost C of the current action flow and
+            feeds it to the competitive skill (paper Eq. 11; ``hierarchy: lean`` only). On
+            by default; ``predictor.enabled: false`` leaves C = 0.
         log_period: sampling period of the logged signals [s], a whole number of plant steps
             (a period between plant steps would add integrator steps of its own; the default
             4 ms suits a 1 and a 2 ms step).
@@ -158,6 +163,7 @@ class Scenario:
     controller: TaskSpaceControllerConfig = field(default_factory=TaskSpaceControllerConfig)
     controller_period: float = 0.0
     hierarchy: str = "lean"
+    predictor: PredictorConfig = field(default_factory=PredictorConfig)
     log_period: float = 0.004
     random_seed: int = 0
 
@@ -187,6 +193,14 @@ class Scenario:
         if self.controller_period > 0 and self.hierarchy != "lean":
             fail("controller_period", "0 with hierarchy 'python' (the zero-order hold is part "
                  "of the lean hierarchy)", self.controller_period)
+        try:
+            self.predictor.validate()
+        except ValueError as e:
+            message = str(e).removeprefix("PredictorConfig.")
+            raise InputError(f"{where}: predictor.{message}") from None
+        if self.predictor.enabled and self.hierarchy != "lean":
+            fail("predictor.enabled", "false with hierarchy 'python' (the predictor copies the "
+                 "lean hierarchy's state vector)", self.predictor.enabled)
         if self.start_posture not in POSTURES:
             fail("start_posture", f"one of {sorted(POSTURES)}", self.start_posture)
         for key, size in (("q_arm_start", 7), ("q_hand_start", 4), ("book_position", 3),
@@ -323,6 +337,7 @@ class ScenarioDiagram:
     hierarchy: SkillHierarchy | SkillHierarchyDiagram
     logs: dict[str, VectorLogSink]
     meshcat: Meshcat | None
+    predictor: Predictor | None = None
 
     @property
     def spec(self):
@@ -380,6 +395,7 @@ def build_scenario_diagram(
     plant = scene.plant
     controller_config = effective_controller_config(scenario)
     step = _add_root_activation(builder, scenario.activation_time)
+    predictor = None
     if scenario.hierarchy == "lean":
         hierarchy = BuildSkillHierarchyDiagram(
             spec, scene, controller_config=controller_config,
@@ -391,10 +407,18 @@ def build_scenario_diagram(
             builder.Connect(plant.get_contact_results_output_port(),
                             sub.GetInputPort("contact_results"))
         builder.Connect(step.get_output_port(), sub.GetInputPort("root_activation"))
-        cost = builder.AddNamedSystem(
-            "no_predicted_cost", ConstantVectorSource(np.zeros(len(hierarchy.skills)))
-        )
-        builder.Connect(cost.get_output_port(), sub.GetInputPort("predicted_cost"))
+        if scenario.predictor.enabled:
+            predictor = AddPredictor(
+                builder, spec=spec, scene=scene, scene_name=scenario.scene,
+                plant_config=scenario.plant_config, controller_config=controller_config,
+                config=scenario.predictor, hierarchy=hierarchy,
+                root_activation=step.get_output_port(),
+            )
+        else:
+            cost = builder.AddNamedSystem(
+                "no_predicted_cost", ConstantVectorSource(np.zeros(len(hierarchy.skills)))
+            )
+            builder.Connect(cost.get_output_port(), sub.GetInputPort("predicted_cost"))
         builder.Connect(sub.GetOutputPort("actuation"), plant.get_actuation_input_port())
     else:
         hierarchy = add_skill_hierarchy(
@@ -419,6 +443,9 @@ def build_scenario_diagram(
         logs[key] = sink
 
     log("plant.state", plant.get_state_output_port())
+    if predictor is not None:
+        log("predicted_cost", predictor.get_predicted_cost_output_port())
+        log("predicted_first_collision_time", predictor.get_first_collision_time_output_port())
     if log_signals:
         for key, port in _signal_ports(hierarchy).items():
             log(key, port)
@@ -433,7 +460,7 @@ def build_scenario_diagram(
     diagram.set_name(scenario.name or "scenario")
     return ScenarioDiagram(
         scenario=scenario, diagram=diagram, scene=scene, hierarchy=hierarchy, logs=logs,
-        meshcat=meshcat,
+        meshcat=meshcat, predictor=predictor,
     )
 
 
@@ -579,7 +606,9 @@ def collect_signals(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
     Keys: ``t``; ``<skill>.<port>`` (N, K) for every activation dynamics port logged
     (``stimulus_terms`` as (6, N, K)); ``<name>.g/.r/.p/.activation`` (K,) for every MP and
     skill; ``book.pose`` (7, K) quaternion wxyz and position; ``book.height`` (K,) the lowest
-    point above the table.
+    point above the table; with a predictor, ``predicted_cost`` (K,) C and
+    ``predicted_first_collision_time`` (K,) [s into the horizon, inf: none]; in a scene with
+    obstacles, ``obstacle.distance`` (K,) (:func:`obstacle_distances`).
     """
     signals: dict[str, np.ndarray] = {}
     state_log = built.logs["plant.state"].FindLog(context)
@@ -616,7 +645,51 @@ def collect_signals(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
         plant.SetPositions(work, x[:nq, k])
         heights[k] = height.CalcY(plant, work)[0]
     signals["book.height"] = heights
+    distance = obstacle_distances(built, x[:nq])
+    if distance is not None:
+        signals["obstacle.distance"] = distance
     return signals
+
+
+#: The predicted cost C above which the summary's ``predicted_cost_rise_time`` counts it as
+#: risen.
+PREDICTED_COST_RISE = 0.5
+
+
+#: Model instances whose name starts with this are obstacles (see obstacle_distances).
+OBSTACLE_PREFIX = "obstacle"
+
+
+def obstacle_distances(built: ScenarioDiagram, q: np.ndarray) -> np.ndarray | None:
+    """The smallest signed distance [m] between any robot geometry and any obstacle (a model
+    instance named ``obstacle*``) at each of the configurations ``q`` (nq, K), from the
+    scene's own geometry; None if the scene has no obstacle. <= 0: touching."""
+    scene = built.scene
+    plant = scene.plant
+    obstacles = {
+        i for i in range(plant.num_model_instances())
+        if plant.GetModelInstanceName(ModelInstanceIndex(i)).startswith(OBSTACLE_PREFIX)
+    }
+    if not obstacles:
+        return None
+    robot = {int(scene.arm), int(scene.hand)}
+    bodies = [plant.get_body(BodyIndex(b)) for b in range(plant.num_bodies())]
+    others = [b for b in bodies if int(b.model_instance()) not in robot | obstacles]
+    far = 10.0
+    cost = PredictionCost(
+        plant, scene.scene_graph, robot_models=[scene.arm, scene.hand], grasped_bodies=others,
+        limit_joints=[], collision_margin=far, joint_limit_margin=1.0,
+    )
+    context = built.diagram.CreateDefaultContext()
+    cost.ApplyFilters(scene.scene_graph.GetMyMutableContextFromRoot(context))
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    query = scene.scene_graph.get_query_output_port()
+    sg_context = scene.scene_graph.GetMyContextFromRoot(context)
+    distances = np.empty(q.shape[1])
+    for k in range(q.shape[1]):
+        plant.SetPositions(plant_context, q[:, k])
+        distances[k] = cost.Evaluate(query.Eval(sg_context), q[:, k]).min_distance
+    return distances
 
 
 def _fingers_touching_book(scene: RobotScene, plant_context) -> list[str]:
@@ -664,8 +737,11 @@ def summarize(
     ``regrasp_count`` (how often a sequence re-entered an earlier stage: on events of a child
     after a later child of its sequence had come on); ``final_object_height`` (its lowest
     point above the table top at the end [m]); ``fingers_in_contact`` (the fingers touching it
-    at the end); ``sim_time`` and ``wall_time`` [s]; ``real_time_factor``; ``error`` (only
-    when the run stopped early).
+    at the end); ``sim_time`` and ``wall_time`` [s]; ``real_time_factor``; with a predictor,
+    ``predicted_cost_rise_time`` (when C first exceeded PREDICTED_COST_RISE, or null) and
+    ``max_predicted_cost``; in a scene with obstacles, ``robot_obstacle_contact`` (the first
+    logged time any robot geometry touches one, or null) and ``min_obstacle_distance`` [m];
+    ``error`` (only when the run stopped early).
     """
     t = signals["t"]
     spec = built.hierarchy.spec
@@ -702,6 +778,16 @@ def summarize(
         "wall_time": float(wall_time),
         "real_time_factor": sim_time / wall_time if wall_time > 0 else None,
     }
+    if "predicted_cost" in signals:
+        cost = signals["predicted_cost"]
+        above = np.flatnonzero(cost > PREDICTED_COST_RISE)
+        summary["predicted_cost_rise_time"] = float(t[above[0]]) if above.size else None
+        summary["max_predicted_cost"] = float(cost.max()) if cost.size else 0.0
+    if "obstacle.distance" in signals:
+        distance = signals["obstacle.distance"]
+        touching = np.flatnonzero(distance <= 0.0)
+        summary["robot_obstacle_contact"] = float(t[touching[0]]) if touching.size else None
+        summary["min_obstacle_distance"] = float(distance.min())
     if error is not None:
         summary["error"] = str(error)
     return summary
@@ -718,18 +804,21 @@ def run_scenario(
     """Builds, simulates and writes a scenario's results into ``out_dir``.
 
     Writes ``summary.json``, ``signals.npz``, the Fig. 5 style figures (``<skill>.png`` per
-    activation dynamics), ``replay.html`` (Meshcat, if given), ``diagram.dot`` and, where
-    Graphviz is installed, ``diagram.svg``. Each file is written whole or not at all, and bad
-    input raises :class:`InputError` before ``out_dir`` is created. If the simulation
-    diverges, what was logged up to then is still written, the summary says
-    ``"success": false`` with the error, and the error is raised afterwards.
+    activation dynamics), with a predictor the Fig. 7 style figure
+    (``<skill>.predicted_cost.png`` per activation dynamics with w_c != 0), ``replay.html``
+    (Meshcat, if given), ``diagram.dot`` and, where Graphviz is installed, ``diagram.svg``.
+    Each file is written whole or not at all, and bad input raises :class:`InputError`
+    before ``out_dir`` is created. If the simulation diverges, what was logged up to then is
+    still written, the summary says ``"success": false`` with the error, and the error is
+    raised afterwards.
 
     Returns:
         The summary.
     """
     from drake_hds._io import write_atomically, write_json
+    from drake_hds.neural.neuron import STIMULUS_TERM_NAMES
     from drake_hds.outputs.diagram_graph import GRAPHVIZ_HINT, write_diagram_graph
-    from drake_hds.outputs.figures import figure_skill_signals
+    from drake_hds.outputs.figures import figure_predicted_cost, figure_skill_signals
 
     out_dir = Path(out_dir)
     # Everything that reads the scenario (the diagram, the simulator settings) before the
@@ -766,6 +855,22 @@ def run_scenario(
             title=f"{scenario.name}: {name}",
         )
         write_atomically(out_dir / f"{name}.png", lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
+    if "predicted_cost" in signals:
+        for name, skill in built.spec.skills.items():
+            if skill.w_c == 0.0:
+                continue
+            fig = figure_predicted_cost(
+                signals["t"],
+                predicted_cost=signals["predicted_cost"],
+                first_collision_time=signals["predicted_first_collision_time"],
+                names=list(skill.children),
+                activation=signals[f"{name}.child_activation"],
+                stimulus_terms=signals[f"{name}.stimulus_terms"],
+                term_names=STIMULUS_TERM_NAMES,
+                title=f"{scenario.name}: predicted cost and {name}",
+            )
+            write_atomically(out_dir / f"{name}.predicted_cost.png",
+                             lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
     if meshcat is not None:
         meshcat.StopRecording()
         meshcat.PublishRecording()

@@ -33,7 +33,10 @@ def _run(scenario):
 
 @pytest.fixture(scope="module")
 def first_second():
-    scenario = dataclasses.replace(load_scenario("undisturbed"), duration=1.0)
+    # The reference hierarchy has no predictor; the comparison leaves it out of both.
+    scenario = dataclasses.replace(
+        load_scenario("undisturbed", ["predictor.enabled=false"]), duration=1.0
+    )
     return {
         kind: _run(dataclasses.replace(scenario, hierarchy=kind)) for kind in ("lean", "python")
     }
@@ -93,7 +96,7 @@ def test_state_vector_layout_and_round_trip():
 
 def test_initial_state_is_what_the_python_systems_initialise():
     """InitializeState sets what the Python MPs' and ADs' initialisation events set."""
-    scenario = load_scenario("undisturbed")
+    scenario = load_scenario("undisturbed", ["predictor.enabled=false"])
     built = {
         kind: build_scenario_diagram(dataclasses.replace(scenario, hierarchy=kind),
                                      log_signals=False)

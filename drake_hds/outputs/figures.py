@@ -71,3 +71,69 @@ def figure_activations(
     if title:
         ax.set_title(title)
     return fig
+
+
+def figure_predicted_cost(
+    t: np.ndarray,
+    *,
+    predicted_cost: np.ndarray,
+    names: Sequence[str],
+    activation: np.ndarray,
+    stimulus_terms: np.ndarray,
+    term_names: Sequence[str],
+    first_collision_time: np.ndarray | None = None,
+    title: str = "",
+) -> Figure:
+    """Fig. 7: the predicted cost C; the activations of competing skills; and, per skill, its
+    stimulus broken down into the terms of Eq. 5-10, stacked.
+
+    Args:
+        t: (K,) times [s].
+        predicted_cost: (K,) C in [0, 1].
+        names: the N skills shown (e.g. Frontal and Top).
+        activation: (N, K) their outputs f(u).
+        stimulus_terms: (T, N, K) their stimulus terms, in the order of ``term_names``.
+        first_collision_time: (K,) the time into the horizon of the first predicted contact
+            [s] (inf: none), drawn on a second axis of the C panel; or None.
+    """
+    names = list(names)
+    n = len(names)
+    fig = Figure(figsize=(8, 2.0 * (2 + n) + 0.6), layout="constrained")
+    axes = fig.subplots(2 + n, 1, sharex=True, squeeze=False)[:, 0]
+    ax = axes[0]
+    ax.plot(t, predicted_cost, color="black", label="C")
+    ax.set_ylabel("predicted\ncost C")
+    ax.set_ylim(-0.05, 1.05)
+    ax.grid(True, alpha=0.3)
+    if first_collision_time is not None:
+        first = np.where(np.isfinite(first_collision_time), first_collision_time, np.nan)
+        twin = ax.twinx()
+        twin.plot(t, first, color="tab:red", linestyle=":", label="first predicted contact")
+        twin.set_ylabel("first contact\nin [s]", color="tab:red")
+        twin.set_ylim(0.0, max(1.0, float(np.nanmax(first)) if np.isfinite(first).any()
+                               else 1.0))
+        twin.legend(fontsize="small", loc="center right")
+    ax.legend(fontsize="small", loc="upper right")
+    ax = axes[1]
+    for name, series in zip(names, np.atleast_2d(activation), strict=True):
+        ax.plot(t, series, label=name)
+    ax.set_ylabel("output f(u)")
+    ax.set_ylim(-0.05, 1.05)
+    ax.legend(fontsize="small", loc="upper right")
+    ax.grid(True, alpha=0.3)
+    terms = np.asarray(stimulus_terms)
+    for i, (ax, name) in enumerate(zip(axes[2:], names, strict=True)):
+        positive = np.where(terms[:, i] > 0.0, terms[:, i], 0.0)
+        negative = np.where(terms[:, i] < 0.0, terms[:, i], 0.0)
+        colors = [f"C{j}" for j in range(len(term_names))]
+        ax.stackplot(t, positive, colors=colors, labels=list(term_names), alpha=0.8)
+        ax.stackplot(t, negative, colors=colors, alpha=0.8)
+        ax.plot(t, terms[:, i].sum(axis=0), color="black", linewidth=1.0, label="stimulus s")
+        ax.set_ylabel(f"{name}\nstimulus terms")
+        ax.grid(True, alpha=0.3)
+        if i == 0:
+            ax.legend(fontsize="x-small", ncol=4, loc="lower left")
+    axes[-1].set_xlabel("time [s]")
+    if title:
+        fig.suptitle(title)
+    return fig

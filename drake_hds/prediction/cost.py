@@ -1,0 +1,132 @@
+"""The cost of one predicted robot state: collisions with the environment and joint limits."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, Role, SceneGraph
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Joint, ModelInstanceIndex, RigidBody
+from pydrake.systems.framework import Context
+
+
+@dataclass
+class StepCost:
+    """The cost terms of one predicted state, each in [0, 1], and the distance they came
+    from."""
+
+    collision: float
+    joint_limit: float
+    min_distance: float  # the smallest robot-environment signed distance within the margin, m
+    # (inf when no pair is that close)
+
+    @property
+    def total(self) -> float:
+        return max(self.collision, self.joint_limit)
+
+
+class PredictionCost:
+    """Collision and joint-limit cost of a robot state, on a SceneGraph's context.
+
+    **Which geometry pairs.** Robot geometry (every proximity geometry of the bodies of
+    ``robot_models``) against the environment (every other proximity geometry), except the
+    ``grasped_bodies``: the object of the grasp must be touched, so touching it is no cost.
+    The robot's own pairs and the environment's own pairs are no cost either. The selection
+    is applied as collision filters to the given context (``ApplyFilters``): the signed
+    distance query's broadphase then never visits the other pairs, and pairs farther apart
+    than the margin are culled there too.
+
+    **Collision term.** c_col = clip((m - d_min) / m, 0, 1), with d_min the smallest signed
+    distance over those pairs and m = ``collision_margin``: 0 beyond the margin, growing
+    linearly as the robot approaches, 1 on contact or penetration (d <= 0).
+
+    **Joint-limit term.** For each joint of ``limit_joints`` with finite limits,
+    s_j = clip(1 - e_j / m_l, 0, 1), with e_j the distance to the nearer limit and
+    m_l = ``joint_limit_margin``; c_lim = max_j s_j: 0 outside the zone of width m_l inside
+    the limits, 1 at a limit (or beyond).
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        scene_graph: SceneGraph,
+        *,
+        robot_models: Iterable[ModelInstanceIndex],
+        grasped_bodies: Iterable[RigidBody],
+        limit_joints: Iterable[Joint],
+        collision_margin: float,
+        joint_limit_margin: float,
+    ):
+        if not collision_margin > 0 or not joint_limit_margin > 0:
+            raise ValueError(
+                f"PredictionCost: expected margins > 0, got collision_margin="
+                f"{collision_margin!r}, joint_limit_margin={joint_limit_margin!r}"
+            )
+        self._plant = plant
+        self._scene_graph = scene_graph
+        self._margin = float(collision_margin)
+        self._limit_margin = float(joint_limit_margin)
+        robot_models = {int(m) for m in robot_models}
+        grasped = {int(b.index()) for b in grasped_bodies}
+        inspector = scene_graph.model_inspector()
+        robot, environment, ignored = [], [], []
+        for geometry_id in inspector.GetAllGeometryIds(Role.kProximity):
+            body = plant.GetBodyFromFrameId(inspector.GetFrameId(geometry_id))
+            if body is None:
+                environment.append(geometry_id)  # registered by another source: the world
+            elif int(body.index()) in grasped:
+                ignored.append(geometry_id)
+            elif int(body.model_instance()) in robot_models:
+                robot.append(geometry_id)
+            else:
+                environment.append(geometry_id)
+        if not robot:
+            raise ValueError("PredictionCost: the robot models have no proximity geometry")
+        self._robot = GeometrySet(robot)
+        self._others = GeometrySet(environment + ignored)
+        self._ignored = GeometrySet(ignored)
+        self._num_environment = len(environment)
+        joints = [j for j in limit_joints if j.num_positions() == 1]
+        lower = np.array([j.position_lower_limits()[0] for j in joints])
+        upper = np.array([j.position_upper_limits()[0] for j in joints])
+        finite = np.isfinite(lower) & np.isfinite(upper)
+        self._limit_q = np.array([j.position_start() for j in joints], dtype=int)[finite]
+        self._lower, self._upper = lower[finite], upper[finite]
+
+    @property
+    def collision_margin(self) -> float:
+        return self._margin
+
+    def ApplyFilters(self, scene_graph_context: Context) -> None:
+        """Restricts the context's proximity queries (and a plant's contact on it) to the
+        robot-environment pairs: filters the robot's own pairs, the environment's own pairs
+        and every pair with a grasped body."""
+        manager = self._scene_graph.collision_filter_manager(scene_graph_context)
+        manager.Apply(
+            CollisionFilterDeclaration()
+            .ExcludeWithin(self._robot)
+            .ExcludeWithin(self._others)
+            .ExcludeBetween(self._robot, self._ignored)
+        )
+
+    def Evaluate(self, query_object, q: np.ndarray) -> StepCost:
+        """The cost of configuration ``q`` (the plant's positions), whose geometry poses the
+        ``query_object`` holds (of a context on which :meth:`ApplyFilters` was called)."""
+        d_min = np.inf
+        if self._num_environment:
+            for pair in query_object.ComputeSignedDistancePairwiseClosestPoints(
+                max_distance=self._margin
+            ):
+                d_min = min(d_min, pair.distance)
+        collision = float(np.clip((self._margin - d_min) / self._margin, 0.0, 1.0))
+        joint_limit = 0.0
+        if self._limit_q.size:
+            qj = q[self._limit_q]
+            e = np.minimum(qj - self._lower, self._upper - qj)
+            joint_limit = float(np.clip(1.0 - e / self._limit_margin, 0.0, 1.0).max())
+        return StepCost(collision=collision, joint_limit=joint_limit, min_distance=float(d_min))
+
+
+__all__ = ["PredictionCost", "StepCost"]

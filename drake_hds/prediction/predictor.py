@@ -1,0 +1,546 @@
+"""The predictor: a receding-horizon look-ahead on its own copy of the skill hierarchy (paper
+Section III-C, Eq. 11, Fig. 7).
+
+Every ``period`` the :class:`Predictor` copies the live plant state and the live hierarchy's
+state vector into its own Diagram (a copy of the hierarchy, built by the same
+:func:`~drake_hds.skills.BuildSkillHierarchyDiagram` from the same spec, driving a robot
+model), advances that copy over the ``horizon`` "as in regular control cycles", accumulates
+the predicted collision and joint-limit costs into C in [0, 1], and holds C until the next
+update. C inhibits the skills through the competitive activation dynamics' ``predicted_cost``
+input (Eq. 10-11).
+"""
+
+
+import copy
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import (
+    ContactResults,
+    ExternallyAppliedSpatialForce,
+    MultibodyPlantConfig,
+)
+from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+from pydrake.systems.framework import (
+    BasicVector,
+    Context,
+    DiagramBuilder,
+    DiscreteValues,
+    LeafSystem,
+)
+from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource, MatrixGain
+
+from drake_hds.control import TaskSpaceControllerConfig
+from drake_hds.errors import SimulationDivergedError
+from drake_hds.prediction.cost import PredictionCost
+from drake_hds.prediction.robot_model import KinematicRobot
+from drake_hds.robot import RobotScene, add_robot_scene
+from drake_hds.skills.builder import _named_bodies, controller_config_of, hand_couplings
+from drake_hds.skills.lean import BuildSkillHierarchyDiagram, SkillHierarchyDiagram
+from drake_hds.skills.spec import SkillSpec
+
+#: The robot models of the look-ahead; see PredictorConfig.robot_model.
+ROBOT_MODELS: tuple[str, ...] = ("kinematic", "dynamic")
+
+
+@dataclass
+class PredictorConfig:
+    """Settings of the look-ahead.
+
+    Attributes:
+        enabled: whether the scenario has a predictor (without one, C = 0).
+        period: how often a prediction starts [s] (C is held in between).
+        horizon: how far each prediction looks ahead [s]; at least ``period``.
+        step: the prediction's own step [s]: the explicit Euler step of the copy's MP and AD
+            states (and the step of the dynamic model's plant). With C = 0 in the copy (see
+            :class:`Predictor`), the fastest time constant there is the 20 ms of the MPs'
+            latches, so 10 ms (h / tau = 0.5) is stable with a margin and accurate enough.
+        robot_model: ``"kinematic"`` (default): the controller's commanded accelerations are
+            integrated (:class:`KinematicRobot`), without contact, the scene's geometry there
+            for the distance queries; ``"dynamic"``: the scene's MultibodyPlant at ``step``,
+            driven by the copy's torques, with the grasped object's contact filtered and the
+            free objects held against gravity.
+        collision_margin: m [m] of the collision term: the cost grows from 0 at this signed
+            distance between the robot and the environment to 1 at contact.
+        joint_limit_margin: m_l [rad] of the joint-limit term: the cost grows from 0 at this
+            distance inside an arm joint's limit to 1 at the limit. The controller's
+            null-space barrier keeps the joints at least about 0.05 rad inside their limits
+            (its zone is 0.3 rad wide), and the undisturbed grasp comes within 0.045 rad (J2
+            while lifting): a joint predicted within 0.03 rad of a limit is one a task drives
+            into it, against the barrier.
+        saturation_time: T_C [s]: the predicted time at full cost that makes C = 1 (see
+            :class:`Predictor`).
+    """
+
+    enabled: bool = True
+    period: float = 0.1
+    horizon: float = 1.0
+    step: float = 0.01
+    robot_model: str = "kinematic"
+    collision_margin: float = 0.03
+    joint_limit_margin: float = 0.03
+    saturation_time: float = 0.1
+
+    def validate(self) -> None:
+        """Raises ValueError naming the first field that is not as documented."""
+
+        def fail(key: str, expected: str, got) -> None:
+            raise ValueError(f"PredictorConfig.{key}: expected {expected}, got {got!r}")
+
+        for key in ("period", "horizon", "step", "collision_margin", "joint_limit_margin",
+                    "saturation_time"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                math.isfinite(value) and value > 0
+            ):
+                fail(key, "a finite number > 0", value)
+        if self.horizon < self.period:
+            fail("horizon", f"at least the period ({self.period:g} s)", self.horizon)
+        if self.step > self.horizon:
+            fail("step", f"at most the horizon ({self.horizon:g} s)", self.step)
+        if self.robot_model not in ROBOT_MODELS:
+            fail("robot_model", f"one of {list(ROBOT_MODELS)}", self.robot_model)
+
+
+@dataclass
+class Prediction:
+    """One look-ahead.
+
+    Attributes:
+        cost: C in [0, 1].
+        first_collision_time: the time into the horizon [s] of the first predicted state in
+            contact with the environment (collision term 1), or inf.
+        times: (N,) the predicted steps' times into the horizon [s].
+        step_costs: (N,) each step's cost, max(collision, joint limit).
+        min_distances: (N,) each step's smallest robot-environment distance within the
+            margin [m] (inf beyond it).
+        plant_states: (N, nq + nv) the predicted plant states, when recorded, else None.
+    """
+
+    cost: float
+    first_collision_time: float
+    times: np.ndarray
+    step_costs: np.ndarray
+    min_distances: np.ndarray
+    plant_states: np.ndarray | None = None
+
+
+class Lookahead:
+    """The predictor's own Diagram, Context and Simulator: a copy of the hierarchy and a
+    robot model, and the cost of what they predict.
+
+    The copy is built by :func:`~drake_hds.skills.BuildSkillHierarchyDiagram` from ``spec``
+    (the call that builds the live hierarchy), on a scene of its own built from the same
+    ``scene`` file; it has no predictor inside. Its ``predicted_cost`` input is 0: the copy
+    predicts the current action flow as it would go on, unaltered by the cost it is there to
+    estimate (fed its own C, a predicted collision would stop the predicted motion, and C
+    would oscillate between predictions). Cost inhibition already in the copied AD states
+    decays in the copy as it does live. The root activation and the contact results (the
+    grasp force the Fingers-Close primitives sense) are held at their live values over the
+    horizon.
+    """
+
+    def __init__(
+        self,
+        spec: SkillSpec,
+        scene: str,
+        *,
+        plant_config: MultibodyPlantConfig,
+        controller_config: TaskSpaceControllerConfig,
+        config: PredictorConfig,
+    ):
+        config.validate()
+        self.config = config
+        step = float(config.step)
+        controller_config = prediction_controller_config(spec, controller_config, step)
+        builder = DiagramBuilder()
+        if config.robot_model == "kinematic":
+            model_builder = DiagramBuilder()
+            robot_scene = add_robot_scene(model_builder, scene=scene, plant_config=plant_config)
+            self._model_diagram = model_builder.Build()
+            self._model_diagram.set_name("prediction_robot_model")
+            self._model_context = self._model_diagram.CreateDefaultContext()
+            hierarchy = BuildSkillHierarchyDiagram(
+                spec, robot_scene, controller_config=controller_config, logging_outputs=False,
+                name="skill_hierarchy_copy",
+            )
+            sub = builder.AddSystem(hierarchy.diagram)
+            robot = builder.AddSystem(KinematicRobot(
+                robot_scene.plant, arm_joints=robot_scene.arm_joints,
+                hand_joints=robot_scene.hand_actuated_joints,
+                couplings=hand_couplings(robot_scene),
+            ))
+            builder.Connect(sub.GetOutputPort("acceleration"), robot.get_acceleration_input_port())
+            builder.Connect(robot.get_plant_state_output_port(), sub.GetInputPort("plant_state"))
+            self._robot = robot
+        else:
+            prediction_plant_config = copy.copy(plant_config)
+            prediction_plant_config.time_step = step
+            robot_scene = add_robot_scene(
+                builder, scene=scene, plant_config=prediction_plant_config
+            )
+            self._model_diagram = None
+            # The hand's virtual inertia is given for a 1 ms step (see the scenario's
+            # controller): scaled to the prediction's plant step.
+            scaled = dataclasses.replace(
+                controller_config,
+                hand_joint_inertia=controller_config.hand_joint_inertia * 1e-3 / step,
+            )
+            hierarchy = BuildSkillHierarchyDiagram(
+                spec, robot_scene, controller_config=scaled, logging_outputs=False,
+                name="skill_hierarchy_copy",
+            )
+            sub = builder.AddSystem(hierarchy.diagram)
+            plant = robot_scene.plant
+            builder.Connect(plant.get_state_output_port(), sub.GetInputPort("plant_state"))
+            builder.Connect(sub.GetOutputPort("actuation"), plant.get_actuation_input_port())
+            hold = builder.AddNamedSystem("hold_environment", ConstantValueSource(
+                AbstractValue.Make(_gravity_compensation(robot_scene))
+            ))
+            builder.Connect(hold.get_output_port(), plant.get_applied_spatial_force_input_port())
+            self._robot = None
+        no_cost = builder.AddNamedSystem(
+            "no_predicted_cost", ConstantVectorSource(np.zeros(len(hierarchy.skills)))
+        )
+        builder.Connect(no_cost.get_output_port(), sub.GetInputPort("predicted_cost"))
+        builder.ExportInput(sub.GetInputPort("root_activation"), "root_activation")
+        if sub.HasInputPort("contact_results"):
+            builder.ExportInput(sub.GetInputPort("contact_results"), "contact_results")
+        self.diagram = builder.Build()
+        self.diagram.set_name("lookahead")
+        self._root_input = self.diagram.GetInputPort("root_activation")
+        self._contact_input = (
+            self.diagram.GetInputPort("contact_results")
+            if self.diagram.HasInputPort("contact_results") else None
+        )
+        self.hierarchy: SkillHierarchyDiagram = hierarchy
+        self.scene: RobotScene = robot_scene
+        self.simulator = Simulator(self.diagram)
+        ResetIntegratorFromFlags(self.simulator, "explicit_euler", step)
+        self.context = self.simulator.get_mutable_context()
+        _, grasped = _named_bodies(spec, robot_scene.plant)
+        self.cost = PredictionCost(
+            robot_scene.plant, robot_scene.scene_graph,
+            robot_models=[robot_scene.arm, robot_scene.hand],
+            grasped_bodies=grasped.values(), limit_joints=robot_scene.arm_joints,
+            collision_margin=config.collision_margin,
+            joint_limit_margin=config.joint_limit_margin,
+        )
+        self.cost.ApplyFilters(self._scene_graph_context())
+        self.num_steps = max(1, int(round(config.horizon / step)))
+        self.step = step
+
+    def _scene_graph_context(self) -> Context:
+        root = self._model_context if self._model_diagram is not None else self.context
+        return self.scene.scene_graph.GetMyMutableContextFromRoot(root)
+
+    def _plant_context(self) -> Context:
+        root = self._model_context if self._model_diagram is not None else self.context
+        return self.scene.plant.GetMyMutableContextFromRoot(root)
+
+    def _predicted_plant_state(self) -> np.ndarray:
+        if self._robot is not None:
+            return self._robot.get_plant_state_output_port().Eval(
+                self._robot.GetMyContextFromRoot(self.context))
+        return self.scene.plant.get_state_output_port().Eval(
+            self.scene.plant.GetMyContextFromRoot(self.context))
+
+    def Predict(
+        self,
+        plant_state: np.ndarray,
+        hierarchy_state: np.ndarray,
+        root_activation: float,
+        contact_results: ContactResults | None = None,
+        *,
+        record: bool = False,
+    ) -> Prediction:
+        """Runs one look-ahead from the given live values.
+
+        C = min(1, (1 / T_C) sum_k c_k h): the cost c_k = max(collision, joint limit) of
+        each predicted step k = 1..N (h = ``step``, N h = ``horizon``; the current state,
+        k = 0, is the present and not a prediction) integrated over the horizon with equal
+        weight, and saturated at T_C = ``saturation_time``. A collision predicted anywhere in
+        the horizon counts in full once the robot is predicted to stay in it for T_C; a
+        graze of a few steps counts little; approaching within the margin without touching
+        counts in proportion. Equal weights, since the horizon (1 s) is about the time a
+        skill switch takes to take effect: a collision 0.9 s ahead is as much a reason to
+        switch now as one 0.3 s ahead.
+
+        Raises:
+            SimulationDivergedError: the copy diverged; the message says how far into the
+                horizon and in which system.
+        """
+        context, h = self.context, self.step
+        context.SetTime(0.0)
+        x = np.asarray(plant_state, dtype=float)
+        if self._robot is not None:
+            self._robot.SetFromPlantState(self._robot.GetMyMutableContextFromRoot(context), x)
+        else:
+            plant = self.scene.plant
+            pc = plant.GetMyMutableContextFromRoot(context)
+            v = x[plant.num_positions():].copy()
+            robot_v = np.zeros(plant.num_velocities(), dtype=bool)
+            for joint in [*self.scene.arm_joints, *self.scene.hand_actuated_joints,
+                          *self.scene.hand_coupled_joints]:
+                robot_v[joint.velocity_start()] = True
+            v[~robot_v] = 0.0  # the perceived environment stands still
+            plant.SetPositionsAndVelocities(pc, np.concatenate([x[: plant.num_positions()], v]))
+        self.hierarchy.SetStateVector(context, hierarchy_state)
+        self._root_input.FixValue(context, [float(root_activation)])
+        if self._contact_input is not None:
+            self._contact_input.FixValue(
+                context, contact_results if contact_results is not None else ContactResults()
+            )
+        N = self.num_steps
+        times = h * np.arange(1, N + 1)
+        costs, distances = np.zeros(N), np.full(N, np.inf)
+        states = [] if record else None
+        first = math.inf
+        plant, scene_graph = self.scene.plant, self.scene.scene_graph
+        sg_context = self._scene_graph_context()
+        pc = self._plant_context()
+        nq = plant.num_positions()
+        try:
+            self.simulator.Initialize()
+            for k in range(N):
+                self.simulator.AdvanceTo(times[k])
+                x_k = self._predicted_plant_state()
+                if not np.all(np.isfinite(x_k)):
+                    raise SimulationDivergedError("the predicted plant state is not finite")
+                if self._robot is not None:
+                    plant.SetPositions(pc, x_k[:nq])
+                step_cost = self.cost.Evaluate(
+                    scene_graph.get_query_output_port().Eval(sg_context), x_k[:nq]
+                )
+                costs[k] = step_cost.total
+                distances[k] = step_cost.min_distance
+                if step_cost.collision >= 1.0 and first == math.inf:
+                    first = float(times[k])
+                if states is not None:
+                    states.append(x_k.copy())
+        except (RuntimeError, SimulationDivergedError) as e:
+            text = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+            raise SimulationDivergedError(
+                f"the look-ahead diverged {context.get_time():.3f} s into its horizon: {text}"
+            ) from None
+        cost = min(1.0, float(costs.sum() * h / self.config.saturation_time))
+        return Prediction(
+            cost=cost, first_collision_time=first, times=times, step_costs=costs,
+            min_distances=distances,
+            plant_states=np.array(states) if states is not None else None,
+        )
+
+
+def prediction_controller_config(
+    spec: SkillSpec, controller_config: TaskSpaceControllerConfig, step: float
+) -> TaskSpaceControllerConfig:
+    """The copy's controller config: the live one's (with the spec's task gains), every task
+    gain k capped at 0.5 / ``step``.
+
+    A task's velocity loop a_y = -k (ydot - ydot_des) has the time constant 1 / k; the
+    prediction's explicit step h resolves it only for k h well below 2 (Lift's k = 600 1/s,
+    1.7 ms, needs h < 3 ms). At k h = 0.5 the capped loop settles within a few steps, so
+    the predicted task velocity lags the command by about 2 h instead of 1 / k: 20 ms at
+    the default step, small against the 1 s horizon. The live controller keeps its gains.
+    """
+    config = controller_config_of(spec, controller_config)
+    cap = 0.5 / step
+    return dataclasses.replace(
+        config,
+        task_gain=min(config.task_gain, cap),
+        task_gains={name: min(k, cap) for name, k in config.task_gains.items()},
+    )
+
+
+def _gravity_compensation(scene: RobotScene) -> list[ExternallyAppliedSpatialForce]:
+    """Forces that hold every free body outside the robot against gravity (the dynamic
+    model's environment stands still, as the kinematic model's does)."""
+    plant = scene.plant
+    g_W = plant.gravity_field().gravity_vector()
+    forces = []
+    robot = {int(scene.arm), int(scene.hand)}
+    for index in plant.GetFloatingBaseBodies():
+        body = plant.get_body(index)
+        if int(body.model_instance()) in robot:
+            continue
+        force = ExternallyAppliedSpatialForce()
+        force.body_index = body.index()
+        force.p_BoBq_B = body.default_com()
+        force.F_Bq_W = SpatialForce(np.zeros(3), -body.default_mass() * g_W)
+        forces.append(force)
+    return forces
+
+
+class Predictor(LeafSystem):
+    """Receding-horizon prediction of the cost C of the current action flow (paper Eq. 11).
+
+    .. pydrake_system::
+
+        name: Predictor
+        input_ports:
+        - plant_state
+        - hierarchy_state
+        - root_activation
+        - contact_results
+        output_ports:
+        - predicted_cost
+        - first_collision_time
+
+    - ``plant_state`` (nq + nv): the live plant's state.
+    - ``hierarchy_state``: the live hierarchy's ``state`` output (every MP and AD state).
+    - ``root_activation`` (1): the live root activation.
+    - ``contact_results``: the live plant's contact results (the sensed grasp force).
+    - ``predicted_cost`` (1): C in [0, 1], held between updates.
+    - ``first_collision_time`` (1): the time into the horizon [s] of the first predicted
+      contact with the environment at the last update, or inf.
+
+    A periodic discrete update (``period``, from t = 0) runs one :meth:`Lookahead.Predict`
+    on the system's own :class:`Lookahead` and stores [C, first collision time] as the
+    discrete state (initially [0, inf]); both outputs depend on that state only, so the
+    predictor adds no algebraic loop. It never reads another system's context and never
+    advances the live one: the live values come in through its input ports, and the copy
+    runs in the look-ahead's own context.
+
+    **One C for all competing skills.** Eq. 11 already attributes C: each neuron's
+    inhibition c_i follows f(u_i) C, so the skill that is active when the cost is predicted
+    takes the inhibition, and the skills that are off take none. The competitive dynamics
+    keep one skill dominant, and the look-ahead predicts the flow that the live activations
+    set in motion, so the one C is the cost of that skill. A C per competing skill would
+    need one look-ahead per skill with that skill forced on: as many times the cost, for an
+    answer the paper's mechanism does not need (a skill that was inhibited comes back only
+    once its c_i has decayed, and then the next prediction covers it).
+
+    The predictor counts its updates and their wall time (:attr:`num_predictions`,
+    :attr:`prediction_wall_time`) for ``drake-hds bench``.
+    """
+
+    def __init__(self, lookahead: Lookahead):
+        super().__init__()
+        self.set_name("predictor")
+        self._lookahead = lookahead
+        plant = lookahead.scene.plant
+        nx = plant.num_positions() + plant.num_velocities()
+        self._plant_state = self.DeclareVectorInputPort("plant_state", nx)
+        self._hierarchy_state = self.DeclareVectorInputPort(
+            "hierarchy_state", lookahead.hierarchy.num_states
+        )
+        self._root_activation = self.DeclareVectorInputPort("root_activation", 1)
+        self._contact_results = self.DeclareAbstractInputPort(
+            "contact_results", AbstractValue.Make(ContactResults())
+        )
+        self._state = self.DeclareDiscreteState(BasicVector([0.0, math.inf]))
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=lookahead.config.period, offset_sec=0.0, update=self._update
+        )
+        self._predicted_cost = self.DeclareVectorOutputPort(
+            "predicted_cost", 1,
+            lambda context, output: output.SetFromVector(
+                context.get_discrete_state(self._state).value()[:1]),
+            prerequisites_of_calc={self.xd_ticket()},
+        )
+        self._first_collision = self.DeclareVectorOutputPort(
+            "first_collision_time", 1,
+            lambda context, output: output.SetFromVector(
+                context.get_discrete_state(self._state).value()[1:]),
+            prerequisites_of_calc={self.xd_ticket()},
+        )
+        self.num_predictions = 0
+        self.prediction_wall_time = 0.0
+
+    @property
+    def lookahead(self) -> Lookahead:
+        return self._lookahead
+
+    def get_plant_state_input_port(self):
+        return self._plant_state
+
+    def get_hierarchy_state_input_port(self):
+        return self._hierarchy_state
+
+    def get_root_activation_input_port(self):
+        return self._root_activation
+
+    def get_contact_results_input_port(self):
+        return self._contact_results
+
+    def get_predicted_cost_output_port(self):
+        return self._predicted_cost
+
+    def get_first_collision_time_output_port(self):
+        return self._first_collision
+
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        start = time.perf_counter()
+        try:
+            prediction = self._lookahead.Predict(
+                self._plant_state.Eval(context),
+                self._hierarchy_state.Eval(context),
+                float(self._root_activation.Eval(context)[0]),
+                self._contact_results.Eval(context),
+            )
+        except SimulationDivergedError as e:
+            raise SimulationDivergedError(
+                f"t = {context.get_time():.4f} s, system '{self.get_name()}': {e}"
+            ) from None
+        self.prediction_wall_time += time.perf_counter() - start
+        self.num_predictions += 1
+        discrete_state.get_mutable_vector(self._state).SetFromVector(
+            [prediction.cost, prediction.first_collision_time]
+        )
+
+
+def AddPredictor(
+    builder: DiagramBuilder,
+    *,
+    spec: SkillSpec,
+    scene: RobotScene,
+    scene_name: str,
+    plant_config: MultibodyPlantConfig,
+    controller_config: TaskSpaceControllerConfig,
+    config: PredictorConfig,
+    hierarchy: SkillHierarchyDiagram,
+    root_activation,
+) -> Predictor:
+    """Adds a :class:`Predictor` for the live hierarchy ``hierarchy`` (its sub-Diagram already
+    in ``builder``) and wires it: the live plant's state and contact results, the hierarchy's
+    ``state`` and ``root_activation`` (the output port ``root_activation``) in; C out to the
+    ``predicted_cost`` of every activation dynamics with w_c != 0 (0 to the others: their
+    w_c c_i term is 0 anyway, and their c_i stays 0).
+
+    The look-ahead's copy is built from ``spec`` and ``scene_name`` (the file the live scene
+    came from) with the same plant and controller configs as the live hierarchy.
+    """
+    lookahead = Lookahead(
+        spec, scene_name, plant_config=plant_config, controller_config=controller_config,
+        config=config,
+    )
+    if lookahead.hierarchy.StateLayout() != hierarchy.StateLayout():
+        raise ValueError("AddPredictor: the copy's state layout differs from the live one's")
+    predictor = builder.AddSystem(Predictor(lookahead))
+    plant = scene.plant
+    sub = hierarchy.diagram
+    builder.Connect(plant.get_state_output_port(), predictor.get_plant_state_input_port())
+    builder.Connect(plant.get_contact_results_output_port(),
+                    predictor.get_contact_results_input_port())
+    builder.Connect(sub.GetOutputPort("state"), predictor.get_hierarchy_state_input_port())
+    builder.Connect(root_activation, predictor.get_root_activation_input_port())
+    gain = np.array([[1.0 if spec.skills[s].w_c != 0.0 else 0.0] for s in hierarchy.skills])
+    to_skills = builder.AddNamedSystem("predicted_cost_to_skills", MatrixGain(gain))
+    builder.Connect(predictor.get_predicted_cost_output_port(), to_skills.get_input_port())
+    builder.Connect(to_skills.get_output_port(), sub.GetInputPort("predicted_cost"))
+    return predictor
+
+
+__all__ = [
+    "AddPredictor",
+    "Lookahead",
+    "Prediction",
+    "Predictor",
+    "PredictorConfig",
+    "ROBOT_MODELS",
+]

@@ -1,0 +1,352 @@
+"""The predictor (paper Section III-C, Eq. 11, Fig. 7): its robot model, its cost, its
+look-ahead against the live run, and its effect on the skill choice."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import DiagramBuilder
+
+import drake_hds.prediction.predictor as predictor_module
+import drake_hds.scenario as scenario_module
+import drake_hds.skills.lean as lean_module
+from drake_hds.prediction import KinematicRobot, Lookahead, PredictionCost, PredictorConfig
+from drake_hds.robot import FRONTAL_PRE_GRASP_Q_ARM, MODELS_DIR, POSTURES, add_robot_scene
+from drake_hds.scenario import (
+    DIAGRAMS_DIR,
+    SCENARIOS_DIR,
+    build_scenario_diagram,
+    effective_controller_config,
+    initialize_context,
+    load_scenario,
+    make_simulator,
+    resolve_skill_spec,
+    run_scenario,
+)
+from drake_hds.skills import load_skill_spec
+from drake_hds.skills.builder import _named_bodies, hand_couplings
+
+OBSTACLE = SCENARIOS_DIR / "obstacle.yaml"
+
+
+def _drake_hds(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "drake_hds.cli", *map(str, args)],
+        capture_output=True, text=True, check=False, timeout=600,
+    )
+
+
+# ------------------------------------------------------------------------------------------
+# Configuration.
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("predictor.period=0", "predictor.period: expected a finite number > 0, got 0.0"),
+        ("predictor.horizon=-1", "predictor.horizon: expected a finite number > 0, got -1.0"),
+        ("predictor.horizon=0.05",
+         "predictor.horizon: expected at least the period (0.1 s), got 0.05"),
+        ("predictor.step=0", "predictor.step: expected a finite number > 0, got 0.0"),
+        ("predictor.robot_model=ghost",
+         "predictor.robot_model: expected one of ['kinematic', 'dynamic'], got 'ghost'"),
+    ],
+    ids=["period", "horizon", "horizon-below-period", "step", "robot-model"],
+)
+def test_bad_predictor_config_is_one_line_and_exit_2(tmp_path, override, message):
+    out = tmp_path / "out"
+    result = _drake_hds("simulate", "obstacle", "--set", override, "--out", out,
+                        "--no-progress")
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert lines == [
+        f"drake-hds: error: {OBSTACLE} with the --set overrides: {message}"
+    ], result.stderr
+    assert not out.exists() or not any(out.iterdir()), "nothing is written on bad input"
+
+
+def test_predictor_needs_the_lean_hierarchy():
+    with pytest.raises(ValueError, match="predictor.enabled: expected false with hierarchy"):
+        load_scenario("undisturbed", ["hierarchy=python"])
+    assert not load_scenario(
+        "undisturbed", ["hierarchy=python", "predictor.enabled=false"]
+    ).predictor.enabled
+
+
+# ------------------------------------------------------------------------------------------
+# The kinematic robot model.
+
+
+def test_kinematic_robot_integrates_accelerations_and_moves_the_coupled_joints():
+    builder = DiagramBuilder()
+    scene = add_robot_scene(builder, scene="book_upright")
+    plant = scene.plant
+    robot = KinematicRobot(
+        plant, arm_joints=scene.arm_joints, hand_joints=scene.hand_actuated_joints,
+        couplings=hand_couplings(scene),
+    )
+    context = robot.CreateDefaultContext()
+    rng = np.random.default_rng(0)
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    x = rng.uniform(-0.5, 0.5, nq + nv)
+    robot.SetFromPlantState(context, x)
+    n = robot.num_controlled_joints
+    vdot = rng.uniform(-1.0, 1.0, n)
+    robot.get_acceleration_input_port().FixValue(context, vdot)
+    joints = [*scene.arm_joints, *scene.hand_actuated_joints]
+    # d/dt [q_R; v_R] = [v_R; vdot_R].
+    xdot = robot.EvalTimeDerivatives(context).CopyToVector()
+    v_R = np.array([x[nq + j.velocity_start()] for j in joints])
+    np.testing.assert_allclose(xdot, np.concatenate([v_R, vdot]), rtol=0, atol=0)
+    # Move the state; the output follows, the followers by ratio times their leader's
+    # displacement, and everything else keeps its position at rest.
+    dq = rng.uniform(-0.1, 0.1, n)
+    state = context.get_mutable_continuous_state_vector()
+    state.SetFromVector(state.CopyToVector() + np.concatenate([dq, np.zeros(n)]))
+    out = robot.get_plant_state_output_port().Eval(context)
+    for k, joint in enumerate(joints):
+        assert out[joint.position_start()] == pytest.approx(x[joint.position_start()] + dq[k])
+    for follower, leader, ratio in hand_couplings(scene):
+        k = next(i for i, j in enumerate(joints) if j.index() == leader.index())
+        assert out[follower.position_start()] == pytest.approx(
+            x[follower.position_start()] + ratio * dq[k])
+        assert out[nq + follower.velocity_start()] == pytest.approx(
+            ratio * x[nq + leader.velocity_start()])
+    book = scene.book_body
+    qs, vs = book.floating_positions_start(), book.floating_velocities_start_in_v()
+    np.testing.assert_array_equal(out[qs : qs + 7], x[qs : qs + 7])
+    np.testing.assert_array_equal(out[nq + vs : nq + vs + 6], np.zeros(6))
+
+
+# ------------------------------------------------------------------------------------------
+# The cost.
+
+
+def _cost_on(scene_name, *, exclude_grasped: bool = True):
+    builder = DiagramBuilder()
+    scene = add_robot_scene(builder, scene=scene_name)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    spec = load_skill_spec(DIAGRAMS_DIR / "grasp_box.yaml")
+    _, grasped = _named_bodies(spec, scene.plant)
+    cost = PredictionCost(
+        scene.plant, scene.scene_graph, robot_models=[scene.arm, scene.hand],
+        grasped_bodies=grasped.values() if exclude_grasped else [],
+        limit_joints=scene.arm_joints, collision_margin=0.03, joint_limit_margin=0.03,
+    )
+    cost.ApplyFilters(scene.scene_graph.GetMyMutableContextFromRoot(context))
+    plant_context = scene.plant.GetMyMutableContextFromRoot(context)
+
+    def evaluate(q_arm, p_WBook=None):
+        for joint, q in zip(scene.arm_joints, q_arm, strict=True):
+            joint.set_angle(plant_context, q)
+        if p_WBook is not None:
+            scene.plant.SetFreeBodyPose(plant_context, scene.book_body, RigidTransform(p_WBook))
+        query = scene.scene_graph.get_query_output_port().Eval(
+            scene.scene_graph.GetMyContextFromRoot(context))
+        return cost.Evaluate(query, scene.plant.GetPositions(plant_context))
+
+    return scene, plant_context, evaluate
+
+
+def _hand_at(scene, plant_context, q_arm) -> np.ndarray:
+    for joint, q in zip(scene.arm_joints, q_arm, strict=True):
+        joint.set_angle(plant_context, q)
+    return scene.plant.CalcRelativeTransform(
+        plant_context, scene.plant.world_frame(), scene.hand_frame).translation()
+
+
+def test_cost_is_one_in_an_obstacle_and_zero_at_the_grasped_book(tmp_path):
+    q = FRONTAL_PRE_GRASP_Q_ARM
+    scene, plant_context, free = _cost_on("book_upright")
+    p_WH = _hand_at(scene, plant_context, q)
+    far = free(q, p_WBook=p_WH + [0.0, 0.0, 1.0])
+    assert far.collision == 0.0 and far.total == 0.0 and far.min_distance == np.inf
+    # The book at the hand: it is the object of the grasp, so touching it is no cost; with
+    # no grasped body excluded, the same pose is a collision.
+    assert free(q, p_WBook=p_WH).collision == 0.0
+    _, _, unfiltered = _cost_on("book_upright", exclude_grasped=False)
+    assert unfiltered(q, p_WBook=p_WH).collision == 1.0
+    # A scene with the obstacle box (its frame at the centre of its bottom face, welded to
+    # the table top at (0.45, 0, 0.75)) around the hand: a collision; the ready posture,
+    # far from it: none.
+    text = (MODELS_DIR / "scenes" / "book_upright_obstacle.dmd.yaml").read_text()
+    old = "translation: [0.23, -0.4, 0.0]"
+    assert text.count(old) == 1
+    x, y, z = p_WH - [0.45, 0.0, 0.75 + 0.09]
+    blocked_scene = tmp_path / "blocked.dmd.yaml"
+    blocked_scene.write_text(text.replace(old, f"translation: [{x}, {y}, {z}]"))
+    _, _, blocked = _cost_on(blocked_scene)
+    inside = blocked(q)
+    assert inside.collision == 1.0 and inside.min_distance <= 0.0
+    ready = blocked(POSTURES["ready"])
+    assert ready.collision == 0.0 and ready.joint_limit == 0.0
+
+
+def test_joint_limit_term_ramps_over_the_margin():
+    scene, _, evaluate = _cost_on("book_upright")
+    j2 = scene.arm_joints[1]
+    upper = j2.position_upper_limits()[0]
+    q = np.array(POSTURES["ready"], dtype=float)
+    for inside, expected in ((0.06, 0.0), (0.015, 0.5), (0.0, 1.0), (-0.1, 1.0)):
+        q[1] = upper - inside
+        assert evaluate(q).joint_limit == pytest.approx(expected, abs=1e-9), inside
+
+
+# ------------------------------------------------------------------------------------------
+# The look-ahead.
+
+
+def _live_and_lookahead(name: str, overrides=(), **predictor):
+    scenario = load_scenario(name, ["predictor.enabled=false", *overrides])
+    built = build_scenario_diagram(scenario, log_signals=False)
+    simulator = make_simulator(built)
+    context = simulator.get_mutable_context()
+    initialize_context(scenario, built.scene, context)
+    built.hierarchy.InitializeState(context)
+    simulator.Initialize()
+    lookahead = Lookahead(
+        load_skill_spec(resolve_skill_spec(scenario)), scenario.scene,
+        plant_config=scenario.plant_config,
+        controller_config=effective_controller_config(scenario),
+        config=PredictorConfig(**predictor),
+    )
+    return built, simulator, lookahead
+
+
+def _hand_positions(built, q: np.ndarray) -> np.ndarray:
+    plant = built.scene.plant
+    work = plant.CreateDefaultContext()
+    out = []
+    for qk in np.atleast_2d(q):
+        plant.SetPositions(work, qk)
+        out.append(plant.CalcRelativeTransform(
+            work, plant.world_frame(), built.scene.hand_frame).translation())
+    return np.array(out)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot_model", ["kinematic", "dynamic"])
+def test_prediction_of_the_hand_matches_the_live_run(robot_model):
+    """With nothing in the way, the hand 0.5 s ahead as predicted from t = 0.8 s (Frontal's
+    reach, the hand's fastest motion) is where the live run then takes it, within 2.5 cm: a
+    tenth of the 25-30 cm the hand travels in that half second. The copy runs the same
+    equations; what differs is the robot model (no effort limits, no tracking error of the
+    inverse dynamics, a 10 ms step, the capped task gains)."""
+    built, simulator, lookahead = _live_and_lookahead("undisturbed", robot_model=robot_model)
+    plant = built.scene.plant
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyContextFromRoot(context)
+    t0, ahead = 0.8, 0.5
+    simulator.AdvanceTo(t0)
+    x0 = plant.get_state_output_port().Eval(plant_context).copy()
+    prediction = lookahead.Predict(
+        x0, built.hierarchy.GetStateVector(context), 1.0,
+        plant.get_contact_results_output_port().Eval(plant_context), record=True,
+    )
+    k = int(np.argmin(np.abs(prediction.times - ahead)))
+    simulator.AdvanceTo(t0 + ahead)
+    nq = plant.num_positions()
+    live = _hand_positions(built, plant.GetPositions(plant_context))[0]
+    predicted = _hand_positions(built, prediction.plant_states[k, :nq])[0]
+    start = _hand_positions(built, x0[:nq])[0]
+    travel = np.linalg.norm(live - start)
+    assert travel > 0.2, f"the hand moved {travel:.3f} m: not the reach this test is about"
+    error = np.linalg.norm(predicted - live)
+    assert error < 0.025, f"predicted hand {error * 100:.1f} cm from the live one"
+    assert prediction.cost == 0.0
+
+
+def test_copy_and_live_hierarchy_come_from_one_builder(monkeypatch):
+    original = lean_module.BuildSkillHierarchyDiagram
+    assert scenario_module.BuildSkillHierarchyDiagram is original
+    assert predictor_module.BuildSkillHierarchyDiagram is original
+    calls = []
+
+    def recording(spec, scene, **kwargs):
+        built = original(spec, scene, **kwargs)
+        calls.append((spec, scene, kwargs, built))
+        return built
+
+    monkeypatch.setattr(scenario_module, "BuildSkillHierarchyDiagram", recording)
+    monkeypatch.setattr(predictor_module, "BuildSkillHierarchyDiagram", recording)
+    built = build_scenario_diagram(load_scenario("obstacle"), log_signals=False)
+    assert len(calls) == 2
+    (live_spec, live_scene, _, live), (copy_spec, copy_scene, copy_kwargs, copy) = calls
+    assert live is built.hierarchy
+    assert copy is built.predictor.lookahead.hierarchy
+    assert copy_spec is live_spec
+    assert copy_scene.scene_file == live_scene.scene_file
+    assert copy_scene.plant is not live_scene.plant, "the copy has a robot model of its own"
+    assert copy.StateLayout() == live.StateLayout()
+    # The same systems (the live one built without logging outputs here, as the copy always
+    # is); the copy has no predictor inside.
+    assert [s.get_name() for s in copy.diagram.GetSystems()] == [
+        s.get_name() for s in live.diagram.GetSystems()
+    ]
+    assert not any("predictor" in s.get_name() for s in copy.diagram.GetSystems())
+    assert copy_kwargs["logging_outputs"] is False
+
+
+def _spec_without_cost_inhibition(tmp_path: Path) -> Path:
+    """grasp_box.yaml with Grasp Box's w_c = 0: the predictor runs, but nothing listens."""
+    text = (DIAGRAMS_DIR / "grasp_box.yaml").read_text()
+    assert text.count("w_c: 4.0") == 1
+    path = tmp_path / "grasp_box_no_cost.yaml"
+    path.write_text(text.replace("w_c: 4.0", "w_c: 0.0"))
+    return path
+
+
+@pytest.mark.slow
+def test_predicted_cost_rises_ahead_of_a_real_collision(tmp_path):
+    """The obstacle scene with a spec whose skills ignore C: Frontal reaches into the
+    obstacle, and C rises well before the robot touches it."""
+    scenario = load_scenario("obstacle", [
+        f"skill_spec={_spec_without_cost_inhibition(tmp_path)}", "duration=2.2",
+    ])
+    summary = run_scenario(scenario, out_dir=tmp_path / "out", progress=False)
+    touch, rise = summary["robot_obstacle_contact"], summary["predicted_cost_rise_time"]
+    assert touch is not None, "Frontal was expected to run into the obstacle"
+    assert rise is not None and rise < touch - 0.3, (rise, touch)
+    signals = np.load(tmp_path / "out" / "signals.npz")
+    assert {"predicted_cost", "predicted_first_collision_time"} <= set(signals)
+    t, first = signals["t"], signals["predicted_first_collision_time"]
+    # The predicted time to contact at the rise points at the real contact, within 0.2 s.
+    k = int(np.flatnonzero(t >= rise)[0])
+    assert np.isfinite(first[k]) and abs(t[k] + first[k] - touch) < 0.2, (t[k], first[k], touch)
+
+
+@pytest.mark.slow
+def test_obstacle_switches_to_top_without_touching_it(tmp_path):
+    summary = run_scenario(load_scenario("obstacle"), out_dir=tmp_path, progress=False)
+    assert summary["success"] is True, summary
+    assert summary["skill"] == "Top"
+    assert summary["robot_obstacle_contact"] is None
+    assert summary["min_obstacle_distance"] > 0.0
+    assert summary["predicted_cost_rise_time"] is not None
+    # Frontal came on first and was switched off by the cost before Top came on.
+    events = summary["events"]
+    assert events["Frontal"]["on"][0] < summary["predicted_cost_rise_time"]
+    assert events["Frontal"]["off"][0] < events["Top"]["on"][0]
+    assert (tmp_path / "Grasp-Box.predicted_cost.png").is_file()
+    assert json.loads((tmp_path / "summary.json").read_text()) == summary
+
+
+@pytest.mark.slow
+def test_undisturbed_grasp_is_the_same_with_the_predictor(tmp_path):
+    on = run_scenario(load_scenario("undisturbed"), out_dir=tmp_path / "on", progress=False)
+    off = run_scenario(load_scenario("undisturbed", ["predictor.enabled=false"]),
+                       out_dir=tmp_path / "off", progress=False)
+    assert on["success"] and off["success"]
+    assert on["skill"] == off["skill"] == "Frontal"
+    assert on["max_predicted_cost"] < 0.1
+    assert on["lift_time"] == pytest.approx(off["lift_time"], abs=0.02)
+    assert on["events"].keys() == off["events"].keys()
+    for name, events in on["events"].items():
+        for kind in ("on", "off"):
+            np.testing.assert_allclose(events[kind], off["events"][name][kind], atol=0.01,
+                                       err_msg=f"{name} {kind}")
