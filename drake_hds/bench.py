@@ -25,6 +25,12 @@ between the floor's final generalized positions and the hierarchy's: the replay 
 run (0 up to rounding). Pushes of the scenario's ``disturbances`` are replayed as generalized
 forces (J^T F at each step), also from a TrajectorySource.
 
+With the scenario's predictor on (the default), the hierarchy's figures include its
+look-ahead; ``predictor`` gives its own: ``num_predictions``, ``wall_time`` (the updates' wall
+time in the timed run), ``ms_per_horizon`` (wall milliseconds per second of horizon) and
+``share`` (of the hierarchy's wall time); ``overhead_ratio_without_predictor`` is the overhead
+ratio of the rest.
+
 ``profile`` gives the functions where the timed hierarchy run spends its time (cProfile, by
 own time).
 """
@@ -387,6 +393,22 @@ def run_bench(scenario: Scenario, *, duration: float | None = None, profile: int
         "overhead_ratio": hierarchy["wall_time"] / floor["wall_time"],
         "num_python_systems": count_python_systems(built.diagram),
     }
+    predictor = built.predictor
+    if predictor is not None and predictor.num_predictions:
+        config = predictor.lookahead.config
+        wall = predictor.prediction_wall_time
+        figures["predictor"] = {
+            "period": config.period,
+            "horizon": config.horizon,
+            "step": config.step,
+            "robot_model": config.robot_model,
+            "num_predictions": predictor.num_predictions,
+            "wall_time": wall,
+            "ms_per_horizon": 1e3 * wall / predictor.num_predictions / config.horizon,
+            "share": wall / hierarchy["wall_time"],
+        }
+        figures["overhead_ratio_without_predictor"] = (
+            (hierarchy["wall_time"] - wall) / floor["wall_time"])
     if has_contact:
         figures["overhead_ratio_before_contact"] = (
             hierarchy["before_contact"]["wall_time"] / floor["before_contact"]["wall_time"])
@@ -427,6 +449,14 @@ def format_figures(figures: dict) -> str:
                     f"contact {figures['overhead_ratio_in_contact']:.2f})"
                     if "overhead_ratio_in_contact" in figures else ""))
     lines.append(f"  cost ratio hierarchy / plant alone: {figures['cost_ratio']:.2f}")
+    if "predictor" in figures:
+        f = figures["predictor"]
+        lines.append(
+            f"  predictor ({f['robot_model']}, every {f['period']:g} s, {f['horizon']:g} s "
+            f"ahead in {f['step']:g} s steps): {f['num_predictions']} predictions, "
+            f"{f['ms_per_horizon']:.1f} ms per 1 s of horizon, {100 * f['share']:.0f}% of the "
+            f"hierarchy's wall time (overhead ratio without it "
+            f"{figures['overhead_ratio_without_predictor']:.2f})")
     lines.append(f"  (the recording run with its monitor: {figures['recording']['wall_time']:.1f} "
                  f"s wall; the floor's final positions differ from the hierarchy's by "
                  f"{figures['physics_floor']['final_position_error']:.1e})")

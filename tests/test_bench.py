@@ -79,6 +79,14 @@ def test_bench_json_has_the_floor_the_hierarchy_and_their_split(tmp_path,
     # The floor is C++ only and goes through the hierarchy's motion.
     assert figures["physics_floor"]["num_python_systems"] == 0
     assert figures["physics_floor"]["final_position_error"] < 1e-9
+    # The predictor (on by default, every 0.1 s from t = 0): 3 updates in 0.3 s, a share of
+    # the hierarchy's wall time.
+    predictor = figures["predictor"]
+    assert predictor["num_predictions"] == 3
+    assert predictor["period"] == 0.1 and predictor["horizon"] == 1.0
+    assert _positive(predictor["ms_per_horizon"]) and 0.0 < predictor["share"] < 1.0
+    assert figures["overhead_ratio_without_predictor"] == pytest.approx(
+        figures["overhead_ratio"] * (1.0 - predictor["share"]))
 
 
 def test_without_contact_the_in_contact_segment_is_empty():

@@ -33,7 +33,10 @@ class PredictionCost:
     **Which geometry pairs.** Robot geometry (every proximity geometry of the bodies of
     ``robot_models``) against the environment (every other proximity geometry), except the
     ``grasped_bodies``: the object of the grasp must be touched, so touching it is no cost.
-    The robot's own pairs and the environment's own pairs are no cost either. The selection
+    The robot's own pairs and the environment's own pairs are no cost either, nor are the
+    pairs of ``allowed_contacts`` (robot model, environment model): the hand on the table
+    that the object is taken from, where a flat book is grasped with the fingertips on the
+    table top and Slide-and-Grasp slides it along. The selection
     is applied as collision filters to the given context (``ApplyFilters``): the signed
     distance query's broadphase then never visits the other pairs, and pairs farther apart
     than the margin are culled there too.
@@ -58,6 +61,7 @@ class PredictionCost:
         limit_joints: Iterable[Joint],
         collision_margin: float,
         joint_limit_margin: float,
+        allowed_contacts: Iterable[tuple[ModelInstanceIndex, ModelInstanceIndex]] = (),
     ):
         if not collision_margin > 0 or not joint_limit_margin > 0:
             raise ValueError(
@@ -72,16 +76,23 @@ class PredictionCost:
         grasped = {int(b.index()) for b in grasped_bodies}
         inspector = scene_graph.model_inspector()
         robot, environment, ignored = [], [], []
+        by_model: dict[int, list] = {}
         for geometry_id in inspector.GetAllGeometryIds(Role.kProximity):
             body = plant.GetBodyFromFrameId(inspector.GetFrameId(geometry_id))
             if body is None:
                 environment.append(geometry_id)  # registered by another source: the world
-            elif int(body.index()) in grasped:
+                continue
+            by_model.setdefault(int(body.model_instance()), []).append(geometry_id)
+            if int(body.index()) in grasped:
                 ignored.append(geometry_id)
             elif int(body.model_instance()) in robot_models:
                 robot.append(geometry_id)
             else:
                 environment.append(geometry_id)
+        self._allowed = [
+            (GeometrySet(by_model.get(int(a), [])), GeometrySet(by_model.get(int(b), [])))
+            for a, b in allowed_contacts
+        ]
         if not robot:
             raise ValueError("PredictionCost: the robot models have no proximity geometry")
         self._robot = GeometrySet(robot)
@@ -101,15 +112,17 @@ class PredictionCost:
 
     def ApplyFilters(self, scene_graph_context: Context) -> None:
         """Restricts the context's proximity queries (and a plant's contact on it) to the
-        robot-environment pairs: filters the robot's own pairs, the environment's own pairs
-        and every pair with a grasped body."""
-        manager = self._scene_graph.collision_filter_manager(scene_graph_context)
-        manager.Apply(
+        robot-environment pairs: filters the robot's own pairs, the environment's own pairs,
+        every pair with a grasped body and the allowed contacts."""
+        declaration = (
             CollisionFilterDeclaration()
             .ExcludeWithin(self._robot)
             .ExcludeWithin(self._others)
             .ExcludeBetween(self._robot, self._ignored)
         )
+        for a, b in self._allowed:
+            declaration.ExcludeBetween(a, b)
+        self._scene_graph.collision_filter_manager(scene_graph_context).Apply(declaration)
 
     def Evaluate(self, query_object, q: np.ndarray) -> StepCost:
         """The cost of configuration ``q`` (the plant's positions), whose geometry poses the

@@ -36,7 +36,7 @@ from pydrake.systems.framework import (
 from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource, MatrixGain
 
 from drake_hds.control import TaskSpaceControllerConfig
-from drake_hds.errors import SimulationDivergedError
+from drake_hds.errors import InputError, SimulationDivergedError
 from drake_hds.prediction.cost import PredictionCost
 from drake_hds.prediction.robot_model import KinematicRobot
 from drake_hds.robot import RobotScene, add_robot_scene
@@ -75,6 +75,10 @@ class PredictorConfig:
             into it, against the barrier.
         saturation_time: T_C [s]: the predicted time at full cost that makes C = 1 (see
             :class:`Predictor`).
+        support_models: the scene's model instances that the hand may touch at no cost: the
+            table the object is taken from (a flat book is grasped with the fingertips on
+            the table top, and Slide-and-Grasp slides it along). The arm touching them is a
+            collision, as is anything touching other models.
     """
 
     enabled: bool = True
@@ -85,6 +89,7 @@ class PredictorConfig:
     collision_margin: float = 0.03
     joint_limit_margin: float = 0.03
     saturation_time: float = 0.1
+    support_models: list[str] = dataclasses.field(default_factory=lambda: ["table"])
 
     def validate(self) -> None:
         """Raises ValueError naming the first field that is not as documented."""
@@ -105,6 +110,10 @@ class PredictorConfig:
             fail("step", f"at most the horizon ({self.horizon:g} s)", self.step)
         if self.robot_model not in ROBOT_MODELS:
             fail("robot_model", f"one of {list(ROBOT_MODELS)}", self.robot_model)
+        if not isinstance(self.support_models, list) or not all(
+            isinstance(name, str) and name for name in self.support_models
+        ):
+            fail("support_models", "a list of model instance names", self.support_models)
 
 
 @dataclass
@@ -224,12 +233,21 @@ class Lookahead:
         ResetIntegratorFromFlags(self.simulator, "explicit_euler", step)
         self.context = self.simulator.get_mutable_context()
         _, grasped = _named_bodies(spec, robot_scene.plant)
+        plant = robot_scene.plant
+        supports = []
+        for name in config.support_models:
+            if not plant.HasModelInstanceNamed(name):
+                raise InputError(
+                    f"predictor.support_models: expected model instances of the scene "
+                    f"{scene!r}, got {name!r}"
+                )
+            supports.append((robot_scene.hand, plant.GetModelInstanceByName(name)))
         self.cost = PredictionCost(
             robot_scene.plant, robot_scene.scene_graph,
             robot_models=[robot_scene.arm, robot_scene.hand],
             grasped_bodies=grasped.values(), limit_joints=robot_scene.arm_joints,
             collision_margin=config.collision_margin,
-            joint_limit_margin=config.joint_limit_margin,
+            joint_limit_margin=config.joint_limit_margin, allowed_contacts=supports,
         )
         self.cost.ApplyFilters(self._scene_graph_context())
         self.num_steps = max(1, int(round(config.horizon / step)))
