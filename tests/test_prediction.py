@@ -93,11 +93,14 @@ def test_kinematic_robot_integrates_accelerations_and_moves_the_coupled_joints()
     rng = np.random.default_rng(0)
     nq, nv = plant.num_positions(), plant.num_velocities()
     x = rng.uniform(-0.5, 0.5, nq + nv)
+    joints = [*scene.arm_joints, *scene.hand_actuated_joints]
+    for joint in joints:  # inside the position limits, where nothing saturates
+        lower, upper = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
+        x[joint.position_start()] = rng.uniform(lower + 0.2, upper - 0.2)
     robot.SetFromPlantState(context, x)
     n = robot.num_controlled_joints
     vdot = rng.uniform(-1.0, 1.0, n)
     robot.get_acceleration_input_port().FixValue(context, vdot)
-    joints = [*scene.arm_joints, *scene.hand_actuated_joints]
     # d/dt [q_R; v_R] = [v_R; vdot_R].
     xdot = robot.EvalTimeDerivatives(context).CopyToVector()
     v_R = np.array([x[nq + j.velocity_start()] for j in joints])
@@ -120,6 +123,34 @@ def test_kinematic_robot_integrates_accelerations_and_moves_the_coupled_joints()
     qs, vs = book.floating_positions_start(), book.floating_velocities_start_in_v()
     np.testing.assert_array_equal(out[qs : qs + 7], x[qs : qs + 7])
     np.testing.assert_array_equal(out[nq + vs : nq + vs + 6], np.zeros(6))
+
+
+def test_kinematic_robot_stops_at_the_limits():
+    builder = DiagramBuilder()
+    scene = add_robot_scene(builder, scene="book_upright")
+    plant = scene.plant
+    joints = [*scene.arm_joints, *scene.hand_actuated_joints]
+    n = len(joints)
+    robot = KinematicRobot(
+        plant, arm_joints=scene.arm_joints, hand_joints=scene.hand_actuated_joints,
+        couplings=hand_couplings(scene), acceleration_limits=np.full(n, 5.0),
+        velocity_limits=np.full(n, 1.0),
+    )
+    context = robot.CreateDefaultContext()
+    nq = plant.num_positions()
+    x = np.zeros(nq + plant.num_velocities())
+    j2 = scene.arm_joints[1]
+    upper = j2.position_upper_limits()[0]
+    x[j2.position_start()] = upper + 0.1  # beyond the limit, moving outwards
+    x[nq + j2.velocity_start()] = 2.0
+    robot.SetFromPlantState(context, x)
+    robot.get_acceleration_input_port().FixValue(context, np.full(n, 100.0))
+    xdot = robot.EvalTimeDerivatives(context).CopyToVector()
+    assert xdot[1] == 0.0 and xdot[n + 1] == 0.0, "stopped at the mechanical stop"
+    # Elsewhere: the acceleration clipped to 5, the velocity (0) within its limit.
+    np.testing.assert_array_equal(np.delete(xdot[n:], 1), np.full(n - 1, 5.0))
+    out = robot.get_plant_state_output_port().Eval(context)
+    assert out[j2.position_start()] == upper and out[nq + j2.velocity_start()] == 1.0
 
 
 # ------------------------------------------------------------------------------------------

@@ -38,7 +38,7 @@ from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 from drake_hds.control import TaskSpaceControllerConfig
 from drake_hds.errors import InputError, SimulationDivergedError
 from drake_hds.prediction.cost import PredictionCost
-from drake_hds.prediction.robot_model import KinematicRobot
+from drake_hds.prediction.robot_model import KinematicRobot, acceleration_limits
 from drake_hds.robot import RobotScene, add_robot_scene
 from drake_hds.skills.builder import _named_bodies, controller_config_of, hand_couplings
 from drake_hds.skills.lean import BuildSkillHierarchyDiagram, SkillHierarchyDiagram
@@ -179,10 +179,17 @@ class Lookahead:
                 name="skill_hierarchy_copy",
             )
             sub = builder.AddSystem(hierarchy.diagram)
+            plant = robot_scene.plant
+            plant_context = plant.GetMyContextFromRoot(self._model_context)
+            hand = robot_scene.hand_actuated_joints
             robot = builder.AddSystem(KinematicRobot(
-                robot_scene.plant, arm_joints=robot_scene.arm_joints,
-                hand_joints=robot_scene.hand_actuated_joints,
+                plant, arm_joints=robot_scene.arm_joints, hand_joints=hand,
                 couplings=hand_couplings(robot_scene),
+                acceleration_limits=acceleration_limits(
+                    plant, plant_context, [*robot_scene.arm_joints, *hand],
+                    [None] * len(robot_scene.arm_joints)
+                    + [controller_config.hand_joint_inertia] * len(hand),
+                ),
             ))
             builder.Connect(sub.GetOutputPort("acceleration"), robot.get_acceleration_input_port())
             builder.Connect(robot.get_plant_state_output_port(), sub.GetInputPort("plant_state"))
