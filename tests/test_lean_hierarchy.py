@@ -143,6 +143,9 @@ def test_grasp_holds_at_each_plant_step_and_controller_period(time_step, control
     scenario = load_scenario("undisturbed", [
         f"plant_config.time_step={time_step}", f"simulator_config.max_step_size={time_step}",
         f"controller_period={controller_period}",
+        # The steps of the plant and controller are under test; the predictor (whose cost
+        # stays 0 here, tests/test_simulate_grasp.py) is left out to keep the suite short.
+        "predictor.enabled=false",
     ])
     built = build_scenario_diagram(scenario)
     simulator, wall, error = simulate(built)

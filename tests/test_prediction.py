@@ -365,19 +365,3 @@ def test_obstacle_switches_to_top_without_touching_it(tmp_path):
     assert events["Frontal"]["off"][0] < events["Top"]["on"][0]
     assert (tmp_path / "Grasp-Box.predicted_cost.png").is_file()
     assert json.loads((tmp_path / "summary.json").read_text()) == summary
-
-
-@pytest.mark.slow
-def test_undisturbed_grasp_is_the_same_with_the_predictor(tmp_path):
-    on = run_scenario(load_scenario("undisturbed"), out_dir=tmp_path / "on", progress=False)
-    off = run_scenario(load_scenario("undisturbed", ["predictor.enabled=false"]),
-                       out_dir=tmp_path / "off", progress=False)
-    assert on["success"] and off["success"]
-    assert on["skill"] == off["skill"] == "Frontal"
-    assert on["max_predicted_cost"] < 0.1
-    assert on["lift_time"] == pytest.approx(off["lift_time"], abs=0.02)
-    assert on["events"].keys() == off["events"].keys()
-    for name, events in on["events"].items():
-        for kind in ("on", "off"):
-            np.testing.assert_allclose(events[kind], off["events"][name][kind], atol=0.01,
-                                       err_msg=f"{name} {kind}")

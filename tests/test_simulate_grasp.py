@@ -199,3 +199,20 @@ def test_top_grasps_and_lifts_the_upright_book_when_frontal_is_not_responsible(t
     w, x, y, z = signals["book.pose"][:4, -1]
     assert w * w - x * x - y * y + z * z > 0.7
 
+
+@pytest.mark.slow
+def test_undisturbed_grasp_is_the_same_with_the_predictor(upright, tmp_path):
+    """The predictor is on by default (``upright``); with nothing in the way its cost stays
+    low and the run is the one without it."""
+    _, on, _ = upright
+    _, off, _ = _simulate(tmp_path, "predictor.enabled=false")
+    assert on["success"] and off["success"]
+    assert on["skill"] == off["skill"] == "Frontal"
+    assert on["max_predicted_cost"] < 0.1
+    assert "max_predicted_cost" not in off
+    assert on["lift_time"] == pytest.approx(off["lift_time"], abs=0.02)
+    assert on["events"].keys() == off["events"].keys()
+    for name, events in on["events"].items():
+        for kind in ("on", "off"):
+            np.testing.assert_allclose(events[kind], off["events"][name][kind], atol=0.01,
+                                       err_msg=f"{name} {kind}")

@@ -323,8 +323,10 @@ def test_order_disagreements_of_simulated_events(walks):
 def test_predicted_order_agrees_with_the_simulated_undisturbed_grasp(tmp_path, walks):
     out = tmp_path / "undisturbed"
     subprocess.run(
+        # The activation dynamics' own order; the predictor (its cost stays 0 here,
+        # tests/test_simulate_grasp.py) is left out to keep the suite short.
         [sys.executable, "-m", "drake_hds.cli", "simulate",
-         "undisturbed", "--out", str(out), "--no-progress"],
+         "undisturbed", "--out", str(out), "--no-progress", "--set", "predictor.enabled=false"],
         check=True, capture_output=True, text=True, cwd=REPO,
     )
     summary = json.loads((out / "summary.json").read_text())
