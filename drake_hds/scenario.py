@@ -222,10 +222,12 @@ class Scenario:
             raise InputError(f"{where}: controller.{message}") from None
         self._validate_plant_config(fail)
         self._validate_simulator_config(fail)
-        steps = self.log_period / self.plant_config.time_step
-        if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < 1:
-            fail("log_period", f"a whole number of plant steps "
-                 f"(plant_config.time_step = {self.plant_config.time_step:g} s)", self.log_period)
+        for key, value in (("log_period", self.log_period),
+                           ("predictor.period", self.predictor.period)):
+            steps = value / self.plant_config.time_step
+            if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < 1:
+                fail(key, f"a whole number of plant steps "
+                     f"(plant_config.time_step = {self.plant_config.time_step:g} s)", value)
 
     def _validate_plant_config(self, fail: Callable[[str, str, object], NoReturn]) -> None:
         """The plant settings that Drake would reject only when the plant is built (with a
@@ -413,6 +415,7 @@ def build_scenario_diagram(
                 plant_config=scenario.plant_config, controller_config=controller_config,
                 config=scenario.predictor, hierarchy=hierarchy,
                 root_activation=step.get_output_port(),
+                time_step=scenario.plant_config.time_step,
             )
         else:
             cost = builder.AddNamedSystem(

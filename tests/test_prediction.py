@@ -52,10 +52,13 @@ def _drake_hds(*args):
         ("predictor.horizon=0.05",
          "predictor.horizon: expected at least the period (0.1 s), got 0.05"),
         ("predictor.step=0", "predictor.step: expected a finite number > 0, got 0.0"),
+        ("predictor.period=0.1005", "predictor.period: expected a whole number of plant steps "
+         "(plant_config.time_step = 0.001 s), got 0.1005"),
         ("predictor.robot_model=ghost",
          "predictor.robot_model: expected one of ['kinematic', 'dynamic'], got 'ghost'"),
     ],
-    ids=["period", "horizon", "horizon-below-period", "step", "robot-model"],
+    ids=["period", "horizon", "horizon-below-period", "step", "period-between-steps",
+         "robot-model"],
 )
 def test_bad_predictor_config_is_one_line_and_exit_2(tmp_path, override, message):
     out = tmp_path / "out"

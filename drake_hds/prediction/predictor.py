@@ -54,7 +54,8 @@ class PredictorConfig:
 
     Attributes:
         enabled: whether the scenario has a predictor (without one, C = 0).
-        period: how often a prediction starts [s] (C is held in between).
+        period: how often a prediction starts [s] (C is held in between); in a scenario, a
+            whole number of plant steps.
         horizon: how far each prediction looks ahead [s]; at least ``period``.
         step: the prediction's own step [s]: the explicit Euler step of the copy's MP and AD
             states (and the step of the dynamic model's plant). With C = 0 in the copy (see
@@ -425,8 +426,9 @@ class Predictor(LeafSystem):
       contact with the environment at the last update, or inf.
 
     A periodic discrete update (``period``, from t = 0) runs one :meth:`Lookahead.Predict`
-    on the system's own :class:`Lookahead` and stores [C, first collision time] as the
-    discrete state (initially [0, inf]); both outputs depend on that state only, so the
+    on the system's own :class:`Lookahead` and stores [C, first collision time] in the
+    discrete state (initially [0, inf]; a third entry counts the plant steps to the next
+    look-ahead, see ``time_step``); both outputs depend on that state only, so the
     predictor adds no algebraic loop. It never reads another system's context and never
     advances the live one: the live values come in through its input ports, and the copy
     runs in the look-ahead's own context.
@@ -444,10 +446,35 @@ class Predictor(LeafSystem):
     :attr:`prediction_wall_time`) for ``drake-hds bench``.
     """
 
-    def __init__(self, lookahead: Lookahead):
+    def __init__(self, lookahead: Lookahead, *, time_step: float | None = None):
+        """
+        Args:
+            lookahead: the look-ahead it runs.
+            time_step: the live plant's step [s], or None. Given, the update is declared at
+                the plant's own period and runs a look-ahead every ``period / time_step``-th
+                plant step (the period must be a whole number of them): its events then fall
+                on the plant's, not a rounding error apart from them (``0.1 * 3`` and
+                ``0.001 * 300`` differ in the last bit), which would add a step of a few
+                1e-17 s in which the plant's update and the predictor's are ordered by
+                rounding.
+
+        Raises:
+            ValueError: the period is not a whole number of time steps.
+        """
         super().__init__()
         self.set_name("predictor")
         self._lookahead = lookahead
+        period = lookahead.config.period
+        if time_step is None:
+            self._every, tick = 1, period
+        else:
+            steps = period / time_step
+            if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < 1:
+                raise ValueError(
+                    f"Predictor: the period ({period:g} s) is not a whole number of time "
+                    f"steps ({time_step:g} s)"
+                )
+            self._every, tick = int(round(steps)), time_step
         plant = lookahead.scene.plant
         nx = plant.num_positions() + plant.num_velocities()
         self._plant_state = self.DeclareVectorInputPort("plant_state", nx)
@@ -458,9 +485,10 @@ class Predictor(LeafSystem):
         self._contact_results = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults())
         )
-        self._state = self.DeclareDiscreteState(BasicVector([0.0, math.inf]))
+        # [C, first collision time, ticks until the next look-ahead].
+        self._state = self.DeclareDiscreteState(BasicVector([0.0, math.inf, 0.0]))
         self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=lookahead.config.period, offset_sec=0.0, update=self._update
+            period_sec=tick, offset_sec=0.0, update=self._update
         )
         self._predicted_cost = self.DeclareVectorOutputPort(
             "predicted_cost", 1,
@@ -471,7 +499,7 @@ class Predictor(LeafSystem):
         self._first_collision = self.DeclareVectorOutputPort(
             "first_collision_time", 1,
             lambda context, output: output.SetFromVector(
-                context.get_discrete_state(self._state).value()[1:]),
+                context.get_discrete_state(self._state).value()[1:2]),
             prerequisites_of_calc={self.xd_ticket()},
         )
         self.num_predictions = 0
@@ -500,6 +528,11 @@ class Predictor(LeafSystem):
         return self._first_collision
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        state = context.get_discrete_state(self._state).value()
+        if state[2] > 0:
+            discrete_state.get_mutable_vector(self._state).SetFromVector(
+                [state[0], state[1], state[2] - 1.0])
+            return
         start = time.perf_counter()
         try:
             prediction = self._lookahead.Predict(
@@ -515,7 +548,7 @@ class Predictor(LeafSystem):
         self.prediction_wall_time += time.perf_counter() - start
         self.num_predictions += 1
         discrete_state.get_mutable_vector(self._state).SetFromVector(
-            [prediction.cost, prediction.first_collision_time]
+            [prediction.cost, prediction.first_collision_time, self._every - 1.0]
         )
 
 
@@ -530,6 +563,7 @@ def AddPredictor(
     config: PredictorConfig,
     hierarchy: SkillHierarchyDiagram,
     root_activation,
+    time_step: float | None = None,
 ) -> Predictor:
     """Adds a :class:`Predictor` for the live hierarchy ``hierarchy`` (its sub-Diagram already
     in ``builder``) and wires it: the live plant's state and contact results, the hierarchy's
@@ -539,6 +573,7 @@ def AddPredictor(
 
     The look-ahead's copy is built from ``spec`` and ``scene_name`` (the file the live scene
     came from) with the same plant and controller configs as the live hierarchy.
+    ``time_step``: see :class:`Predictor`.
     """
     lookahead = Lookahead(
         spec, scene_name, plant_config=plant_config, controller_config=controller_config,
@@ -546,7 +581,7 @@ def AddPredictor(
     )
     if lookahead.hierarchy.StateLayout() != hierarchy.StateLayout():
         raise ValueError("AddPredictor: the copy's state layout differs from the live one's")
-    predictor = builder.AddSystem(Predictor(lookahead))
+    predictor = builder.AddSystem(Predictor(lookahead, time_step=time_step))
     plant = scene.plant
     sub = hierarchy.diagram
     builder.Connect(plant.get_state_output_port(), predictor.get_plant_state_input_port())
