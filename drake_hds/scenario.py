@@ -807,7 +807,8 @@ def run_scenario(
     """Builds, simulates and writes a scenario's results into ``out_dir``.
 
     Writes ``summary.json``, ``signals.npz``, the Fig. 5 style figures (``<skill>.png`` per
-    activation dynamics), with a predictor the Fig. 7 style figure
+    activation dynamics), with disturbances the Fig. 6 style ``activations.png``, with a
+    predictor the Fig. 7 style figure
     (``<skill>.predicted_cost.png`` per activation dynamics with w_c != 0), ``replay.html``
     (Meshcat, if given), ``diagram.dot`` and, where Graphviz is installed, ``diagram.svg``.
     Each file is written whole or not at all, and bad input raises :class:`InputError`
@@ -821,7 +822,11 @@ def run_scenario(
     from drake_hds._io import write_atomically, write_json
     from drake_hds.neural.neuron import STIMULUS_TERM_NAMES
     from drake_hds.outputs.diagram_graph import GRAPHVIZ_HINT, write_diagram_graph
-    from drake_hds.outputs.figures import figure_predicted_cost, figure_skill_signals
+    from drake_hds.outputs.figures import (
+        figure_disturbance_response,
+        figure_predicted_cost,
+        figure_skill_signals,
+    )
 
     out_dir = Path(out_dir)
     # Everything that reads the scenario (the diagram, the simulator settings) before the
@@ -858,6 +863,19 @@ def run_scenario(
             title=f"{scenario.name}: {name}",
         )
         write_atomically(out_dir / f"{name}.png", lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
+    if scenario.disturbances:
+        spec = built.spec
+        fig = figure_disturbance_response(
+            signals["t"],
+            primitive_activations={n: signals[f"{n}.activation"] for n in spec.primitives},
+            skill_activations={n: signals[f"{n}.activation"] for n in spec.skills
+                               if n != spec.root},
+            disturbance_time=summary["disturbance_time"],
+            object_height=signals["book.height"],
+            title=f"{scenario.name}: activations",
+        )
+        write_atomically(out_dir / "activations.png",
+                         lambda tmp: fig.savefig(tmp, dpi=110))
     if "predicted_cost" in signals:
         for name, skill in built.spec.skills.items():
             if skill.w_c == 0.0:

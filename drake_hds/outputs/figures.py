@@ -137,3 +137,54 @@ def figure_predicted_cost(
     if title:
         fig.suptitle(title)
     return fig
+
+
+def figure_disturbance_response(
+    t: np.ndarray,
+    *,
+    primitive_activations: Mapping[str, np.ndarray],
+    skill_activations: Mapping[str, np.ndarray],
+    disturbance_time: float | None = None,
+    object_height: np.ndarray | None = None,
+    title: str = "",
+) -> Figure:
+    """Fig. 6: the activations of the movement primitives (green) and of the skills (red)
+    against time, the disturbance marked, and the object's height.
+
+    Args:
+        t: (K,) times [s].
+        primitive_activations, skill_activations: name -> (K,) activation.
+        disturbance_time: when the disturbance started [s], or None.
+        object_height: (K,) height of the object's lowest point above the table [m], or None.
+    """
+    rows = 2 + (object_height is not None)
+    fig = Figure(figsize=(8, 2.4 * rows + 0.6), layout="constrained")
+    axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
+    groups = (("movement primitives", primitive_activations, "Greens"),
+              ("skills", skill_activations, "Reds"))
+    from matplotlib import colormaps
+
+    for ax, (label, activations, cmap) in zip(axes, groups, strict=False):
+        colors = colormaps[cmap](np.linspace(0.45, 0.95, max(1, len(activations))))
+        for (name, series), color in zip(activations.items(), colors, strict=False):
+            ax.plot(t, series, color=color, label=name)
+            on = np.flatnonzero(np.diff((np.asarray(series) > 0.5).astype(int)) > 0)
+            for k in on:  # label each rise through 0.5 where it happens
+                ax.annotate(name, (t[k + 1], 0.5), fontsize="x-small", color=color,
+                            rotation=90, va="bottom")
+        ax.set_ylabel(f"{label}\nactivation")
+        ax.set_ylim(-0.05, 1.05)
+        ax.grid(True, alpha=0.3)
+    if object_height is not None:
+        axes[2].plot(t, np.asarray(object_height) * 100.0, color="black")
+        axes[2].set_ylabel("object height\n[cm]")
+        axes[2].grid(True, alpha=0.3)
+    if disturbance_time is not None:
+        for ax in axes:
+            ax.axvline(disturbance_time, color="tab:blue", linestyle="--", linewidth=1.0)
+        axes[0].annotate("disturbance", (disturbance_time, 1.0), fontsize="small",
+                         color="tab:blue", ha="right", va="top", rotation=90)
+    axes[-1].set_xlabel("time [s]")
+    if title:
+        fig.suptitle(title)
+    return fig

@@ -124,9 +124,10 @@ class Prediction:
     Attributes:
         cost: C in [0, 1].
         first_collision_time: the time into the horizon [s] of the first predicted state in
-            contact with the environment (collision term 1), or inf.
+            contact with the environment (collision term 1) when the present is not, or inf.
         times: (N,) the predicted steps' times into the horizon [s].
-        step_costs: (N,) each step's cost, max(collision, joint limit).
+        step_costs: (N,) each step's cost, max(collision, joint limit) (the present's is
+            subtracted only in ``cost``).
         min_distances: (N,) each step's smallest robot-environment distance within the
             margin [m] (inf beyond it).
         plant_states: (N, nq + nv) the predicted plant states, when recorded, else None.
@@ -287,15 +288,23 @@ class Lookahead:
     ) -> Prediction:
         """Runs one look-ahead from the given live values.
 
-        C = min(1, (1 / T_C) sum_k c_k h): the cost c_k = max(collision, joint limit) of
-        each predicted step k = 1..N (h = ``step``, N h = ``horizon``; the current state,
-        k = 0, is the present and not a prediction) integrated over the horizon with equal
-        weight, and saturated at T_C = ``saturation_time``. A collision predicted anywhere in
-        the horizon counts in full once the robot is predicted to stay in it for T_C; a
-        graze of a few steps counts little; approaching within the margin without touching
-        counts in proportion. Equal weights, since the horizon (1 s) is about the time a
-        skill switch takes to take effect: a collision 0.9 s ahead is as much a reason to
-        switch now as one 0.3 s ahead.
+        C = min(1, (1 / T_C) sum_k max(0, c_k - c_0) h): the cost c_k = max(collision,
+        joint limit) of each predicted step k = 1..N (h = ``step``, N h = ``horizon``) in
+        excess of the present state's c_0, integrated over the horizon with equal weight and
+        saturated at T_C = ``saturation_time``.
+
+        - A collision predicted anywhere in the horizon counts in full once the robot is
+          predicted to stay in it for T_C; a graze of a few steps counts little; approaching
+          within the margin without touching counts in proportion.
+        - Equal weights, since the horizon (1 s) is about the time a skill switch takes to
+          take effect: a collision 0.9 s ahead is as much a reason to switch now as one
+          0.3 s ahead.
+        - Only the excess over the present counts: C is what the current action flow is
+          about to add. A cost the robot already has (a joint at its limit now, a contact
+          now) is not a prediction, no skill switch can undo it at once, and counting it
+          would inhibit the skill that takes over as much as the one that caused it (with a
+          joint at its limit during a fall of the book, the rising Slide-and-Grasp was held
+          back by 0.1 s).
 
         Raises:
             SimulationDivergedError: the copy diverged; the message says how far into the
@@ -333,6 +342,12 @@ class Lookahead:
         nq = plant.num_positions()
         try:
             self.simulator.Initialize()
+            x_0 = self._predicted_plant_state()
+            if self._robot is not None:
+                plant.SetPositions(pc, x_0[:nq])
+            present = self.cost.Evaluate(
+                scene_graph.get_query_output_port().Eval(sg_context), x_0[:nq]
+            )
             for k in range(N):
                 self.simulator.AdvanceTo(times[k])
                 x_k = self._predicted_plant_state()
@@ -345,7 +360,7 @@ class Lookahead:
                 )
                 costs[k] = step_cost.total
                 distances[k] = step_cost.min_distance
-                if step_cost.collision >= 1.0 and first == math.inf:
+                if step_cost.collision >= 1.0 > present.collision and first == math.inf:
                     first = float(times[k])
                 if states is not None:
                     states.append(x_k.copy())
@@ -354,7 +369,8 @@ class Lookahead:
             raise SimulationDivergedError(
                 f"the look-ahead diverged {context.get_time():.3f} s into its horizon: {text}"
             ) from None
-        cost = min(1.0, float(costs.sum() * h / self.config.saturation_time))
+        excess = np.maximum(costs - present.total, 0.0)
+        cost = min(1.0, float(excess.sum() * h / self.config.saturation_time))
         return Prediction(
             cost=cost, first_collision_time=first, times=times, step_costs=costs,
             min_distances=distances,
