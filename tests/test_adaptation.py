@@ -1,0 +1,80 @@
+"""Adaptation under disturbances (paper Section IV-A/B) through ``drake-hds simulate``: the
+moved book (local adaptation), the falling book's negative control (between skills)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drake_hds.scenario import DIAGRAMS_DIR
+
+
+def _simulate(out: Path, scenario: str, *overrides: str):
+    args = [sys.executable, "-m", "drake_hds.cli", "simulate", scenario, "--out", str(out),
+            "--no-progress"]
+    for override in overrides:
+        args += ["--set", override]
+    result = subprocess.run(args, capture_output=True, text=True, check=False, timeout=1500)
+    assert (out / "summary.json").is_file(), result.stderr
+    return result, json.loads((out / "summary.json").read_text()), dict(
+        np.load(out / "signals.npz"))
+
+
+@pytest.mark.slow
+def test_moved_book_is_grasped_by_frontal_where_it_now_stands(tmp_path):
+    """A push slides the upright book about 9 cm away from the robot during the reach; the
+    primitives relative to the book follow it, and Frontal grasps and lifts it there
+    without a switch or a re-grasp."""
+    result, summary, signals = _simulate(tmp_path, "moved_book")
+    assert result.returncode == 0, result.stderr
+    assert summary["success"] is True
+    assert summary["skill"] == "Frontal"
+    assert summary["disturbance_time"] == pytest.approx(1.2)
+    events = summary["events"]
+    assert events["Frontal"]["off"] == [] and len(events["Frontal"]["on"]) == 1
+    for other in ("Top", "Slide-and-Grasp"):
+        assert events[other]["on"] == [], other
+    assert summary["regrasp_count"] == 0
+    # The book slid 5-10 cm along x, stayed upright, and was grasped where it stopped.
+    t, pose = signals["t"], signals["book.pose"]
+    t_grasp = events["Fingers-Close"]["on"][0]
+    k0, k = 0, int(np.flatnonzero(t >= t_grasp)[0])
+    moved = pose[4:, k] - pose[4:, k0]
+    assert 0.05 <= moved[0] <= 0.10 and abs(moved[1]) < 0.01, moved
+    # It had come to rest before the fingers closed on it.
+    k_before = int(np.flatnonzero(t >= t_grasp - 0.1)[0])
+    assert np.linalg.norm(pose[4:, k] - pose[4:, k_before]) < 1e-3
+    assert (tmp_path / "activations.png").is_file()
+
+
+def _spec_without_prediction_error(tmp_path: Path) -> Path:
+    """grasp_box.yaml with w_p = 0 in every activation dynamics."""
+    text = (DIAGRAMS_DIR / "grasp_box.yaml").read_text()
+    assert text.count("    w_p: 4.0\n") == 4
+    path = tmp_path / "grasp_box_no_wp.yaml"
+    path.write_text(text.replace("    w_p: 4.0\n", "    w_p: 0.0\n"))
+    return path
+
+
+@pytest.mark.slow
+def test_without_prediction_error_the_falling_book_is_not_recovered(tmp_path):
+    """The negative control of the falling book (tests/test_simulate_grasp.py): with w_p = 0
+    in every activation dynamics nothing switches. Frontal stays on over the fallen book and
+    nothing lifts it. (With w_p = 0 in the sequence skills alone the book is still
+    recovered: the switch between skills is made by Grasp Box, whose own w_p reads
+    Frontal's prediction error; the responsibility, which also drops for a flat book, is
+    not enough on its own with Grasp Box's w_r = 1.5.)"""
+    result, summary, _ = _simulate(
+        tmp_path / "out", "falling_book",
+        f"skill_spec={_spec_without_prediction_error(tmp_path)}", "duration=6",
+    )
+    assert result.returncode == 1, result.stderr  # ran to the end, without success
+    assert summary["success"] is False
+    events = summary["events"]
+    assert events["Frontal"]["off"] == []
+    for other in ("Top", "Slide-and-Grasp"):
+        assert events[other]["on"] == [], other
+    assert summary["lift_time"] is None
