@@ -8,8 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from drake_hds.scenario import DIAGRAMS_DIR
+from spec_edits import edited_grasp_box
 
 
 def _simulate(out: Path, scenario: str, *overrides: str):
@@ -52,11 +51,7 @@ def test_moved_book_is_grasped_by_frontal_where_it_now_stands(tmp_path):
 
 def _spec_without_prediction_error(tmp_path: Path) -> Path:
     """grasp_box.yaml with w_p = 0 in every activation dynamics."""
-    text = (DIAGRAMS_DIR / "grasp_box.yaml").read_text()
-    assert text.count("    w_p: 4.0\n") == 4
-    path = tmp_path / "grasp_box_no_wp.yaml"
-    path.write_text(text.replace("    w_p: 4.0\n", "    w_p: 0.0\n"))
-    return path
+    return edited_grasp_box(tmp_path, "    w_p: 4.0\n", "    w_p: 0.0\n", count=4)
 
 
 @pytest.mark.slow

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
+from spec_edits import edited_grasp_box
 
 import drake_hds.prediction.predictor as predictor_module
 import drake_hds.scenario as scenario_module
@@ -328,11 +329,7 @@ def test_copy_and_live_hierarchy_come_from_one_builder(monkeypatch):
 
 def _spec_without_cost_inhibition(tmp_path: Path) -> Path:
     """grasp_box.yaml with Grasp Box's w_c = 0: the predictor runs, but nothing listens."""
-    text = (DIAGRAMS_DIR / "grasp_box.yaml").read_text()
-    assert text.count("w_c: 4.0") == 1
-    path = tmp_path / "grasp_box_no_cost.yaml"
-    path.write_text(text.replace("w_c: 4.0", "w_c: 0.0"))
-    return path
+    return edited_grasp_box(tmp_path, "w_c: 4.0", "w_c: 0.0")
 
 
 @pytest.mark.slow
