@@ -11,7 +11,8 @@ and yaw holds exactly one of N poses), drawn from ``--seed`` with one random str
 so the upright poses do not change with ``--flat`` nor the flat ones with ``--upright``:
 
 - upright (scene ``book_upright``): centre x 0.72..0.88 m, y -0.50..-0.30 m, z 0.87 m,
-  roll-pitch-yaw [0, 0, yaw] with yaw -20..+20 deg, 8 s simulated;
+  roll-pitch-yaw [0, 0, yaw] with yaw -20..+20 deg, 10 s simulated (time for Top, where
+  the predictor switches to it);
 - flat (scene ``book_flat``): centre x 0.55..0.80 m, y -0.40..-0.10 m, z 0.765 m,
   roll-pitch-yaw [90, 0, yaw] with yaw -20..+20 deg, 12 s simulated.
 
@@ -22,7 +23,7 @@ cause. A run that diverges or raises is a failure with its message; the exit cod
 unless the arguments are bad (2).
 
     python3 benchmarks/bench_workspace.py [--upright 16] [--flat 12] [--seed 0] [--jobs 2]
-        [--set KEY=VALUE ...] [--upright-duration 8] [--flat-duration 12]
+        [--set KEY=VALUE ...] [--upright-duration 10] [--flat-duration 12]
         [--wall-timeout 1200] [--out out/bench_workspace] [--json FILE] [--list]
 """
 
@@ -58,7 +59,9 @@ class Region:
         z: world height of the book centre, the book resting on the table [m].
         roll_pitch_deg: the book's fixed world roll and pitch [deg].
         yaw_deg: (low, high) world yaw [deg].
-        duration: default simulated time of a run [s].
+        duration: default simulated time of a run [s]. The upright runs get 10 s: where
+            Frontal's reach would drive a wrist joint into its limit, the predictor switches
+            to Top, which lifts the book 6-8 s into the run.
     """
 
     scene: str
@@ -73,7 +76,7 @@ class Region:
 #: The workspace of the two book scenes (see the module docstring).
 UPRIGHT_REGION = Region(
     scene="book_upright", x=(0.72, 0.88), y=(-0.50, -0.30), z=0.87,
-    roll_pitch_deg=(0.0, 0.0), yaw_deg=(-20.0, 20.0), duration=8.0,
+    roll_pitch_deg=(0.0, 0.0), yaw_deg=(-20.0, 20.0), duration=10.0,
 )
 FLAT_REGION = Region(
     scene="book_flat", x=(0.55, 0.80), y=(-0.40, -0.10), z=0.765,
