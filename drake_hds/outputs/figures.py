@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from matplotlib import colormaps
 from matplotlib.figure import Figure
 
 
@@ -162,8 +163,6 @@ def figure_disturbance_response(
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     groups = (("movement primitives", primitive_activations, "Greens"),
               ("skills", skill_activations, "Reds"))
-    from matplotlib import colormaps
-
     for ax, (label, activations, cmap) in zip(axes, groups, strict=False):
         colors = colormaps[cmap](np.linspace(0.45, 0.95, max(1, len(activations))))
         for (name, series), color in zip(activations.items(), colors, strict=False):

@@ -37,7 +37,7 @@ from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 
 from drake_hds.control import TaskSpaceControllerConfig
 from drake_hds.errors import InputError, SimulationDivergedError
-from drake_hds.prediction.cost import PredictionCost
+from drake_hds.prediction.cost import PredictionCost, StepCost
 from drake_hds.prediction.robot_model import KinematicRobot, acceleration_limits
 from drake_hds.robot import RobotScene, add_robot_scene
 from drake_hds.skills.builder import _named_bodies, controller_config_of, hand_couplings
@@ -259,6 +259,12 @@ class Lookahead:
             joint_limit_margin=config.joint_limit_margin, allowed_contacts=supports,
         )
         self.cost.ApplyFilters(self._scene_graph_context())
+        # The velocities that are not the robot's: the dynamic model starts them at rest.
+        robot_v = np.zeros(plant.num_velocities(), dtype=bool)
+        for joint in [*robot_scene.arm_joints, *robot_scene.hand_actuated_joints,
+                      *robot_scene.hand_coupled_joints]:
+            robot_v[joint.velocity_start()] = True
+        self._environment_v = ~robot_v
         self.num_steps = max(1, int(round(config.horizon / step)))
         self.step = step
 
@@ -276,6 +282,16 @@ class Lookahead:
                 self._robot.GetMyContextFromRoot(self.context))
         return self.scene.plant.get_state_output_port().Eval(
             self.scene.plant.GetMyContextFromRoot(self.context))
+
+    def _cost_of(self, x: np.ndarray) -> StepCost:
+        """The cost of the predicted plant state ``x`` (the kinematic model's geometry is
+        posed from it first; the dynamic model's plant already holds it)."""
+        nq = self.scene.plant.num_positions()
+        if self._robot is not None:
+            self.scene.plant.SetPositions(self._plant_context(), x[:nq])
+        query = self.scene.scene_graph.get_query_output_port().Eval(
+            self._scene_graph_context())
+        return self.cost.Evaluate(query, x[:nq])
 
     def Predict(
         self,
@@ -319,11 +335,7 @@ class Lookahead:
             plant = self.scene.plant
             pc = plant.GetMyMutableContextFromRoot(context)
             v = x[plant.num_positions():].copy()
-            robot_v = np.zeros(plant.num_velocities(), dtype=bool)
-            for joint in [*self.scene.arm_joints, *self.scene.hand_actuated_joints,
-                          *self.scene.hand_coupled_joints]:
-                robot_v[joint.velocity_start()] = True
-            v[~robot_v] = 0.0  # the perceived environment stands still
+            v[self._environment_v] = 0.0  # the perceived environment stands still
             plant.SetPositionsAndVelocities(pc, np.concatenate([x[: plant.num_positions()], v]))
         self.hierarchy.SetStateVector(context, hierarchy_state)
         self._root_input.FixValue(context, [float(root_activation)])
@@ -336,28 +348,15 @@ class Lookahead:
         costs, distances = np.zeros(N), np.full(N, np.inf)
         states = [] if record else None
         first = math.inf
-        plant, scene_graph = self.scene.plant, self.scene.scene_graph
-        sg_context = self._scene_graph_context()
-        pc = self._plant_context()
-        nq = plant.num_positions()
         try:
             self.simulator.Initialize()
-            x_0 = self._predicted_plant_state()
-            if self._robot is not None:
-                plant.SetPositions(pc, x_0[:nq])
-            present = self.cost.Evaluate(
-                scene_graph.get_query_output_port().Eval(sg_context), x_0[:nq]
-            )
+            present = self._cost_of(self._predicted_plant_state())
             for k in range(N):
                 self.simulator.AdvanceTo(times[k])
                 x_k = self._predicted_plant_state()
                 if not np.all(np.isfinite(x_k)):
                     raise SimulationDivergedError("the predicted plant state is not finite")
-                if self._robot is not None:
-                    plant.SetPositions(pc, x_k[:nq])
-                step_cost = self.cost.Evaluate(
-                    scene_graph.get_query_output_port().Eval(sg_context), x_k[:nq]
-                )
+                step_cost = self._cost_of(x_k)
                 costs[k] = step_cost.total
                 distances[k] = step_cost.min_distance
                 if step_cost.collision >= 1.0 > present.collision and first == math.inf:
