@@ -16,7 +16,7 @@ import types
 import typing
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_dump, yaml_load_data, yaml_load_typed
+from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load_data, yaml_load_typed
 
 from drake_hds.errors import InputError
 
@@ -195,14 +195,73 @@ def parse_override(text: str, *, key: str = "--set") -> tuple[list[str], typing.
 def apply_overrides(obj, overrides: list[str], *, key: str = "--set"):
     """Returns a copy of the typed object ``obj`` with ``--set dotted.key=value`` overrides
     applied in order, each layered with ``yaml_load_typed`` so types are checked as in a file.
+
+    A part of the key that is an integer, where the value at that place is a list, indexes
+    into that list: ``disturbances.0.start=1.3`` sets the first disturbance's start and keeps
+    the rest of the list as it is. (A list in an override replaces the whole list, so the
+    override carries the current list, as dumped, with the one item changed.)
+
+    Raises:
+        InputError: naming the override, the key and what was expected; an index past the
+            end of the list says how many items it has.
     """
     result = obj
     for text in overrides:
         parts, value = parse_override(text, key=key)
-        nested = value
-        for part in reversed(parts):
-            nested = {part: nested}
+        where = f"{key} {text}"
         result = load_typed(
-            type(obj), data=yaml_dump(nested), defaults=result, where=f"{key} {text}"
+            type(obj), data=yaml_dump(_nest(result, parts, value, where)), defaults=result,
+            where=where,
         )
     return result
+
+
+def _nest(obj, parts: list[str], value, where: str) -> dict:
+    """The YAML data of one override ``parts = value`` to layer over ``obj``.
+
+    Without a list index on the path, ``{"a": {"b": value}}``. With one, the data down to the
+    first indexed list is nested as before and that list is the current one (from
+    ``yaml_dump_typed(obj)``, tags included) with the value set inside it.
+    """
+    if any(part.isdigit() for part in parts):
+        current = yaml_load_data(yaml_dump_typed(obj))
+        for k, part in enumerate(parts):
+            if isinstance(current, list) and part.isdigit():
+                items = copy.deepcopy(current)
+                _set_in(items, parts[k:], value, where, ".".join(parts[:k]))
+                return _nested(parts[:k], items)
+            current = current.get(part) if isinstance(current, dict) else None
+    return _nested(parts, value)
+
+
+def _nested(parts: list[str], value):
+    for part in reversed(parts):
+        value = {part: value}
+    return value
+
+
+def _set_in(container: list, parts: list[str], value, where: str, path: str) -> None:
+    """Sets ``container[parts[0]][parts[1]]... = value`` in plain YAML data: integer parts
+    index lists, other parts are mapping keys, added where missing (the schema check then
+    names a wrong one)."""
+    for k, part in enumerate(parts):
+        if isinstance(container, list):
+            if not part.isdigit():
+                raise InputError(f"{where}: {path}: expected a list index, got {part!r}")
+            index = int(part)
+            if index >= len(container):
+                raise InputError(
+                    f"{where}: {path}: index {index} is out of range (the list has "
+                    f"{len(container)} item{'' if len(container) == 1 else 's'})"
+                )
+            child = container[index]
+        else:
+            index = part
+            child = container.get(part)
+        if k == len(parts) - 1:
+            container[index] = value
+            return
+        if not isinstance(child, (dict, list)):
+            child = container[index] = {}
+        container = child
+        path = _key(path, index)
