@@ -220,16 +220,23 @@ def _nest(obj, parts: list[str], value, where: str) -> dict:
     """The YAML data of one override ``parts = value`` to layer over ``obj``.
 
     Without a list index on the path, ``{"a": {"b": value}}``. With one, the data down to the
-    first indexed list is nested as before and that list is the current one (from
-    ``yaml_dump_typed(obj)``, tags included) with the value set inside it.
+    first indexed list is nested as before and that list is the current one (the field
+    ``parts[0]`` of ``obj`` as ``yaml_dump_typed`` writes it, tags included) with the value set
+    inside it.
     """
-    if any(part.isdigit() for part in parts):
-        current = yaml_load_data(yaml_dump_typed(obj))
+    schema = (_fields(type(obj)) or {}).get(parts[0])
+    if schema is not None and any(part.isdigit() for part in parts):
+        field_value = getattr(obj, parts[0])
+        if field_value is None:
+            if len(parts) > 1 and parts[1].isdigit():
+                raise InputError(f"{where}: {parts[0]}: expected a list to index, got null")
+            return _nested(parts, value)
+        current = yaml_load_data(yaml_dump_typed(field_value, schema=schema,
+                                                 child_name=parts[0]))
         for k, part in enumerate(parts):
             if isinstance(current, list) and part.isdigit():
-                items = copy.deepcopy(current)
-                _set_in(items, parts[k:], value, where, ".".join(parts[:k]))
-                return _nested(parts[:k], items)
+                _set_in(current, parts[k:], value, where, ".".join(parts[:k]))
+                return _nested(parts[:k], current)
             current = current.get(part) if isinstance(current, dict) else None
     return _nested(parts, value)
 
