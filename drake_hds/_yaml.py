@@ -71,7 +71,8 @@ def check_yaml_data(data, schema, path: str = "") -> None:
                     return
             raise ValueError(f"{where}: expected one of the tags {['!' + n for n in names]}, "
                              f"got {tag}")
-        if len(members) == 1:
+        if len(members) == 1 or (isinstance(data, dict) and _fields(members[0]) is not None):
+            # An untagged mapping is the first member, as yaml_load_typed reads it.
             check_yaml_data(data, members[0], path)
             return
         errors = []

@@ -23,7 +23,8 @@ segment is timed (``before_contact``, ``in_contact``: simulated and wall seconds
 factor, ms per plant step). ``physics_floor.final_position_error`` is the largest difference
 between the floor's final generalized positions and the hierarchy's: the replay reproduces the
 run (0 up to rounding). Pushes of the scenario's ``disturbances`` are replayed as generalized
-forces (J^T F at each step), also from a TrajectorySource.
+forces (J^T F at each step), also from a TrajectorySource; its friction changes are applied to
+the replay as to the hierarchy's run.
 
 With the scenario's predictor on (the default), the hierarchy's figures include its
 look-ahead; ``predictor`` gives its own: ``num_predictions``, ``wall_time`` (the updates' wall
@@ -52,6 +53,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import Adder, ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from drake_hds.disturbances import FrictionChange, FrictionChanges, Push, advance_with_changes
 from drake_hds.errors import SimulationDivergedError
 from drake_hds.robot import (
     JointPdController,
@@ -65,6 +67,7 @@ from drake_hds.scenario import (
     build_scenario_diagram,
     initialize_context,
     make_simulator,
+    scenario_disturbances,
 )
 
 
@@ -187,7 +190,7 @@ def _push_generalized_force(scene: RobotScene, scenario: Scenario, plant_context
     same activity test as :class:`drake_hds.disturbances.PushDisturbances`."""
     plant = scene.plant
     tau = np.zeros(plant.num_velocities())
-    for push in scenario.disturbances:
+    for push in scenario_disturbances(scenario, Push).values():
         if not push.start <= t < push.start + push.duration:
             continue
         body = (plant.GetBodyByName(push.body, plant.GetModelInstanceByName(push.model))
@@ -214,7 +217,8 @@ def record_actuation(scenario: Scenario, *, duration: float | None = None) -> Ac
     h = float(scenario.plant_config.time_step)
     num_steps = int(round(duration / h))
     actuation = np.full((num_steps, plant.num_actuated_dofs()), np.nan)
-    forces = (np.zeros((num_steps, plant.num_velocities())) if scenario.disturbances else None)
+    forces = (np.zeros((num_steps, plant.num_velocities()))
+              if scenario_disturbances(scenario, Push) else None)
     contact = [None]
     simulator = make_simulator(built)
     context = simulator.get_mutable_context()
@@ -238,7 +242,7 @@ def record_actuation(scenario: Scenario, *, duration: float | None = None) -> Ac
     simulator.set_monitor(monitor)
     start = time.perf_counter()
     simulator.Initialize()
-    simulator.AdvanceTo(duration)
+    advance_with_changes(simulator, duration, built.friction_changes)
     wall = time.perf_counter() - start
     q = plant.GetPositions(plant.GetMyContextFromRoot(context))
     if not np.all(np.isfinite(actuation)) or not np.all(np.isfinite(q)):
@@ -265,6 +269,7 @@ class Replay:
     simulator: Simulator
     scene: RobotScene
     num_python_systems: int
+    friction_changes: FrictionChanges | None = None
 
 
 def build_replay(scenario: Scenario, recording: ActuationRecording) -> Replay:
@@ -296,8 +301,14 @@ def build_replay(scenario: Scenario, recording: ActuationRecording) -> Replay:
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     initialize_context(scenario, scene, simulator.get_mutable_context())
+    changes = scenario_disturbances(scenario, FrictionChange)
+    friction_changes = (
+        FrictionChanges(scene.plant, scene.scene_graph, list(changes.values()),
+                        where=list(changes)) if changes else None
+    )
     return Replay(simulator=simulator, scene=scene,
-                  num_python_systems=count_python_systems(diagram))
+                  num_python_systems=count_python_systems(diagram),
+                  friction_changes=friction_changes)
 
 
 def _segment(sim_time: float, wall_time: float, h: float) -> dict:
@@ -311,9 +322,10 @@ def _segment(sim_time: float, wall_time: float, h: float) -> dict:
     }
 
 
-def time_segments(simulator: Simulator, boundaries: list[float], h: float) -> dict:
-    """Initialises ``simulator``, advances it to each boundary in turn and times each
-    segment (Initialize is not timed).
+def time_segments(simulator: Simulator, boundaries: list[float], h: float,
+                  changes: FrictionChanges | None = None) -> dict:
+    """Initialises ``simulator``, advances it to each boundary in turn (applying
+    ``changes`` on the way) and times each segment (Initialize is not timed).
 
     Returns:
         ``{"sim_time", "wall_time", "real_time_factor", "ms_per_step", "segments": [...]}``,
@@ -324,7 +336,7 @@ def time_segments(simulator: Simulator, boundaries: list[float], h: float) -> di
     t = simulator.get_context().get_time()
     for end in boundaries:
         start = time.perf_counter()
-        simulator.AdvanceTo(end)
+        advance_with_changes(simulator, end, changes)
         segments.append(_segment(end - t, time.perf_counter() - start, h))
         t = end
     total = _segment(sum(s["sim_time"] for s in segments),
@@ -362,7 +374,7 @@ def run_bench(scenario: Scenario, *, duration: float | None = None, profile: int
     profiler = cProfile.Profile() if profile else None
     if profiler:
         profiler.enable()
-    hierarchy = time_segments(simulator, boundaries, h)
+    hierarchy = time_segments(simulator, boundaries, h, built.friction_changes)
     if profiler:
         profiler.disable()
     plant = built.scene.plant
@@ -371,7 +383,7 @@ def run_bench(scenario: Scenario, *, duration: float | None = None, profile: int
         raise SimulationDivergedError("the timed hierarchy run did not reach its end finitely")
 
     replay = build_replay(scenario, recording)
-    floor = time_segments(replay.simulator, boundaries, h)
+    floor = time_segments(replay.simulator, boundaries, h, replay.friction_changes)
     floor_plant = replay.scene.plant
     q_floor = floor_plant.GetPositions(floor_plant.GetMyContextFromRoot(
         replay.simulator.get_context()))

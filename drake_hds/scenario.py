@@ -33,7 +33,13 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_hds._yaml import apply_overrides, load_typed
 from drake_hds.control import TaskSpaceControllerConfig
-from drake_hds.disturbances import Push, PushDisturbances
+from drake_hds.disturbances import (
+    FrictionChange,
+    FrictionChanges,
+    Push,
+    PushDisturbances,
+    advance_with_changes,
+)
 from drake_hds.errors import InputError, SimulationDivergedError
 from drake_hds.outputs import metrics
 from drake_hds.outputs.metrics import CONTACT_FORCE, SUCCESS_FINGERS, SUCCESS_HEIGHT
@@ -121,7 +127,9 @@ class Scenario:
         book_rpy_deg: the book's world roll-pitch-yaw at t = 0 [deg]; default the scene's.
         book_position_noise: standard deviation [m] of a random horizontal offset of the book,
             drawn from ``random_seed`` (0: none).
-        disturbances: pushes on bodies during the run.
+        disturbances: physical disturbances during the run: pushes on bodies (untagged
+            items, :class:`~drake_hds.disturbances.Push`) and changes of a body's friction
+            (``!FrictionChange`` items, :class:`~drake_hds.disturbances.FrictionChange`).
         plant_config: the MultibodyPlant (discrete SAP).
         simulator_config: the integrator of the MP and AD continuous states between plant
             steps, and the simulator's settings.
@@ -157,7 +165,7 @@ class Scenario:
     book_position: list[float] | None = None
     book_rpy_deg: list[float] | None = None
     book_position_noise: float = 0.0
-    disturbances: list[Push] = field(default_factory=list)
+    disturbances: list[Push | FrictionChange] = field(default_factory=list)
     plant_config: MultibodyPlantConfig = field(default_factory=_default_plant_config)
     simulator_config: SimulatorConfig = field(default_factory=_default_simulator_config)
     controller: TaskSpaceControllerConfig = field(default_factory=TaskSpaceControllerConfig)
@@ -340,6 +348,7 @@ class ScenarioDiagram:
     logs: dict[str, VectorLogSink]
     meshcat: Meshcat | None
     predictor: Predictor | None = None
+    friction_changes: FrictionChanges | None = None
 
     @property
     def spec(self):
@@ -428,13 +437,21 @@ def build_scenario_diagram(
             builder, spec=spec, scene=scene, controller_config=controller_config
         )
         builder.Connect(step.get_output_port(), hierarchy.root_activation_input)
-    if scenario.disturbances:
-        try:
-            pushes = PushDisturbances(plant, scenario.disturbances)
-        except ValueError as e:
-            raise InputError(f"scenario: {e}") from None
-        builder.AddNamedSystem("disturbances", pushes)
-        builder.Connect(pushes.get_output_port(), plant.get_applied_spatial_force_input_port())
+    pushes = scenario_disturbances(scenario, Push)
+    friction_changes = None
+    try:
+        if pushes:
+            system = PushDisturbances(plant, list(pushes.values()), where=list(pushes))
+            builder.AddNamedSystem("disturbances", system)
+            builder.Connect(system.get_output_port(),
+                            plant.get_applied_spatial_force_input_port())
+        changes = scenario_disturbances(scenario, FrictionChange)
+        if changes:
+            friction_changes = FrictionChanges(
+                plant, scene.scene_graph, list(changes.values()), where=list(changes)
+            )
+    except ValueError as e:
+        raise InputError(f"scenario: {e}") from None
 
     logs: dict[str, VectorLogSink] = {}
 
@@ -463,8 +480,15 @@ def build_scenario_diagram(
     diagram.set_name(scenario.name or "scenario")
     return ScenarioDiagram(
         scenario=scenario, diagram=diagram, scene=scene, hierarchy=hierarchy, logs=logs,
-        meshcat=meshcat, predictor=predictor,
+        meshcat=meshcat, predictor=predictor, friction_changes=friction_changes,
     )
+
+
+def scenario_disturbances(scenario: Scenario, kind: type) -> dict[str, object]:
+    """The scenario's disturbances of one kind (:class:`Push` or :class:`FrictionChange`),
+    keyed by their place in the file (``"disturbances[k]"``), in order."""
+    return {f"disturbances[{k}]": d for k, d in enumerate(scenario.disturbances)
+            if isinstance(d, kind)}
 
 
 def initialize_context(scenario: Scenario, scene: RobotScene, context) -> None:
@@ -589,7 +613,7 @@ def simulate(
     error = None
     try:
         simulator.Initialize()
-        simulator.AdvanceTo(scenario.duration)
+        advance_with_changes(simulator, scenario.duration, built.friction_changes)
     except SimulationDivergedError as e:
         error = e
     except RuntimeError as e:
