@@ -149,6 +149,19 @@ def _run_simulate(args) -> int:
     return 0 if summary["success"] else 1
 
 
+def _add_sweep_parser(subparsers) -> None:
+    from drake_hds.sweep.cli import DESCRIPTION, add_sweep_arguments, run_sweep_command
+
+    parser = subparsers.add_parser(
+        "sweep",
+        help="Monte Carlo trials of a scenario on Dask distributed (--vary KEY=uniform(a,b) "
+        "...): success rate with its interval, binned along each varied key; --compare.",
+        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_sweep_arguments(parser)
+    parser.set_defaults(func=run_sweep_command)
+
+
 def _add_render_parser(subparsers) -> None:
     parser = subparsers.add_parser(
         "render", help="Draw the diagram graph of a skill hierarchy (diagram.dot, .svg)."
@@ -249,6 +262,7 @@ def make_parser() -> argparse.ArgumentParser:
     _add_compile_parser(subparsers)
     _add_view_parser(subparsers)
     _add_simulate_parser(subparsers)
+    _add_sweep_parser(subparsers)
     _add_render_parser(subparsers)
     _add_bench_parser(subparsers)
     return parser

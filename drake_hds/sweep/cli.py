@@ -1,0 +1,106 @@
+"""``drake-hds sweep``: Monte Carlo trials of a scenario on Dask distributed, and their report."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from drake_hds.errors import InputError
+
+DESCRIPTION = """\
+Runs TRIALS trials of a scenario, each with its own values of the --vary keys, on a local
+Dask cluster (--workers) or an existing one (--scheduler), and writes into --out:
+sweep.json (the parameters), trials.jsonl (one JSON record per run as it finishes: index,
+compare, parameters, summary, error, trial_time), trials/<index>/ (each run's simulate
+output; with --compare trials/<index>-<k>/ for the k-th value) and, once every run is
+recorded, report.json, report.md and figures: the success rate with its 95% Wilson
+interval, overall and binned along each varied key, lift and reaction time distributions,
+failures by cause and the completed skills, one column per --compare value.
+
+Keys, in --set, --vary and --compare, are dotted scenario fields; an integer part indexes a
+list: disturbances.0.start is the start of the first disturbance, book_position.2 the
+height of the book. Distributions: uniform(a,b), normal(m,s), choice(v1,v2,...) (YAML
+values; commas inside [] or {} do not split: choice([0,6,0],[0,-6,0])).
+
+Trial k's values come from (--seed, k) alone: --trial k prints its simulate command. Unless
+random_seed is given, each trial also gets its own random_seed. The same command run again
+into the same --out skips the runs that have a record (after Ctrl-C or a crash it runs the
+rest); other parameters into the same --out are refused.
+"""
+
+
+def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
+    """Declares the options of ``drake-hds sweep``."""
+    parser.add_argument("scenario", metavar="NAME|FILE",
+                        help="a scenario in diagrams/scenarios/ (e.g. falling_book) or a file")
+    parser.add_argument("--trials", type=int, required=True, metavar="N",
+                        help="the number of trials (each run once per --compare value)")
+    parser.add_argument("--vary", action="append", default=[], metavar="KEY=DIST",
+                        help="draw KEY per trial from DIST: uniform(a,b), normal(m,s) or "
+                        "choice(v1,v2,...), e.g. --vary disturbances.0.start=uniform(1.0,1.6) "
+                        "(repeatable)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        dest="overrides", help="override a scenario field in every trial, e.g. "
+                        "--set duration=8 (repeatable)")
+    parser.add_argument("--seed", type=int, default=0, metavar="S",
+                        help="the sweep's seed (default 0)")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="K",
+                       help="worker processes of a local cluster (default: the cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on the Dask scheduler at ADDRESS (e.g. tcp://host:8786)")
+    parser.add_argument("--out", metavar="DIR",
+                        help="the sweep's directory (default out/<name>-sweep)")
+    parser.add_argument("--trial", type=int, metavar="K",
+                        help="print the simulate command of trial K and exit")
+    parser.add_argument("--compare", metavar="KEY=V1,V2,...",
+                        help="run every trial once per value of KEY, e.g. "
+                        "--compare predictor.enabled=true,false")
+    parser.add_argument("--no-progress", action="store_true", help="no progress line")
+
+
+def _format_rate(rate: dict) -> str:
+    lo, hi = rate["ci95"]
+    return (f"{rate['successes']}/{rate['runs']} ({100 * rate['rate']:.0f}%, 95% interval "
+            f"{100 * lo:.0f}-{100 * hi:.0f}%)")
+
+
+def run_sweep_command(args) -> int:
+    """Runs ``drake-hds sweep``: 0 when every run is recorded and the report written, 130
+    after Ctrl-C, 1 if the scheduler cancelled a run."""
+    from drake_hds.sweep.plan import make_plan
+    from drake_hds.sweep.report import write_report
+    from drake_hds.sweep.runner import SweepCancelledError, SweepInterruptedError, run_sweep
+
+    plan = make_plan(args.scenario, trials=args.trials, vary=args.vary,
+                     overrides=args.overrides, seed=args.seed, compare=args.compare)
+    if args.trial is not None:
+        if not 0 <= args.trial < plan.trials:
+            raise InputError(f"--trial {args.trial}: expected a trial index from 0 to "
+                             f"{plan.trials - 1} (--trials {plan.trials})")
+        print("\n".join(plan.simulate_commands(args.trial)))
+        return 0
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers: expected a number of workers >= 1, got {args.workers}")
+    workers = None if args.scheduler else args.workers or len(os.sched_getaffinity(0))
+    runs = plan.runs()
+    out_dir = Path(args.out) if args.out else Path("out") / f"{plan.base.name}-sweep"
+    try:
+        records = run_sweep(plan, runs, out_dir, workers=workers, scheduler=args.scheduler,
+                            progress=not args.no_progress)
+    except SweepInterruptedError as e:
+        print(f"drake-hds: interrupted: {e.recorded} of {e.total} runs recorded in "
+              f"{out_dir}/; the same command runs the others", file=sys.stderr)
+        return 130
+    except SweepCancelledError as e:
+        print(f"drake-hds: error: {e}", file=sys.stderr)
+        return 1
+    report = write_report(plan, records, out_dir)
+    for column in report["columns"]:
+        label = "" if plan.compare is None else f" {column['label']}:"
+        print(f"{plan.base.name}:{label} success {_format_rate(column['success'])}; "
+              f"{column['errors']} errors")
+    print(f"wrote {out_dir}/report.md")
+    return 0
