@@ -172,8 +172,6 @@ class Compare:
         items, values = _parse_values("--compare", text, key, rest)
         if len(items) < 2:
             raise InputError(f"--compare {text}: expected at least two values")
-        if len({repr(v) for v in values}) < len(values):
-            raise InputError(f"--compare {text}: expected different values")
         return Compare(text=text, key=key, items=items, values=values)
 
 
@@ -285,9 +283,23 @@ class SweepPlan:
                    compare_value=compare_value)
 
     def runs(self) -> list[Run]:
-        """Every run, trial by trial (each trial's --compare values together), validated."""
+        """Every run, trial by trial (each trial's --compare values together), validated.
+
+        Raises:
+            InputError: a drawn value the scenario does not accept; two --compare values
+                that give the same scenario (``1,1.0`` for a number).
+        """
         positions = [None] if self.compare is None else range(len(self.compare.values))
-        return [self.run(index, j) for index in range(self.trials) for j in positions]
+        runs = [self.run(index, j) for index in range(self.trials) for j in positions]
+        if self.compare is not None:
+            seen: dict[str, str] = {}
+            first_trial = runs[:len(self.compare.items)]
+            for run, item in zip(first_trial, self.compare.items, strict=True):
+                if run.scenario_yaml in seen:
+                    raise InputError(f"--compare {self.compare.text}: {seen[run.scenario_yaml]} "
+                                     f"and {item} give the same scenario")
+                seen[run.scenario_yaml] = item
+        return runs
 
     def simulate_commands(self, index: int) -> list[str]:
         """The ``drake-hds simulate`` command of trial ``index`` (one per --compare value):

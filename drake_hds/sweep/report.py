@@ -51,7 +51,10 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
     denominator = 1 + z * z / n
     centre = (p + z * z / (2 * n)) / denominator
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denominator
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # At 0 (n) successes the bound is 0 (1) exactly; the formula leaves rounding noise.
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == n else min(1.0, centre + half)
+    return low, high
 
 
 def succeeded(record: dict) -> bool:
@@ -245,8 +248,12 @@ def _figure_success_by(key: str, columns: list[dict]) -> Figure:
         rate = np.array([rows[i]["rate"] for i in shown])
         lo = np.array([rows[i]["ci95"][0] for i in shown])
         hi = np.array([rows[i]["ci95"][1] for i in shown])
-        ax.errorbar(x[shown] + (k - (len(columns) - 1) / 2) * width, rate,
-                    yerr=[rate - lo, hi - rate], fmt="o", capsize=3, label=column["label"])
+        at = x[shown] + (k - (len(columns) - 1) / 2) * width
+        ax.errorbar(at, rate, yerr=np.clip([rate - lo, hi - rate], 0.0, None), fmt="o",
+                    capsize=3, label=column["label"])
+        for xi, yi, i in zip(at, rate, shown, strict=True):
+            ax.annotate(f"n={rows[i]['runs']}", (xi, yi), textcoords="offset points",
+                        xytext=(4, 4), fontsize=7)
     ax.set_xticks(x, [b["bin"] for b in bins], rotation=20, fontsize=8)
     ax.set_ylim(-0.05, 1.05)
     ax.set_xlabel(key)

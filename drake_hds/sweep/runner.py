@@ -170,27 +170,30 @@ def _format_duration(seconds: float) -> str:
     return f"{seconds}s"
 
 
+def _failed(record: dict) -> bool:
+    return "error" in record or not (record.get("summary") or {}).get("success", False)
+
+
 class SweepProgress:
     """The progress line on stderr: runs done of all, failures (no success, errors
     included), errors, and the time left at this session's rate. On a terminal one line,
     rewritten; otherwise a line per finished run."""
 
-    def __init__(self, total: int, done: int, *, enabled: bool, stream=None):
+    def __init__(self, total: int, recorded: list[dict], *, enabled: bool, stream=None):
+        """``recorded``: the records of earlier sessions, counted as done."""
         self._stream = stream if stream is not None else sys.stderr
         self._enabled = enabled
         self._tty = bool(getattr(self._stream, "isatty", lambda: False)())
         self._total = total
-        self._done = done
-        self._start_done = done
-        self._failed = 0
-        self._errors = 0
+        self._done = self._start_done = len(recorded)
+        self._failed = sum(_failed(r) for r in recorded)
+        self._errors = sum("error" in r for r in recorded)
         self._start = time.perf_counter()
 
     def update(self, record: dict) -> None:
         self._done += 1
-        error = "error" in record
-        self._failed += error or not (record.get("summary") or {}).get("success", False)
-        self._errors += error
+        self._failed += _failed(record)
+        self._errors += "error" in record
         if not self._enabled:
             return
         rate = (self._done - self._start_done) / (time.perf_counter() - self._start)
@@ -290,7 +293,7 @@ def _run_on(client, plan: SweepPlan, todo: list[Run], records: TrialRecords, tot
                       key=f"trial-{run.name}-{uuid.uuid4().hex[:12]}", pure=False): run
         for run in todo
     }
-    bar = SweepProgress(total, total - len(todo), enabled=progress)
+    bar = SweepProgress(total, list(records.records.values()), enabled=progress)
     try:
         with records.open() as appender:
             for future in as_completed(futures):
