@@ -42,7 +42,7 @@ def read_records(out) -> list[dict]:
 
 
 def comparable(record: dict) -> dict:
-    summary = {k: v for k, v in record["summary"].items() if k not in NOISE}
+    summary = {k: v for k, v in (record["summary"] or {}).items() if k not in NOISE}
     return {"parameters": record["parameters"], "summary": summary,
             "error": record.get("error")}
 
@@ -137,6 +137,8 @@ def test_trial_prints_a_simulate_command_of_the_same_scenario(capsys):
         (["--vary", "activation_time"], "--vary activation_time: expected KEY=uniform(a,b)"),
         (["--vary", "disturbances.3.start=uniform(1,2)"], "disturbances: index 3 is out of "
          "range (the list has 0 items)"),
+        (["--compare", "scene=book_upright,nope"], "undisturbed trial 0 (scene=nope): scene: "
+         "expected one of ['book_flat', "),
         (["--trials", "0"], "--trials: expected a number of trials >= 1, got 0"),
         (["--workers", "0"], "--workers: expected a number of workers >= 1, got 0"),
         (["--seed", "-1"], "--seed: expected an integer >= 0, got -1"),
@@ -253,30 +255,41 @@ def test_report_bins_each_varied_key_per_compared_value():
 
 @pytest.fixture(scope="module")
 def small_sweep(tmp_path_factory):
-    """2 trials of undisturbed with a varied push start, each run with and without a book
-    position noise (--compare), on one local worker."""
-    out = tmp_path_factory.mktemp("sweep") / "one"
-    args = sweep_args(out, "--workers", "1", "--compare", "book_position_noise=0,0.01")
+    """2 trials of undisturbed with a varied push start, each run in the upright book's
+    scene and in a scene file without models (--compare): a run that raises in the worker
+    (the client checks only that the file exists). On one local worker."""
+    root = tmp_path_factory.mktemp("sweep")
+    (root / "empty.dmd.yaml").write_text("directives: []\n")
+    out = root / "one"
+    args = sweep_args(out, "--workers", "1", "--compare",
+                      f"scene=book_upright,{root / 'empty.dmd.yaml'}")
     assert main(args) == 0
     return out, args
 
 
 def test_small_sweep_writes_a_record_per_run_and_a_report(small_sweep, capsys):
     out, args = small_sweep
+    empty = args[-1].split(",")[1]
     records = read_records(out)
     assert sorted((r["index"], r["compare"]) for r in records) == \
-        [(0, 0), (0, 0.01), (1, 0), (1, 0.01)]
+        sorted([(0, "book_upright"), (0, empty), (1, "book_upright"), (1, empty)])
     for r in records:
-        assert r["summary"]["sim_time"] == pytest.approx(0.2) and "error" not in r
         # A trial's values are the same for every compared value.
         assert r["parameters"] == next(o["parameters"] for o in records
                                        if o["index"] == r["index"])
-        assert (out / "trials" / f"{r['index']}-{[0, 0.01].index(r['compare'])}" /
-                "summary.json").is_file()
+        if r["compare"] == "book_upright":
+            assert r["summary"]["sim_time"] == pytest.approx(0.2) and "error" not in r
+            assert (out / "trials" / f"{r['index']}-0" / "summary.json").is_file()
+        else:  # the run raised in the worker: a record with the error, the sweep went on
+            assert r["summary"] is None
+            assert r["error"] == f"InputError: scene: {empty}: expected a model instance " \
+                                 f"named 'arm'"
     report = json.loads((out / "report.json").read_text())
-    assert [c["label"] for c in report["columns"]] == ["book_position_noise=0",
-                                                      "book_position_noise=0.01"]
-    assert report["columns"][0]["success"]["runs"] == 2
+    upright, broken = report["columns"]
+    assert upright["label"] == "scene=book_upright" and upright["success"]["runs"] == 2
+    assert upright["failures"] == {"not lifted": 2} and broken["errors"] == 2
+    assert list(broken["failures"]) == [f"error: InputError: scene: {empty}: expected a "
+                                        f"model instance named 'arm'"]
     assert "| success | 0/2 (0%) [0%, 66%] | 0/2 (0%) [0%, 66%] |" in \
         (out / "report.md").read_text()
     assert all((out / f).is_file() for f in report["figures"])
@@ -287,8 +300,9 @@ def test_small_sweep_writes_a_record_per_run_and_a_report(small_sweep, capsys):
     assert main(args) == 0
     assert "4 runs, 4 recorded, running 0" in capsys.readouterr().err
     assert (out / "trials.jsonl").read_text() == before
-    assert main([*args[:-2], "--compare", "book_position_noise=0,0.02"]) == 2
-    assert "holds a sweep with other parameters (compare:" in capsys.readouterr().err
+    assert main([*args[:-2], "--seed", "1"]) == 2
+    assert "holds a sweep with other parameters (seed: 0 there, 1 now)" in \
+        capsys.readouterr().err
 
 
 def test_two_workers_give_the_same_records(small_sweep, tmp_path):
@@ -297,9 +311,8 @@ def test_two_workers_give_the_same_records(small_sweep, tmp_path):
     args = [other if a == str(out) else a for a in args]
     args[args.index("--workers") + 1] = "2"
     assert main([str(a) for a in args]) == 0
-    key = lambda r: (r["index"], r["compare"])  # noqa: E731
-    one = {key(r): comparable(r) for r in read_records(out)}
-    two = {key(r): comparable(r) for r in read_records(other)}
+    one = {(r["index"], r["compare"]): comparable(r) for r in read_records(out)}
+    two = {(r["index"], r["compare"]): comparable(r) for r in read_records(other)}
     assert one == two
 
 

@@ -215,8 +215,8 @@ class SweepPlan:
         compare: the --compare option, or None.
         base: the scenario with the --set options applied.
         draws_seed: whether each trial gets a drawn ``random_seed`` (fact 3).
-        checked_specs: the skill spec files already loaded without error (a trial's spec is
-            checked once, not per trial).
+        checked: the (skill spec, scene) pairs already found to load (each is checked once,
+            not per trial).
     """
 
     scenario: str
@@ -227,7 +227,7 @@ class SweepPlan:
     compare: Compare | None
     base: Any
     draws_seed: bool
-    checked_specs: set[str] = field(default_factory=set, repr=False)
+    checked: set[tuple[str, str]] = field(default_factory=set, repr=False)
 
     def parameters(self) -> dict:
         """The command's parameters as sweep.json stores them; the base scenario's YAML too,
@@ -245,42 +245,62 @@ class SweepPlan:
             return ["all"]
         return [f"{self.compare.key}={item}" for item in self.compare.items]
 
-    def run(self, index: int, compare: int | None = None) -> Run:
-        """Run ``index`` (with the ``compare``-th --compare value), its scenario validated.
+    def _positions(self) -> list[int | None]:
+        return [None] if self.compare is None else list(range(len(self.compare.values)))
+
+    def trial_runs(self, index: int, positions: list[int | None]) -> list[Run]:
+        """Trial ``index``'s runs with the --compare values at ``positions`` ([None] without
+        --compare), their scenarios validated. The drawn values are applied once, then each
+        compared value.
 
         Raises:
-            InputError: a drawn value that the scenario does not accept, naming the option,
-                the trial and the value.
+            InputError: a drawn or compared value that the scenario does not accept, naming
+                the option, the trial and the value.
         """
+        from drake_hds.robot import resolve_scene
         from drake_hds.scenario import load_skill_spec, resolve_skill_spec
 
-        scenario = self.base
+        drawn = self.base
         parameters: dict[str, Any] = {}
-        chosen: list[str] = []  # the drawn and the compared values, as the errors name them
-        seed_override: list[str] = []
+        chosen: list[str] = []  # the drawn values, as the errors name them
         for vary in self.vary:
             value, text = vary.draw(self.seed, index)
             parameters[vary.key] = value
             chosen.append(f"{vary.key}={text}")
-            scenario = _apply(scenario, chosen[-1], f"--vary {vary.text}", index)
+            drawn = _apply(drawn, chosen[-1], f"--vary {vary.text}", index)
+        seed_override = []
         if self.draws_seed:
             seed = int(trial_rng(self.seed, index, RANDOM_SEED).integers(2**31))
             parameters[RANDOM_SEED] = seed
             seed_override.append(f"{RANDOM_SEED}={seed}")
-            scenario = _apply(scenario, seed_override[0], RANDOM_SEED, index)
-        compare_value = None
-        if compare is not None:
-            compare_value = self.compare.values[compare]
-            chosen.append(f"{self.compare.key}={self.compare.items[compare]}")
-            scenario = _apply(scenario, chosen[-1], f"--compare {self.compare.text}", index)
-        overrides = chosen[:len(self.vary)] + seed_override + chosen[len(self.vary):]
-        scenario.validate(where=f"{self.scenario} trial {index} ({', '.join(chosen)})")
-        if scenario.skill_spec not in self.checked_specs:
-            load_skill_spec(resolve_skill_spec(scenario))
-            self.checked_specs.add(scenario.skill_spec)
-        return Run(index=index, compare=compare, parameters=parameters,
-                   overrides=tuple(overrides), scenario_yaml=yaml_dump_typed(scenario),
-                   compare_value=compare_value)
+            drawn = _apply(drawn, seed_override[0], RANDOM_SEED, index)
+        runs = []
+        for j in positions:
+            scenario, compared, compare_value = drawn, [], None
+            if j is not None:
+                compare_value = self.compare.values[j]
+                compared.append(f"{self.compare.key}={self.compare.items[j]}")
+                scenario = _apply(scenario, compared[0], f"--compare {self.compare.text}", index)
+            where = f"{self.scenario} trial {index} ({', '.join(chosen + compared)})"
+            scenario.validate(where=where)
+            # What validate leaves to the build: the skill spec loads, the scene exists.
+            files = (scenario.skill_spec, scenario.scene)
+            if files not in self.checked:
+                try:
+                    load_skill_spec(resolve_skill_spec(scenario))
+                    resolve_scene(scenario.scene)
+                except InputError as e:
+                    raise InputError(f"{where}: {e}") from None
+                self.checked.add(files)
+            runs.append(Run(index=index, compare=j, parameters=parameters,
+                            overrides=(*chosen, *seed_override, *compared),
+                            scenario_yaml=yaml_dump_typed(scenario),
+                            compare_value=compare_value))
+        return runs
+
+    def run(self, index: int, compare: int | None = None) -> Run:
+        """Run ``index`` with the ``compare``-th --compare value (see :meth:`trial_runs`)."""
+        return self.trial_runs(index, [compare])[0]
 
     def runs(self) -> list[Run]:
         """Every run, trial by trial (each trial's --compare values together), validated.
@@ -289,8 +309,8 @@ class SweepPlan:
             InputError: a drawn value the scenario does not accept; two --compare values
                 that give the same scenario (``1,1.0`` for a number).
         """
-        positions = [None] if self.compare is None else range(len(self.compare.values))
-        runs = [self.run(index, j) for index in range(self.trials) for j in positions]
+        positions = self._positions()
+        runs = [run for index in range(self.trials) for run in self.trial_runs(index, positions)]
         if self.compare is not None:
             seen: dict[str, str] = {}
             first_trial = runs[:len(self.compare.items)]
@@ -304,10 +324,8 @@ class SweepPlan:
     def simulate_commands(self, index: int) -> list[str]:
         """The ``drake-hds simulate`` command of trial ``index`` (one per --compare value):
         the scenario and every override of the run, as a shell line."""
-        positions = [None] if self.compare is None else range(len(self.compare.values))
         commands = []
-        for j in positions:
-            run = self.run(index, j)
+        for run in self.trial_runs(index, self._positions()):
             words = ["drake-hds", "simulate", self.scenario]
             for override in [*self.overrides, *run.overrides]:
                 words += ["--set", override]

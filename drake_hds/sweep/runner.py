@@ -1,9 +1,10 @@
 """Running a sweep's trials on Dask distributed.
 
 1. The cluster: a ``LocalCluster`` of ``workers`` processes with one thread each (the
-   hierarchy's Python systems hold the GIL, so threads would not run trials in parallel), or
-   the scheduler at ``scheduler`` (``Client(address)``); a scheduler that does not answer
-   within CONNECT_TIMEOUT is an InputError, never a hang.
+   controller and the task coordinates are Python LeafSystems, evaluated every step under
+   the GIL, so threads of one process would not run trials in parallel), or the scheduler at
+   ``scheduler`` (``Client(address)``); a scheduler that does not answer within
+   CONNECT_TIMEOUT is an InputError, never a hang.
 2. Every run that has no record is submitted at once, as one task
    (:func:`run_trial`: the run's scenario YAML and its directory, ``<out>/trials/<name>/``).
    The scheduler queues them. A worker that dies mid-trial loses only that attempt: the
@@ -80,6 +81,16 @@ class _ThreadStderr(io.TextIOBase):
     def flush(self) -> None:
         (getattr(self._local, "buffer", None) or self._stream).flush()
 
+    def fileno(self) -> int:
+        return self._stream.fileno()
+
+    def isatty(self) -> bool:
+        return self._stream.isatty()
+
+    @property
+    def encoding(self) -> str:
+        return self._stream.encoding
+
     @contextlib.contextmanager
     def capture(self) -> Iterator[io.StringIO]:
         self._local.buffer = buffer = io.StringIO()
@@ -115,7 +126,8 @@ def run_trial(scenario_yaml: str, out_dir: str) -> dict:
 
     start = time.perf_counter()
     out = Path(out_dir)
-    # A summary from an attempt on a worker that died is not this attempt's.
+    # A summary.json there is an earlier attempt's, one whose record was never written (the
+    # client stopped first); only this attempt's may be read below.
     (out / "summary.json").unlink(missing_ok=True)
     result: dict = {"summary": None}
     with _captured_stderr() as captured:
