@@ -137,7 +137,12 @@ primitives:
   # ---------------------------------------------------------------- Frontal (upright book)
   # Pre-Grasp: the hand 12 cm in front of the book's centre (6 cm before the spine), palm
   # facing the spine, fingers on both sides of the book's thickness; from the ready posture,
-  # this is the reach.
+  # this is the reach.  Its flow goes around the box where the hand would strike the book
+  # (the book's extent, 0.5 cm beyond the spine, 3 cm above the top for the fingers' width;
+  # across the thickness the open fingers pass on both sides): when the sequence re-enters
+  # Pre-Grasp with the hand above the book (the book slipped out of the lifted hand), the
+  # hand first moves back past the spine, then down.  The reach from the ready posture and
+  # the goal lie beyond the box's 3 cm influence, so they are the plain attractor's.
   Pre-Grasp:
     parts:
     - name: position
@@ -149,6 +154,7 @@ primitives:
         gain: 5.0
         max_speed: 0.7
         goal_range: 0.15
+        avoid: {center: [0.0, 0.0, 0.0], half_extents: [0.09, 0.1, 0.15], influence: 0.03}
         prediction: {time_constant: 0.05, error_scale: 0.05}
         responsibility: !GaussianMixtureResponsibility
           centers: [[0.7, -0.3, 0.85], [0.7, -0.3, 0.85]]

@@ -20,6 +20,7 @@ from scipy.stats import multivariate_normal
 
 from drake_hds.errors import SimulationDivergedError
 from drake_hds.primitives import (
+    AvoidBox,
     ConstantResponsibility,
     DmpConfig,
     FingersConfig,
@@ -448,6 +449,24 @@ responsibility: !GaussianMixtureResponsibility
 @pytest.mark.parametrize(
     "overrides, message",
     [
+        (
+            dict(avoid=AvoidBox(center=[0.0, 0.0], half_extents=[0.09, 0.05])),
+            r"goal: expected a goal at least avoid\.influence = 0\.03 outside the avoided "
+            r"box \(it is 0\.01 outside\), got \[-0\.1, 0\.0\]",
+        ),
+        (
+            dict(avoid=AvoidBox(center=[0.0, 0.0], half_extents=[0.08, 0.0])),
+            r"avoid\.half_extents: expected half sizes > 0",
+        ),
+        (
+            dict(avoid=AvoidBox(center=[0.0, 0.0, 0.0])),
+            r"avoid\.center: expected a list of 2 numbers",
+        ),
+        (
+            dict(goal_reference="latched", avoid=AvoidBox(center=[0.3, 0.0],
+                                                           half_extents=[0.1, 0.1])),
+            r"avoid: expected null with goal_reference 'latched'",
+        ),
         (dict(goal=[]), r"LinearAttractorConfig.goal: expected a non-empty list"),
         (dict(goal=[0.0, float("nan")]), r"LinearAttractorConfig.goal: expected a non-empty"),
         (dict(gain=0.0), r"LinearAttractorConfig.gain: expected a finite number > 0"),
@@ -584,3 +603,51 @@ def test_latched_goal_is_an_offset_from_where_y_was_when_the_activation_rose():
 def test_fixed_goal_has_no_latch_state():
     mp = LinearAttractorPrimitive(reach_config())
     assert mp.get_state_output_port().size() == mp.num_y
+
+
+def _avoid_command(y, **avoid):
+    """ydot_des of the attractor towards (-0.12, 0, 0) around a book-sized box at the origin
+    (the Pre-Grasp geometry of diagrams/grasp_box.yaml), and of the same attractor without
+    the box."""
+    kwargs = dict(name="reach", goal=[-0.12, 0.0, 0.0], gain=5.0, max_speed=0.7,
+                  goal_range=0.15)
+    box = AvoidBox(center=[0.0, 0.0, 0.0], half_extents=[0.09, 0.1, 0.15], **avoid)
+    with_box = LinearAttractorPrimitive(LinearAttractorConfig(**kwargs, avoid=box))
+    plain = LinearAttractorPrimitive(LinearAttractorConfig(**kwargs))
+    return [np.asarray(mp._command(kwargs["goal"], list(y), [])) for mp in (with_box, plain)]
+
+
+def test_avoided_box_turns_the_flow_around_its_face():
+    """On the box's top face the flow towards a goal in front of and below the box has no
+    part into the box (it slides back along the face); within the influence the inward part
+    shrinks; beyond it, and inside the box, the flow is the plain attractor's."""
+    on_top, plain = _avoid_command([-0.05, 0.01, 0.15 + 1e-5])
+    assert plain[2] < -0.1  # the straight line goes down through the box
+    assert on_top[2] == pytest.approx(0.0, abs=1e-6)
+    np.testing.assert_allclose(on_top[:2], plain[:2], rtol=1e-12)
+    near, plain_near = _avoid_command([-0.05, 0.01, 0.165])
+    assert plain_near[2] < near[2] < 0.0
+    # Beyond the influence, in front of the box (the approach to the goal), and inside it.
+    for y in ([-0.05, 0.0, 0.19], [-0.2, 0.0, 0.05], [-0.13, 0.05, 0.0], [0.0, 0.0, 0.0]):
+        with_box, plain = _avoid_command(y)
+        np.testing.assert_array_equal(with_box, plain)
+    # At the box's front-top edge the flow descends only as fast as it moves away from it.
+    edge, _ = _avoid_command([-0.09 - 1e-5, 0.0, 0.15 + 1e-5])
+    assert edge[0] < 0.0 and np.dot(edge, [-1.0, 0.0, 1.0]) >= -1e-6
+
+
+def test_flow_around_the_box_reaches_the_goal_without_entering_it():
+    """Euler integration of ydot = ydot_des from above the box (where a hand is after an
+    object slipped out of it) reaches the goal in front of the box and never enters the
+    box; the plain attractor's straight line does."""
+    box_low = np.array([-0.09, -0.1, -0.15])
+    box_high = -box_low
+    for use_box in (True, False):
+        y = np.array([-0.04, 0.02, 0.17])
+        entered = False
+        for _ in range(4000):
+            with_box, plain = _avoid_command(y)
+            y = y + 1e-3 * (with_box if use_box else plain)
+            entered |= bool(np.all(y > box_low) and np.all(y < box_high))
+        assert entered is not use_box
+        np.testing.assert_allclose(y, [-0.12, 0.0, 0.0], atol=1e-4)

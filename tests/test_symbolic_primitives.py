@@ -17,6 +17,7 @@ from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 
 from drake_hds.primitives import (
+    AvoidBox,
     ConstantResponsibility,
     DmpConfig,
     DmpPrimitive,
@@ -110,6 +111,9 @@ def dmp_unscaled_dimension():
 CASES = {
     "linear": lambda: linear(),
     "linear_latched": lambda: linear(goal=[0.0, 0.0, 0.18], goal_reference="latched"),
+    # The box 5 cm above the goal: samples inside it, on its faces and edges, and beyond.
+    "linear_avoid": lambda: linear(avoid=AvoidBox(
+        center=[0.3, -0.2, 0.25], half_extents=[0.1, 0.1, 0.1], influence=0.05)),
     "linear_gmm_situation": lambda: linear(
         responsibility=GaussianMixtureResponsibility(**GMM_3)
     ),

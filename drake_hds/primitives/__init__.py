@@ -13,12 +13,14 @@
   :class:`PositionInHeadingFrame` and :class:`OrientationInHeadingFrame`,
   :class:`JointPositions`, :class:`HeightAboveSurface`, :class:`HeightAboveTable`, and
   :class:`TaskCoordinateSystem` with outputs ``y`` and ``ydot``.
-- Configs: :class:`LinearAttractorConfig`, :class:`DmpConfig`, :class:`FingersConfig`,
-  :class:`PredictionConfig` and the responsibility models.
+- Configs: :class:`LinearAttractorConfig` (with an optional :class:`AvoidBox`),
+  :class:`DmpConfig`, :class:`FingersConfig`, :class:`PredictionConfig` and the
+  responsibility models.
 """
 
 from drake_hds.primitives.attractor import LinearAttractorPrimitive, OrientationAttractorPrimitive
 from drake_hds.primitives.config import (
+    AvoidBox,
     ConstantResponsibility,
     DmpConfig,
     FingersConfig,
@@ -56,6 +58,7 @@ from drake_hds.primitives.task_coordinates import (
 )
 
 __all__ = [
+    "AvoidBox",
     "ConstantResponsibility",
     "DmpConfig",
     "DmpPrimitive",

@@ -16,7 +16,9 @@ class LinearAttractorPrimitive(MovementPrimitive):
 
     The saturation keeps the direction: sat(v) = v * min(1, v_max / |v|), so the hand moves
     on a straight line in task coordinates towards y*, at most at speed v_max, and converges
-    exponentially with rate K inside |y* - y| < v_max / K.
+    exponentially with rate K inside |y* - y| < v_max / K. With ``avoid`` (an
+    :class:`~drake_hds.primitives.config.AvoidBox`), the flow near that box loses its part
+    towards the box and goes around it.
 
     .. pydrake_system::
 
@@ -49,6 +51,11 @@ class LinearAttractorPrimitive(MovementPrimitive):
         self._inv_goal_range = 1.0 / float(config.goal_range)
         self._latched = config.goal_reference == "latched"
         self._inv_T_L = 1.0 / float(config.latch_time_constant)
+        avoid = config.avoid
+        self._avoid = None if avoid is None else (
+            [float(c) for c in avoid.center], [float(h) for h in avoid.half_extents],
+            1.0 / float(avoid.influence) ** 2,
+        )
         if self._latched:
             if "ds_initial_state" in kwargs:
                 raise ValueError(f"{config.name}: a latched goal needs the DS state of its own")
@@ -76,7 +83,20 @@ class LinearAttractorPrimitive(MovementPrimitive):
         v = [K * (t - y_i) for t, y_i in zip(target, y, strict=True)]
         # sat(v) = v min(1, v_max / |v|), written without a branch or a division by zero.
         scale = self._v_max / sm.maximum(sm.norm(v), self._v_max)
-        return [v_i * scale for v_i in v]
+        f = [v_i * scale for v_i in v]
+        return f if self._avoid is None else self._around_box(f, y)
+
+    def _around_box(self, f: list, y: list) -> list:
+        """f without its part towards the avoided box, weighted by the nearness to it (see
+        AvoidBox); o = 0 inside the box leaves f unchanged."""
+        center, half, inv_influence2 = self._avoid
+        o = [(y_i - c) - sm.clip(y_i - c, -h, h) for y_i, c, h in zip(y, center, half,
+                                                                        strict=True)]
+        o2 = sm.dot(o, o)
+        w = sm.maximum(0.0, 1.0 - o2 * inv_influence2)
+        # o / |o|^2 with |o|^2 bounded away from 0: inside the box o = 0 and the term is 0.
+        k = w * sm.minimum(0.0, sm.dot(f, o)) / sm.maximum(o2, 1e-12)
+        return [f_i - k * o_i for f_i, o_i in zip(f, o, strict=True)]
 
     def _raw_goal_distance(self, goal, y, x, extra):
         target = self._target(goal, x)

@@ -221,6 +221,53 @@ def _check_common(where: str, config, num_y: int) -> None:
 
 
 @dataclass
+class AvoidBox:
+    """A box in the task coordinates that a linear attractor's flow goes around, not through.
+
+    For a position relative to an object (e.g. the hand in the book's frame), the box is the
+    region where the hand would strike the object: an approach from a pose above it (after
+    the object slipped from the hand) must pass the object's edge before it descends. With
+    delta = y - center, the point of the box nearest to y is center + clip(delta, -h, h), and
+    o = delta - clip(delta, -h, h) is the vector from it to y (o = 0 inside the box). Within
+    ``influence`` of the box, the attractor's velocity loses its part towards the box::
+
+        w        = max(0, 1 - |o|^2 / influence^2)
+        ydot_des = f - w min(0, f . o) o / |o|^2
+
+    On the box's surface (w = 1) no velocity points into it, so the flow slides along the face
+    towards the goal; beyond ``influence`` the flow is the plain attractor. Inside the box
+    (o = 0) the flow is not changed, and it leaves the box on its straight line. The goal must
+    lie at least ``influence`` outside the box, so that the attractor converges to it as
+    without the box. A flow exactly opposed to the face normal stops on the face (the
+    modulation's known saddle); an approach from above towards a goal beside the box is not
+    such a case.
+
+    Attributes:
+        center: the box's centre, in units of y.
+        half_extents: its half sizes along each coordinate (> 0).
+        influence: the distance from the box within which the flow is changed (> 0).
+    """
+
+    center: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    half_extents: list[float] = field(default_factory=lambda: [0.1, 0.1, 0.1])
+    influence: float = 0.03
+
+    def validate(self, where: str, num_y: int, goal: Sequence[float] | None) -> None:
+        _check_vector(where, "avoid.center", self.center, num_y)
+        _check_vector(where, "avoid.half_extents", self.half_extents, num_y)
+        if any(h <= 0 for h in self.half_extents):
+            _fail(where, "avoid.half_extents", "half sizes > 0", self.half_extents)
+        _check_positive(where, "avoid.influence", self.influence)
+        if goal is not None:
+            outside = [abs(g - c) - h
+                       for g, c, h in zip(goal, self.center, self.half_extents, strict=True)]
+            gap = math.sqrt(sum(max(0.0, d) ** 2 for d in outside))
+            if gap < self.influence * (1.0 - 1e-9):
+                _fail(where, "goal", f"a goal at least avoid.influence = {self.influence:g} "
+                      f"outside the avoided box (it is {gap:.3g} outside)", list(goal))
+
+
+@dataclass
 class LinearAttractorConfig:
     """Linear attractor with velocity saturation (the MPs of the paper's experiments).
 
@@ -245,6 +292,7 @@ class LinearAttractorConfig:
         goal_range: |y* - y| at which g = 1 (for a reaching MP: the reaching range).
         prediction: the prediction y_hat and prediction error p.
         responsibility: the responsibility model.
+        avoid: null, or a box the flow goes around (:class:`AvoidBox`; fixed goals only).
     """
 
     name: str = "linear_attractor"
@@ -256,6 +304,7 @@ class LinearAttractorConfig:
     goal_range: float = 1.0
     prediction: PredictionConfig = field(default_factory=PredictionConfig)
     responsibility: ResponsibilityConfig = field(default_factory=ConstantResponsibility)
+    avoid: AvoidBox | None = None
 
     def validate(self, where: str = "LinearAttractorConfig") -> None:
         _check_vector(where, "goal", self.goal)
@@ -263,6 +312,11 @@ class LinearAttractorConfig:
         _check_positive(where, "gain", self.gain)
         _check_positive(where, "max_speed", self.max_speed)
         _check_common(where, self, len(self.goal))
+        if self.avoid is not None:
+            if self.goal_reference != "fixed":
+                _fail(where, "avoid", "null with goal_reference 'latched' (the box is fixed "
+                      "in the coordinates, a latched goal is not)", self.avoid)
+            self.avoid.validate(where, len(self.goal), self.goal)
 
 
 @dataclass
@@ -440,6 +494,7 @@ class FingersConfig:
 
 
 __all__ = [
+    "AvoidBox",
     "ConstantResponsibility",
     "DmpConfig",
     "FingersConfig",
