@@ -122,37 +122,46 @@ def test_trial_prints_a_simulate_command_of_the_same_scenario(capsys):
 # -- Bad input ------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize(
-    "extra, message",
-    [
-        (["--vary", "activation_timex=uniform(1,2)"], "--vary activation_timex=uniform(1,2): "
-         "trial 0 (activation_timex="),
-        (["--vary", "activation_time=uniform(1)"], "--vary activation_time=uniform(1): "
-         "expected uniform(a, b) with 2 finite numbers, got '1'"),
-        (["--vary", "activation_time=foo(1,2)"], "--vary activation_time=foo(1,2): unknown "
-         "distribution 'foo'"),
-        (["--vary", "activation_time=uniform(2,1)"], "expected uniform(a,b) with a < b"),
-        (["--vary", "activation_time=normal(1,0)"], "expected normal(m,s) with s > 0"),
-        (["--vary", "activation_time=choice()"], "expected values separated by commas"),
-        (["--vary", "activation_time"], "--vary activation_time: expected KEY=uniform(a,b)"),
-        (["--vary", "disturbances.3.start=uniform(1,2)"], "disturbances: index 3 is out of "
-         "range (the list has 0 items)"),
-        (["--compare", "scene=book_upright,nope"], "undisturbed trial 0 (scene=nope): scene: "
-         "expected one of ['book_flat', "),
-        (["--trials", "0"], "--trials: expected a number of trials >= 1, got 0"),
-        (["--workers", "0"], "--workers: expected a number of workers >= 1, got 0"),
-        (["--seed", "-1"], "--seed: expected an integer >= 0, got -1"),
-        (["--compare", "activation_time=1"], "expected at least two values"),
-        (["--compare", "activation_time=1,1.0"], "1 and 1.0 give the same scenario"),
-        (["--vary", "activation_time=uniform(1,2)", "--set", "activation_time=3"],
-         "activation_time is also given with --set"),
-        (["--vary", "activation_time=uniform(1,2)", "--compare", "activation_time=1,2"],
-         "activation_time is varied or compared twice"),
-        # Trials 0 to 3 draw a time >= 0; trial 4 is the first that fails.
-        (["--trials", "6", "--vary", "activation_time=uniform(-0.5,1)"], "undisturbed trial 4 "
-         "(activation_time=-0.14910904664458896): activation_time: expected a finite number >= 0"),
-    ],
-)
+#: (test id, the options after the scenario, a part of the one error line).
+BAD_INPUT = [
+    ("unknown-key", ["--vary", "activation_timex=uniform(1,2)"],
+     "--vary activation_timex=uniform(1,2): trial 0 (activation_timex="),
+    ("uniform-one-number", ["--vary", "activation_time=uniform(1)"],
+     "--vary activation_time=uniform(1): expected uniform(a, b) with 2 finite numbers, got '1'"),
+    ("unknown-distribution", ["--vary", "activation_time=foo(1,2)"],
+     "--vary activation_time=foo(1,2): unknown distribution 'foo'"),
+    ("uniform-a-not-below-b", ["--vary", "activation_time=uniform(2,1)"],
+     "expected uniform(a,b) with a < b"),
+    ("normal-zero-sigma", ["--vary", "activation_time=normal(1,0)"],
+     "expected normal(m,s) with s > 0"),
+    ("empty-choice", ["--vary", "activation_time=choice()"],
+     "expected values separated by commas"),
+    ("no-distribution", ["--vary", "activation_time"],
+     "--vary activation_time: expected KEY=uniform(a,b)"),
+    ("index-out-of-range", ["--vary", "disturbances.3.start=uniform(1,2)"],
+     "disturbances: index 3 is out of range (the list has 0 items)"),
+    ("unknown-scene", ["--compare", "scene=book_upright,nope"],
+     "undisturbed trial 0 (scene=nope): scene: expected one of ['book_flat', "),
+    ("zero-trials", ["--trials", "0"], "--trials: expected a number of trials >= 1, got 0"),
+    ("zero-workers", ["--workers", "0"], "--workers: expected a number of workers >= 1, got 0"),
+    ("negative-seed", ["--seed", "-1"], "--seed: expected an integer >= 0, got -1"),
+    ("compare-one-value", ["--compare", "activation_time=1"], "expected at least two values"),
+    ("compare-same-scenario", ["--compare", "activation_time=1,1.0"],
+     "1 and 1.0 give the same scenario"),
+    ("vary-and-set", ["--vary", "activation_time=uniform(1,2)", "--set", "activation_time=3"],
+     "activation_time is also given with --set"),
+    ("vary-and-compare",
+     ["--vary", "activation_time=uniform(1,2)", "--compare", "activation_time=1,2"],
+     "activation_time is varied or compared twice"),
+    # Trials 0 to 3 draw a time >= 0; trial 4 is the first that fails.
+    ("later-trial-invalid", ["--trials", "6", "--vary", "activation_time=uniform(-0.5,1)"],
+     "undisturbed trial 4 (activation_time=-0.14910904664458896): activation_time: expected a "
+     "finite number >= 0"),
+]
+
+
+@pytest.mark.parametrize("extra, message", [case[1:] for case in BAD_INPUT],
+                         ids=[case[0] for case in BAD_INPUT])
 def test_bad_input_is_one_line_and_exit_code_2(tmp_path, capsys, extra, message):
     out = tmp_path / "sweep"
     args = ["sweep", "undisturbed", *SHORT, "--out", str(out), *extra]

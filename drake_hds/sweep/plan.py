@@ -13,11 +13,12 @@ trial's overrides, drawn from (seed, trial index) alone.
 4. A trial's overrides are, in order: the ``--set`` options, the drawn values (in the order of
    the ``--vary`` options), the random seed, the ``--compare`` value. A drawn number is
    written with ``repr`` and read back exactly.
-5. ``--compare KEY=v1,v2,...`` (at least two different YAML values) runs every trial once per
-   value, with the same drawn values.
-6. :meth:`SweepPlan.runs` builds and validates every run's scenario before anything is
-   submitted: bad input is reported, as one line naming the option and the trial, before a
-   cluster is started or a file written.
+5. ``--compare KEY=v1,v2,...`` (at least two YAML values, giving different scenarios) runs
+   every trial once per value, with the same drawn values.
+6. :meth:`SweepPlan.runs` builds and validates every run's scenario, and checks that its
+   skill spec loads and its scene exists, before anything is submitted: bad input is
+   reported, as one line naming the option and the trial, before a cluster is started or a
+   file written.
 """
 
 from __future__ import annotations

@@ -44,6 +44,11 @@ def record_key(record: dict) -> tuple[int, str]:
     return run_key(record["index"], record.get("compare"))
 
 
+def succeeded(record: dict) -> bool:
+    """The run succeeded: no error and its summary says success."""
+    return "error" not in record and bool((record.get("summary") or {}).get("success"))
+
+
 def check_sweep_file(out_dir: Path, parameters: dict) -> bool:
     """Checks that ``out_dir`` holds no sweep or one with these parameters (fact 1); True if
     it holds none yet (:func:`write_sweep_file` then writes it). Reads only.

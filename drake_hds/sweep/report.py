@@ -30,7 +30,7 @@ from matplotlib.figure import Figure
 from drake_hds._io import write_atomically, write_json
 from drake_hds.outputs.metrics import SUCCESS_FINGERS, SUCCESS_HEIGHT
 from drake_hds.sweep.plan import SweepPlan
-from drake_hds.sweep.records import value_key
+from drake_hds.sweep.records import succeeded, value_key
 
 #: The bins of a continuous varied key (fact 3).
 BINS = 5
@@ -57,23 +57,18 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
     return low, high
 
 
-def succeeded(record: dict) -> bool:
-    return "error" not in record and bool((record.get("summary") or {}).get("success"))
-
-
 def failure_cause(record: dict) -> str | None:
     """The failure cause of a run (fact 5), or None for a success."""
     if succeeded(record):
         return None
     summary = record.get("summary") or {}
-    error = record.get("error") or summary.get("error")
-    if error:
+    if "error" in record:
         # "SimulationDivergedError: t = 1.2345 s: the plant state ...": the time differs
         # from run to run; the words after it name the cause.
-        kind, _, message = error.partition(": ")
-        message = re.sub(r"^t = [^:]*s: ", "", message) if message else kind
+        kind, _, message = record["error"].partition(": ")
+        message = re.sub(r"^t = [^:]*s: ", "", message)
         words = " ".join(message.split()[:ERROR_WORDS]).rstrip(".,;:")
-        return f"error: {kind}: {words}" if message != kind else f"error: {kind}"
+        return f"error: {kind}: {words}" if words else f"error: {kind}"
     if summary.get("left_table") is not None:
         return "left table"
     if summary.get("dropped"):
@@ -113,7 +108,8 @@ def _bins(plan: SweepPlan, records: list[dict]) -> dict[str, list[dict]]:
         drawn = {r["index"]: r["parameters"][vary.key] for r in records}
         if vary.kind == "choice":
             bins = [{"bin": item, "value": value,
-                     "trials": {i for i, v in drawn.items() if v == value}}
+                     "trials": {i for i, v in drawn.items()
+                                if value_key(v) == value_key(value)}}
                     for item, value in zip(vary.items, vary.values, strict=True)]
         else:
             low, high = (vary.numbers if vary.kind == "uniform"

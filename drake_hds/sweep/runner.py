@@ -40,6 +40,7 @@ from drake_hds.sweep.records import (
     TrialRecords,
     check_sweep_file,
     run_key,
+    succeeded,
     write_sweep_file,
 )
 
@@ -182,29 +183,25 @@ def _format_duration(seconds: float) -> str:
     return f"{seconds}s"
 
 
-def _failed(record: dict) -> bool:
-    return "error" in record or not (record.get("summary") or {}).get("success", False)
-
-
 class SweepProgress:
     """The progress line on stderr: runs done of all, failures (no success, errors
     included), errors, and the time left at this session's rate. On a terminal one line,
     rewritten; otherwise a line per finished run."""
 
-    def __init__(self, total: int, recorded: list[dict], *, enabled: bool, stream=None):
+    def __init__(self, total: int, recorded: list[dict], *, enabled: bool):
         """``recorded``: the records of earlier sessions, counted as done."""
-        self._stream = stream if stream is not None else sys.stderr
+        self._stream = sys.stderr
         self._enabled = enabled
-        self._tty = bool(getattr(self._stream, "isatty", lambda: False)())
+        self._tty = self._stream.isatty()
         self._total = total
         self._done = self._start_done = len(recorded)
-        self._failed = sum(_failed(r) for r in recorded)
+        self._failed = sum(not succeeded(r) for r in recorded)
         self._errors = sum("error" in r for r in recorded)
         self._start = time.perf_counter()
 
     def update(self, record: dict) -> None:
         self._done += 1
-        self._failed += _failed(record)
+        self._failed += not succeeded(record)
         self._errors += "error" in record
         if not self._enabled:
             return
