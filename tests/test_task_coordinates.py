@@ -363,6 +363,42 @@ def test_heading_frame_keeps_above_and_in_front_when_the_object_tips():
     np.testing.assert_allclose(coordinate.CalcY(plant, context), expected, atol=1e-12)
 
 
+def test_heading_frame_of_an_object_on_the_face_its_x_axis_points_through():
+    """A box standing on the face its x axis points through (a book on its spine) has no
+    heading of x; its heading frame then takes the heading of its y axis less 90 deg, which
+    is the heading x had before the box turned up: the box at yaw 0.3 gives the same
+    horizontal coordinates lying on its base and standing on its x face. J stays exact."""
+    plant, _, box = make_test_plant()
+    H = hand_frame(plant)
+    coordinate = PositionInHeadingFrame(
+        plant, name="p", frame_A=box.body_frame(), frame_B=H, p_AP_A=BOX_CORNERS
+    )
+    context = plant.CreateDefaultContext()
+    y = {}
+    for name, pitch in (("base", 0.0), ("x face", -np.pi / 2), ("near x face", -1.45)):
+        plant.SetFreeBodyPose(
+            context, box, RigidTransform(RollPitchYaw(0.0, pitch, 0.3), [0.05, -0.02, 0.0])
+        )
+        y[name] = coordinate.CalcY(plant, context)
+        assert np.all(np.isfinite(y[name])), name
+    np.testing.assert_allclose(y["x face"][:2], y["base"][:2], atol=1e-12)
+    np.testing.assert_allclose(y["near x face"][:2], y["base"][:2], atol=1e-12)
+    # On the x face, any motion: ydot = J v.
+    rng = np.random.default_rng(5)
+    x = random_state(plant, rng)
+    nq = plant.num_positions()
+    start = box.floating_positions_start()
+    # Tilted a little, so that one corner is the highest (the origin switches at ties).
+    x[start:start + 4] = RollPitchYaw(0.05, -np.pi / 2 + 0.03, 0.3).ToQuaternion().wxyz()
+    vdot = rng.normal(size=plant.num_velocities())
+    _, context0 = _y_at(plant, coordinate, x, vdot, 0.0)
+    J = coordinate.CalcJacobian(plant, context0)
+    h = 1e-5
+    ydot_fd = (_y_at(plant, coordinate, x, vdot, h)[0]
+               - _y_at(plant, coordinate, x, vdot, -h)[0]) / (2 * h)
+    np.testing.assert_allclose(J @ x[nq:], ydot_fd, rtol=1e-5, atol=1e-6)
+
+
 @pytest.mark.parametrize("seed", [13, 14])
 def test_heading_orientation_matches_finite_differences(seed):
     plant, _, box = make_test_plant()

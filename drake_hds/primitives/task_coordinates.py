@@ -285,6 +285,9 @@ class OrientationInReference(TaskCoordinate):
 
 
 _EZ = np.array([0.0, 0.0, 1.0])
+#: ``axes="heading"`` uses A's y axis where A's x axis is this close to the vertical [deg].
+HEADING_FALLBACK_DEG = 10.0
+_HEADING_FALLBACK_RHO2 = math.sin(math.radians(HEADING_FALLBACK_DEG)) ** 2
 
 
 class _HeadingFrame:
@@ -307,8 +310,12 @@ class _HeadingFrame:
     highest of the points P (the centre of the object's top, whichever face is up).
 
     J_WO is exact; it switches where two points are equally high. J_psi (1 x nv) is exact;
-    the choice of axis and sign switches where the extents or the directions tie. x_W must
-    not be vertical (psi is undefined there, and an error says so).
+    the choice of axis and sign switches where the extents or the directions tie. With
+    ``axes="heading"``, where A's x axis is within HEADING_FALLBACK_DEG of the vertical (the
+    object stands on the face its x axis points through, e.g. a book on its spine) its
+    heading is undefined, and psi is that of A's y axis less 90 deg instead (the same psi
+    where both are defined and x is horizontal; a jump where the rule switches, as any choice
+    of a heading for every orientation must have somewhere).
     """
 
     def __init__(
@@ -343,16 +350,21 @@ class _HeadingFrame:
     def key(self) -> tuple:
         return self._key
 
-    def _x_axis(self, plant_context, X_WA, R_WA) -> np.ndarray:
+    def _x_axis(self, plant_context, X_WA, R_WA) -> tuple[np.ndarray, bool]:
+        """(v, turned): the axis of A whose horizontal direction gives psi, and whether psi
+        is that direction's heading less 90 deg (the fallback of ``axes="heading"``)."""
         if self.axes == "heading":
-            return R_WA[:, 0]
+            x = R_WA[:, 0]
+            if x[0] * x[0] + x[1] * x[1] >= _HEADING_FALLBACK_RHO2:
+                return x, False
+            return R_WA[:, 1], True
         vertical = np.abs(R_WA[2])
         up = int(np.argmax(vertical))
         j, k = (i for i in range(3) if i != up)
         x = R_WA[:, j if self._extent[j] <= self._extent[k] else k]
         d = self.frame_F.CalcPoseInWorld(plant_context).translation() - X_WA.translation()
         # y = e_z x x = (-x_y, x_x, 0) towards the facing frame.
-        return x if -x[1] * d[0] + x[0] * d[1] >= 0.0 else -x
+        return (x if -x[1] * d[0] + x[0] * d[1] >= 0.0 else -x), False
 
     def CalcMemo(self, plant, plant_context, memo: dict | None):
         """Calc with Jacobians, its parts kept in ``memo`` (see TaskCoordinate.CalcAll) for
@@ -391,14 +403,16 @@ class _HeadingFrame:
         R_WA = X_WA.rotation().matrix()
         r = R_WA @ self.p_AP_A.T
         if self.axes != "world":
-            x = self._x_axis(plant_context, X_WA, R_WA)
+            x, turned = self._x_axis(plant_context, X_WA, R_WA)
             rho2 = x[0] * x[0] + x[1] * x[1]
-            if rho2 < 1e-10:
+            if not rho2 > 1e-10:  # only a non-finite pose: the axes above are never vertical
                 raise SimulationDivergedError(
-                    f"frame '{self.frame_A.name()}': the axis of its heading frame is vertical, "
-                    f"so the frame is undefined"
+                    f"frame '{self.frame_A.name()}': its pose is not finite, so its heading "
+                    f"frame is undefined"
                 )
             c, s = x[0] / math.sqrt(rho2), x[1] / math.sqrt(rho2)
+            if turned:  # psi - 90 deg: (cos, sin) -> (sin, -cos)
+                c, s = s, -c
             R_WAh = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         else:
             x, rho2 = None, 1.0
