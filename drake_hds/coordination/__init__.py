@@ -1,0 +1,24 @@
+"""Coordinators of the movement primitives other than the activation dynamics.
+
+:mod:`drake_hds.coordination.behaviour_tree`: a reactive behaviour tree (py_trees) that
+drives the same primitives through their activation inputs, the baseline the activation
+dynamics are compared against.
+"""
+
+from drake_hds.coordination.behaviour_tree import (
+    COORDINATORS,
+    GRASP_BOX_STAGES,
+    BehaviourTree,
+    BehaviourTreeConfig,
+    BehaviourTreeCoordinator,
+    Stage,
+)
+
+__all__ = [
+    "COORDINATORS",
+    "GRASP_BOX_STAGES",
+    "BehaviourTree",
+    "BehaviourTreeConfig",
+    "BehaviourTreeCoordinator",
+    "Stage",
+]
