@@ -33,6 +33,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_hds._yaml import apply_overrides, load_typed
 from drake_hds.control import TaskSpaceControllerConfig
+from drake_hds.coordination import COORDINATORS, BehaviourTreeConfig
 from drake_hds.disturbances import (
     FrictionChange,
     FrictionChanges,
@@ -148,6 +149,14 @@ class Scenario:
         predictor: the look-ahead that predicts the cost C of the current action flow and
             feeds it to the competitive skill (paper Eq. 11; ``hierarchy: lean`` only). On
             by default; ``predictor.enabled: false`` leaves C = 0.
+        coordinator: what switches the primitives on and off: ``"activation_dynamics"``
+            (default, the paper's) or ``"behaviour_tree"``, the baseline of
+            :mod:`drake_hds.coordination.behaviour_tree` (``hierarchy: lean`` and
+            ``predictor.enabled: false`` only: the predictor restores a copy's hierarchy
+            from the continuous state vector, which would also have to carry the tree's
+            discrete state, its activations and last decisions).
+        behaviour_tree: the tree's tick period, blend time and thresholds (coordinator
+            ``behaviour_tree``).
         log_period: sampling period of the logged signals [s], a whole number of plant steps
             (a period between plant steps would add integrator steps of its own; the default
             4 ms suits a 1 and a 2 ms step).
@@ -172,6 +181,8 @@ class Scenario:
     controller_period: float = 0.0
     hierarchy: str = "lean"
     predictor: PredictorConfig = field(default_factory=PredictorConfig)
+    coordinator: str = "activation_dynamics"
+    behaviour_tree: BehaviourTreeConfig = field(default_factory=BehaviourTreeConfig)
     log_period: float = 0.004
     random_seed: int = 0
 
@@ -209,6 +220,19 @@ class Scenario:
         if self.predictor.enabled and self.hierarchy != "lean":
             fail("predictor.enabled", "false with hierarchy 'python' (the predictor copies the "
                  "lean hierarchy's state vector)", self.predictor.enabled)
+        if self.coordinator not in COORDINATORS:
+            fail("coordinator", f"one of {list(COORDINATORS)}", self.coordinator)
+        if self.coordinator == "behaviour_tree":
+            if self.hierarchy != "lean":
+                fail("hierarchy", "'lean' with coordinator 'behaviour_tree'", self.hierarchy)
+            if self.predictor.enabled:
+                fail("predictor.enabled", "false with coordinator 'behaviour_tree' (the "
+                     "predictor copies the activation dynamics' state)", self.predictor.enabled)
+        try:
+            self.behaviour_tree.validate()
+        except ValueError as e:
+            message = str(e).removeprefix("BehaviourTreeConfig.")
+            raise InputError(f"{where}: behaviour_tree.{message}") from None
         if self.start_posture not in POSTURES:
             fail("start_posture", f"one of {sorted(POSTURES)}", self.start_posture)
         for key, size in (("q_arm_start", 7), ("q_hand_start", 4), ("book_position", 3),
@@ -231,7 +255,8 @@ class Scenario:
         self._validate_plant_config(fail)
         self._validate_simulator_config(fail)
         for key, value in (("log_period", self.log_period),
-                           ("predictor.period", self.predictor.period)):
+                           ("predictor.period", self.predictor.period),
+                           ("behaviour_tree.tick_period", self.behaviour_tree.tick_period)):
             steps = value / self.plant_config.time_step
             if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < 1:
                 fail(key, f"a whole number of plant steps "
@@ -378,9 +403,11 @@ def _signal_ports(hierarchy) -> dict[str, object]:
             ports[f"{name}.activation"] = d.GetOutputPort(f"{name}.activation")
             ports[f"{name}.signals"] = d.GetOutputPort(f"{name}.signals")
         for name in hierarchy.skills:
+            # A behaviour tree has no potential, stimulus or cost inhibition.
             for port in ("child_activation", "potential", "stimulus", "stimulus_terms",
                          "cost_inhibition"):
-                ports[f"{name}.{port}"] = d.GetOutputPort(f"{name}.{port}")
+                if d.HasOutputPort(f"{name}.{port}"):
+                    ports[f"{name}.{port}"] = d.GetOutputPort(f"{name}.{port}")
         return ports
     for name, ad in hierarchy.activation_dynamics.items():
         for port in ("child_activation", "potential", "stimulus", "stimulus_terms",
@@ -411,6 +438,7 @@ def build_scenario_diagram(
         hierarchy = BuildSkillHierarchyDiagram(
             spec, scene, controller_config=controller_config,
             controller_period=scenario.controller_period, logging_outputs=log_signals,
+            coordinator=scenario.coordinator, behaviour_tree=scenario.behaviour_tree,
         )
         sub = builder.AddSystem(hierarchy.diagram)
         builder.Connect(plant.get_state_output_port(), sub.GetInputPort("plant_state"))
@@ -880,8 +908,8 @@ def run_scenario(
             signals["t"],
             names=children,
             goal_distance=np.array([signals[f"{c}.g"] for c in children]),
-            stimulus=signals[f"{name}.stimulus"],
-            potential=signals[f"{name}.potential"],
+            stimulus=signals.get(f"{name}.stimulus"),
+            potential=signals.get(f"{name}.potential"),
             activation=signals[f"{name}.child_activation"],
             object_height=signals["book.height"],
             title=f"{scenario.name}: {name}",
@@ -902,7 +930,7 @@ def run_scenario(
                          lambda tmp: fig.savefig(tmp, dpi=110))
     if "predicted_cost" in signals:
         for name, skill in built.spec.skills.items():
-            if skill.w_c == 0.0:
+            if skill.w_c == 0.0 or f"{name}.stimulus_terms" not in signals:
                 continue
             fig = figure_predicted_cost(
                 signals["t"],

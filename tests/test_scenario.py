@@ -238,8 +238,9 @@ def test_bad_scenario_file_names_file_and_key(tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip() == (
         f"drake-hds: error: {path}: book_positon: unknown key (expected one of "
-        "['activation_time', 'book_position', 'book_position_noise', 'book_rpy_deg', "
-        "'controller', 'controller_period', 'disturbances', 'duration', 'hierarchy', "
+        "['activation_time', 'behaviour_tree', 'book_position', 'book_position_noise', "
+        "'book_rpy_deg', 'controller', 'controller_period', 'coordinator', 'disturbances', "
+        "'duration', 'hierarchy', "
         "'log_period', 'name', 'plant_config', 'predictor', 'q_arm_start', 'q_hand_start', "
         "'random_seed', 'scene', 'simulator_config', 'skill_spec', 'start_posture'])"
     )

@@ -14,8 +14,8 @@ def figure_skill_signals(
     *,
     names: Sequence[str],
     goal_distance: np.ndarray,
-    stimulus: np.ndarray,
-    potential: np.ndarray,
+    stimulus: np.ndarray | None,
+    potential: np.ndarray | None,
     activation: np.ndarray,
     object_height: np.ndarray | None = None,
     title: str = "",
@@ -26,15 +26,18 @@ def figure_skill_signals(
 
     Args:
         t: (K,) times [s].
-        goal_distance, stimulus, potential, activation: (N, K) per child of the AD.
+        goal_distance, stimulus, potential, activation: (N, K) per child of the AD;
+            stimulus and potential None for a coordinator without them (a behaviour
+            tree): their rows are left out.
         object_height: (K,) height of the object's lowest point above the table [m], or None.
     """
     rows = [
         ("goal distance g", goal_distance),
         ("stimulus s", stimulus),
         ("potential u", potential),
-        ("output f(u)", activation),
+        ("output f(u)" if potential is not None else "activation", activation),
     ]
+    rows = [(label, data) for label, data in rows if data is not None]
     n_rows = len(rows) + (object_height is not None)
     fig = Figure(figsize=(8, 1.9 * n_rows + 0.6), layout="constrained")
     axes = fig.subplots(n_rows, 1, sharex=True, squeeze=False)[:, 0]

@@ -66,6 +66,11 @@ from pydrake.systems.primitives import (
 )
 
 from drake_hds.control import MergedTaskSpaceInverseDynamics, TaskSpaceControllerConfig
+from drake_hds.coordination.behaviour_tree import (
+    COORDINATORS,
+    BehaviourTreeConfig,
+    BehaviourTreeCoordinator,
+)
 from drake_hds.errors import InputError
 from drake_hds.neural import ActivationDynamics, ActivationDynamicsAsExpressions
 from drake_hds.primitives import FingersClosePrimitive, MovementPrimitive
@@ -130,6 +135,9 @@ class SkillHierarchyDiagram:
             the diagram; for InitializeState and tests).
         kinematics: the TaskKinematics system.
         controller: the controller system.
+        coordinator: ``"activation_dynamics"`` or ``"behaviour_tree"``.
+        tree: the :class:`~drake_hds.coordination.BehaviourTreeCoordinator` (coordinator
+            ``"behaviour_tree"``; then ``ad_systems`` is empty), else None.
     """
 
     diagram: Diagram
@@ -144,6 +152,8 @@ class SkillHierarchyDiagram:
     kinematics: TaskKinematics
     controller: MergedTaskSpaceInverseDynamics
     blocks: list[StateBlock] = field(default_factory=list)
+    coordinator: str = "activation_dynamics"
+    tree: BehaviourTreeCoordinator | None = None
     _task_state_index: dict[str, int] = field(default_factory=dict)
     _grasp_sensors: dict[str, object] = field(default_factory=dict)
     _ad_initial: dict[str, np.ndarray] = field(default_factory=dict)
@@ -317,6 +327,8 @@ def BuildSkillHierarchyDiagram(
     controller_period: float = 0.0,
     logging_outputs: bool = True,
     name: str = "skill_hierarchy",
+    coordinator: str = "activation_dynamics",
+    behaviour_tree: BehaviourTreeConfig | None = None,
 ) -> SkillHierarchyDiagram:
     """Builds the hierarchy of ``spec`` for ``scene``'s plant as one sub-Diagram.
 
@@ -330,12 +342,26 @@ def BuildSkillHierarchyDiagram(
             per-skill potential and stimulus outputs. Unread outputs are never evaluated,
             but their systems still take part in every cache invalidation of the loop, so a
             run that logs nothing (a benchmark, a look-ahead) leaves them out.
+        coordinator: ``"activation_dynamics"`` (the paper's); ``"behaviour_tree"``: a
+            :class:`~drake_hds.coordination.BehaviourTreeCoordinator` in place of every AD,
+            which reads every MP's (g, r, p) and the root activation and drives the MPs'
+            activation inputs where the ADs' outputs did. Its skills log
+            ``<skill>.activation``, ``.child_activation`` and ``.signals`` (no potential,
+            stimulus or cost inhibition); ``predicted_cost`` is an input that nothing reads,
+            and the ``state`` output and state vector hold the MP states only.
+        behaviour_tree: the tree's settings (coordinator ``"behaviour_tree"``).
 
     Raises:
         InputError: the spec is invalid, or names a frame, body or joint the scene lacks.
         ValueError: a controller config or period that is not valid.
     """
     validate_skill_spec(spec)
+    if coordinator not in COORDINATORS:
+        raise ValueError(
+            f"BuildSkillHierarchyDiagram.coordinator: expected one of {list(COORDINATORS)}, "
+            f"got {coordinator!r}"
+        )
+    use_tree = coordinator == "behaviour_tree"
     if not np.isfinite(controller_period) or controller_period < 0:
         raise ValueError(
             f"BuildSkillHierarchyDiagram.controller_period: expected a period >= 0 s, got "
@@ -381,7 +407,11 @@ def BuildSkillHierarchyDiagram(
     ad_systems: dict[str, SymbolicVectorSystem] = {}
     ad_initial: dict[str, np.ndarray] = {}
     ad_inputs: dict[str, tuple] = {}
-    for skill_name, entry in spec.skills.items():
+    tree = None
+    if use_tree:
+        tree = builder.AddNamedSystem("behaviour_tree", BehaviourTreeCoordinator(
+            spec, list(spec.primitives), behaviour_tree))
+    for skill_name, entry in spec.skills.items() if not use_tree else ():
         n = len(entry.children)
         parents = parents_of.get(skill_name, [])
         num_a = max(1, len(parents))
@@ -436,7 +466,16 @@ def BuildSkillHierarchyDiagram(
         parents = parents_of.get(mp_name, [])
         a_vars = _variables(f"{mp_name}.activation", max(1, len(parents)))
         a = activation_or([Expression(v) for v in a_vars])
-        sources = [ad_out[skill][0].get_output_port(i) for skill, i in parents]
+        if use_tree:
+            for skill, _ in parents:
+                if skill not in tree.tree.skills:
+                    raise InputError(
+                        f"{where}: coordinator behaviour_tree: primitive {mp_name!r} has the "
+                        f"parent {skill!r}, which is not a skill of the tree"
+                    )
+            sources = [tree.get_pair_output_port(skill, mp_name) for skill, _ in parents]
+        else:
+            sources = [ad_out[skill][0].get_output_port(i) for skill, i in parents]
         inputs, states, dynamics, part_commands, signals = list(a_vars), [], [], [], []
         mp_parts[mp_name] = []
         for pname, k, part, coordinate in members:
@@ -502,7 +541,15 @@ def BuildSkillHierarchyDiagram(
     )
     root_pass = builder.AddNamedSystem("root_activation", Demultiplexer([1]))
     ad_input_mux = {}
-    for skill_name, entry in spec.skills.items():
+    if use_tree:
+        builder.Connect(
+            _mux(builder, "primitive_signals",
+                 [mp_out[m][0].get_output_port(mp_out[m][1] + 1) for m in spec.primitives]
+                 ).get_output_port(0),
+            tree.get_primitive_signals_input_port(),
+        )
+        builder.Connect(root_pass.get_output_port(0), tree.get_root_activation_input_port())
+    for skill_name, entry in spec.skills.items() if not use_tree else ():
         split, signals = ad_out[skill_name]
         num_a, parents = ad_inputs[skill_name]
         activation_sources = (
@@ -556,11 +603,17 @@ def BuildSkillHierarchyDiagram(
     # Outputs for logging, from Python systems that nothing in the loop reads: they are
     # evaluated only where (and when) a logger reads them.
     names = [*spec.primitives, *skills] if logging_outputs else []
+    if use_tree and logging_outputs:
+        names = [*spec.primitives, spec.root, *tree.tree.skills]
+        for skill_name in names[len(spec.primitives):]:
+            for port_name in ("activation", "child_activation", "signals"):
+                builder.ExportOutput(tree.GetOutputPort(f"{skill_name}.{port_name}"),
+                                     f"{skill_name}.{port_name}")
     for mp_name in spec.primitives if logging_outputs else ():
         out, K = mp_out[mp_name]
         builder.ExportOutput(out.get_output_port(K), f"{mp_name}.activation")
         builder.ExportOutput(out.get_output_port(K + 1), f"{mp_name}.signals")
-    for skill_name, entry in spec.skills.items() if logging_outputs else ():
+    for skill_name, entry in spec.skills.items() if logging_outputs and not use_tree else ():
         split, signals = ad_out[skill_name]
         num_a, _ = ad_inputs[skill_name]
         probe = builder.AddNamedSystem(
@@ -610,7 +663,8 @@ def BuildSkillHierarchyDiagram(
         },
         names=names, mp_systems=mp_systems, ad_systems=ad_systems,
         reference_primitives=reference, kinematics=kinematics, controller=controller,
-        blocks=blocks, _task_state_index=task_state_index, _grasp_sensors=grasp_sensor_of,
+        blocks=blocks, coordinator=coordinator, tree=tree, _task_state_index=task_state_index,
+        _grasp_sensors=grasp_sensor_of,
         _ad_initial=ad_initial, _index=index, _parts=mp_parts,
     )
 
