@@ -102,6 +102,11 @@ def test_a_slip_re_enters_the_close_or_the_reach(tree):
     d = tree.tick(slipping, running=lifting)
     assert d.stage("Frontal") == "close"
     assert d.targets == pairs("Frontal", "Grasp", "Fingers-Close")
+    # The book slides down through the squeezing fingers: the force is there, but the hand
+    # is no longer at the grasp pose on the book (Grasp's g beyond its hold).
+    sliding = dict(holding, Grasp=(0.8, 1.0, 0.0), **{"Pre-Grasp": (0.7, 1.0, 0.0)})
+    d = tree.tick(sliding, running=lifting)
+    assert d.stage("Frontal") == "reach"
     # The book fell away (force lost, the hand far from the grasp and pre-grasp poses):
     # re-open and reach again.
     dropped = situation(**{"Fingers-Close": (0.5, 1.0, 0.2)})

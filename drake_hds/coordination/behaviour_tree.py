@@ -29,7 +29,7 @@ so Frontal reads::
 
     Sequence  Frontal: lift
     ├── Selector  Frontal: close done?
-    │   ├── Condition  Fingers-Close g < 0.1 and p < 0.6
+    │   ├── Condition  Fingers-Close g < 0.1 and p < 0.6 and Grasp g < 0.15
     │   └── Sequence  Frontal: close
     │       ├── Selector  Frontal: approach done?
     │       │   ├── Condition  Grasp g < 0.15
@@ -56,9 +56,11 @@ so Frontal reads::
   is off; a hold above 1 keeps the stage done for as long as the next one runs.
 - Re-entry: when a postcondition is lost, the tree falls back to the stage that restores it.
   When the book slips out of the lifted hand, Fingers-Close's force drops (g rises, p
-  jumps), "close done?" fails, and the tree checks the earlier stages: with the hand still at
-  the grasp pose it closes again; otherwise (the book fell away) the hand is no longer at the
-  grasp pose, so Frontal re-opens the fingers and reaches, approaches, closes and lifts again.
+  jumps), or, for Frontal, the book slides in the squeezing hand (Grasp's g, the hand's
+  pose relative to the book, rises above its hold), "close done?" fails, and the tree
+  checks the earlier stages: with the hand still at the grasp pose it closes again;
+  otherwise (the book fell away or slid) the hand is no longer at the grasp pose, so Frontal
+  re-opens the fingers and reaches, approaches, closes and lifts again.
 
 **Which skill.** The ADs let the most responsible skill win the competition. The Selector's
 guard on each skill, ``most responsible``, does the same: a skill is eligible when its
@@ -128,7 +130,11 @@ GRASP_BOX_STAGES: dict[str, tuple[Stage, ...]] = {
     "Frontal": (
         Stage("reach", ("Pre-Grasp", "Fingers-Open"), done=("Pre-Grasp", "Fingers-Open")),
         Stage("approach", ("Grasp", "Fingers-Open"), done=("Grasp",)),
-        Stage("close", ("Grasp", "Fingers-Close"), done=("Fingers-Close",),
+        # Grasp's g (the hand's pose relative to the book) tells that the book slides through
+        # the squeezing fingers, which keep their force; Top's and Slide-and-Grasp's grasp
+        # primitives cannot tell it (their g includes a finger pre-shape, left once the
+        # fingers close).
+        Stage("close", ("Grasp", "Fingers-Close"), done=("Fingers-Close", "Grasp"),
               slip=("Fingers-Close",)),
         Stage("lift", ("Fingers-Close", "Lift")),
     ),
