@@ -82,11 +82,13 @@ def _add_simulate_parser(subparsers) -> None:
         "figures, replay.html and diagram.dot (and diagram.svg with Graphviz) into --out. "
         "summary.json holds success, the skill that ran, the on/off events, lift_time (when "
         "the book was lifted, for good), left_table (when it fell off the table, or null), "
-        "dropped (lifted above 10 cm and back below 1 cm), disturbance_time (the first push's "
-        "start, or null), reaction_time (from then to the first rise through 0.5 of an "
-        "activation that was off: a new skill or a re-entered stage), regrasp_count (on events "
-        "of a sequence's child after a later child had come on), the book's final height "
-        "above the table and the real-time factor.",
+        "dropped (lifted above 10 cm and back below 1 cm), disturbance_time (the first "
+        "disturbance's start, or null), reaction_time (from then to the first rise through 0.5 "
+        "of an activation that was off: a new skill or a re-entered stage), regrasp_count (on "
+        "events of a sequence's child after a later child had come on), max_torque_jump (the "
+        "largest change of an arm joint torque in one control step within 0.1 s of an on or "
+        "off event, N m), hand_rms_jerk (the RMS jerk of the grasp centre from the activation "
+        "on, m/s^3), the book's final height above the table and the real-time factor.",
     )
     parser.add_argument("scenario", metavar="NAME|FILE",
                         help="a scenario in diagrams/scenarios/ (e.g. undisturbed) or a file")

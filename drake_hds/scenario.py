@@ -483,14 +483,18 @@ def build_scenario_diagram(
 
     logs: dict[str, VectorLogSink] = {}
 
-    def log(key: str, port) -> None:
+    def log(key: str, port, period: float = scenario.log_period) -> None:
         sink = builder.AddNamedSystem(
-            f"log:{key}", VectorLogSink(port.size(), publish_period=scenario.log_period)
+            f"log:{key}", VectorLogSink(port.size(), publish_period=period)
         )
         builder.Connect(port, sink.get_input_port())
         logs[key] = sink
 
     log("plant.state", plant.get_state_output_port())
+    if log_signals:
+        # Every plant step: a torque step at a switch lasts one control step.
+        log("actuation", plant.get_net_actuation_output_port(),
+            scenario.plant_config.time_step)
     if predictor is not None:
         log("predicted_cost", predictor.get_predicted_cost_output_port())
         log("predicted_first_collision_time", predictor.get_first_collision_time_output_port())
@@ -661,7 +665,9 @@ def collect_signals(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
     Keys: ``t``; ``<skill>.<port>`` (N, K) for every activation dynamics port logged
     (``stimulus_terms`` as (6, N, K)); ``<name>.g/.r/.p/.activation`` (K,) for every MP and
     skill; ``book.pose`` (7, K) quaternion wxyz and position; ``book.height`` (K,) the lowest
-    point above the table; with a predictor, ``predicted_cost`` (K,) C and
+    point above the table; ``hand.velocity`` (3, K) the grasp centre's velocity in the world;
+    ``actuation`` (11, M) the plant's net actuation at every plant step, at times
+    ``actuation.t`` (M,); with a predictor, ``predicted_cost`` (K,) C and
     ``predicted_first_collision_time`` (K,) [s into the horizon, inf: none]; in a scene with
     obstacles, ``obstacle.distance`` (K,) (:func:`obstacle_distances`).
     """
@@ -671,6 +677,11 @@ def collect_signals(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
     signals["t"] = t
     for key, sink in built.logs.items():
         if key == "plant.state":
+            continue
+        if key == "actuation":  # sampled at every plant step, on its own times
+            actuation_log = sink.FindLog(context)
+            signals["actuation.t"] = actuation_log.sample_times()
+            signals["actuation"] = actuation_log.data()
             continue
         data = sink.FindLog(context).data()[:, : len(t)]
         if key.endswith(".signals"):
@@ -700,10 +711,30 @@ def collect_signals(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
         plant.SetPositions(work, x[:nq, k])
         heights[k] = height.CalcY(plant, work)[0]
     signals["book.height"] = heights
+    signals["hand.velocity"] = _hand_velocities(scene, x)
     distance = obstacle_distances(built, x[:nq])
     if distance is not None:
         signals["obstacle.distance"] = distance
     return signals
+
+
+def _hand_velocities(scene: RobotScene, x: np.ndarray) -> np.ndarray:
+    """v_WH (3, K): the grasp centre's velocity in the world at each logged state."""
+    plant = scene.plant
+    work = plant.CreateDefaultContext()
+    velocities = np.empty((3, x.shape[1]))
+    for k in range(x.shape[1]):
+        plant.SetPositionsAndVelocities(work, x[:, k])
+        velocities[:, k] = scene.hand_frame.CalcSpatialVelocityInWorld(work).translational()
+    return velocities
+
+
+def _arm_torque_rows(scene: RobotScene) -> list[int]:
+    """The rows of the plant's actuation vector that drive the arm's joints."""
+    plant = scene.plant
+    arm = {int(j.index()) for j in scene.arm_joints}
+    return [plant.get_joint_actuator(i).input_start() for i in plant.GetJointActuatorIndices()
+            if int(plant.get_joint_actuator(i).joint().index()) in arm]
 
 
 #: The predicted cost C above which the summary's ``predicted_cost_rise_time`` counts it as
@@ -790,7 +821,10 @@ def summarize(
     first disturbance [s], or null); ``reaction_time`` (from then to the first rise through
     0.5 of an activation that was below it, i.e. a new skill or a re-entered stage, or null);
     ``regrasp_count`` (how often a sequence re-entered an earlier stage: on events of a child
-    after a later child of its sequence had come on); ``final_object_height`` (its lowest
+    after a later child of its sequence had come on); ``max_torque_jump`` (the largest change
+    of an arm joint torque from one control step to the next within SWITCH_WINDOW of an on or
+    off event [N m]); ``hand_rms_jerk`` (the RMS jerk of the hand's grasp centre from the
+    activation time on [m/s^3]); ``final_object_height`` (its lowest
     point above the table top at the end [m]); ``fingers_in_contact`` (the fingers touching it
     at the end); ``sim_time`` and ``wall_time`` [s]; ``real_time_factor``; with a predictor,
     ``predicted_cost_rise_time`` (when C first exceeded PREDICTED_COST_RISE, or null) and
@@ -827,6 +861,15 @@ def summarize(
         "disturbance_time": disturbance_time,
         "reaction_time": metrics.reaction_time(t, activations, disturbance_time),
         "regrasp_count": metrics.regrasp_count(events, sequences),
+        "max_torque_jump": (
+            metrics.max_torque_jump(
+                signals["actuation.t"], signals["actuation"][_arm_torque_rows(built.scene)],
+                metrics.event_times(events),
+            ) if "actuation" in signals else None
+        ),
+        "hand_rms_jerk": metrics.rms_jerk(
+            t, signals["hand.velocity"], start=built.scenario.activation_time
+        ),
         "final_object_height": final_height,
         "fingers_in_contact": fingers,
         "sim_time": sim_time,

@@ -60,3 +60,36 @@ def test_completed_skill_is_the_most_active_finished_one():
     g = {"Frontal": 0.0, "Top": 0.1, "Slide": 0.5}
     assert metrics.completed_skill(a, a, g) == "Top"
     assert metrics.completed_skill(["Frontal"], a, g) is None
+
+
+def test_max_torque_jump_is_the_largest_step_change_near_a_switch():
+    t = np.arange(0.0, 1.0, 0.001)
+    torques = np.zeros((2, t.size))
+    torques[0, t >= 0.3] = 2.0          # a 2 N m step at 0.3 s (at a switch)
+    torques[1, t >= 0.7] = -5.0         # a larger step at 0.7 s, far from any switch
+    torques[1] += 0.01 * np.sin(40 * t)  # and a smooth variation everywhere
+    assert metrics.max_torque_jump(t, torques, [0.32]) == pytest.approx(2.0, abs=1e-3)
+    assert metrics.max_torque_jump(t, torques, [0.32, 0.65]) == pytest.approx(5.0, abs=1e-3)
+    # Away from both steps only the smooth variation, 0.01 * 40 * 1 ms per step at most.
+    assert metrics.max_torque_jump(t, torques, [0.5]) <= 4.1e-4
+    assert metrics.max_torque_jump(t, torques, []) is None
+    assert metrics.max_torque_jump(t, torques, [5.0]) is None
+
+
+def test_rms_jerk_of_a_known_motion():
+    """v = (sin w t, 0, t^2): jerk (-w^2 sin w t, 0, 2); its RMS over whole periods is
+    sqrt(w^4 / 2 + 4)."""
+    t = np.arange(0.0, 2 * np.pi, 1e-4)
+    w = 3.0
+    v = np.stack([np.sin(w * t), np.zeros_like(t), t**2])
+    assert metrics.rms_jerk(t, v) == pytest.approx(np.sqrt(w**4 / 2 + 4), rel=1e-3)
+    # Only the samples from ``start`` count: before it the point is at rest.
+    v_late = np.where(t >= 1.0, v, 0.0)
+    assert metrics.rms_jerk(t, v_late, start=1.0 + 2e-4) == pytest.approx(
+        metrics.rms_jerk(t, v, start=1.0 + 2e-4))
+    assert metrics.rms_jerk(t[:2], v[:, :2]) is None
+
+
+def test_event_times_lists_every_on_and_off():
+    events = {"A": {"on": [0.5, 2.0], "off": [1.0]}, "B": {"on": [0.7], "off": []}}
+    assert metrics.event_times(events) == [0.5, 0.7, 1.0, 2.0]

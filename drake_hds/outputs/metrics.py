@@ -30,6 +30,8 @@ CONTACT_FORCE = 0.1
 SKILL_DONE_GOAL_DISTANCE = 0.2
 #: An activation above this is "on" (events, reaction_time).
 ON_LEVEL = 0.5
+#: max_torque_jump looks this far [s] before and after each on/off event.
+SWITCH_WINDOW = 0.1
 
 
 def rounded_time(t: float | None) -> float | None:
@@ -127,6 +129,56 @@ def regrasp_count(
     return len(re_entries)
 
 
+def max_torque_jump(
+    t: np.ndarray, torques: np.ndarray, switch_times: Iterable[float],
+    window: float = SWITCH_WINDOW,
+) -> float | None:
+    """The largest change of any joint torque from one control step to the next within
+    ``window`` of a switch (an on or off event of a primitive or skill) [N m]; None without a
+    switch or samples there.
+
+    ``torques`` (n, K) are the joint torques sampled at every control step ``t`` (K,). A
+    coordinator that switches a primitive on at once steps the commanded torques there; one
+    that blends its activations spreads the change over the blend.
+    """
+    t = np.asarray(t, dtype=float)
+    torques = np.asarray(torques, dtype=float)
+    if t.size < 2:
+        return None
+    # The change between samples k and k + 1, stamped at its later sample.
+    jumps = np.max(np.abs(np.diff(torques, axis=1)), axis=0)
+    mid = t[1:]
+    largest = None
+    for s in switch_times:
+        near = jumps[np.abs(mid - s) <= window]
+        if near.size:
+            value = float(near.max())
+            largest = value if largest is None else max(largest, value)
+    return largest
+
+
+def rms_jerk(t: np.ndarray, velocity: np.ndarray, start: float = 0.0) -> float | None:
+    """The root mean square of the jerk |d^2 v / dt^2| of a point whose velocity ``velocity``
+    (3, K) is sampled at the uniformly spaced times ``t`` (K,), over the samples from
+    ``start`` on [m/s^3]; None with fewer than three such samples. Central second
+    differences of the velocity (not third differences of the position, which amplify the
+    sampling noise more)."""
+    t = np.asarray(t, dtype=float)
+    velocity = np.asarray(velocity, dtype=float)
+    keep = t >= start
+    t, velocity = t[keep], velocity[:, keep]
+    if t.size < 3:
+        return None
+    dt = float(np.mean(np.diff(t)))
+    jerk = (velocity[:, 2:] - 2.0 * velocity[:, 1:-1] + velocity[:, :-2]) / dt**2
+    return float(np.sqrt(np.mean(np.sum(jerk**2, axis=0))))
+
+
+def event_times(events: Mapping[str, Mapping[str, Sequence[float]]]) -> list[float]:
+    """Every on and off time of ``events`` (activation_events' result), sorted."""
+    return sorted(t for e in events.values() for t in (*e["on"], *e["off"]))
+
+
 __all__ = [
     "CONTACT_FORCE",
     "LEFT_TABLE_DEPTH",
@@ -135,12 +187,16 @@ __all__ = [
     "SKILL_DONE_GOAL_DISTANCE",
     "SUCCESS_FINGERS",
     "SUCCESS_HEIGHT",
+    "SWITCH_WINDOW",
     "activation_events",
     "completed_skill",
     "dropped",
+    "event_times",
     "left_table_time",
     "lift_time",
+    "max_torque_jump",
     "reaction_time",
     "regrasp_count",
+    "rms_jerk",
     "rounded_time",
 ]

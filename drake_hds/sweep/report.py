@@ -6,9 +6,9 @@
 3. The success rate binned along each varied key: a uniform(a,b) in BINS equal bins over
    [a, b]; a normal in BINS equal bins over the range of the drawn values; a choice per
    value. A bin holds [low, high), the last one [low, high].
-4. ``lift_time`` and ``reaction_time`` over the runs where they are not null: n, median,
-   quartiles, min, max; histograms ``lift_time.png`` and ``reaction_time.png`` (written when
-   a column has a value).
+4. ``lift_time``, ``reaction_time``, ``max_torque_jump`` and ``hand_rms_jerk`` over the runs
+   where they are not null: n, median, quartiles, min, max; histograms ``lift_time.png`` and
+   ``reaction_time.png`` (written when a column has a value).
 5. Failure causes (:func:`failure_cause`), the first that fits a run without success:
    ``error: <type>: <first ERROR_WORDS words>`` (of the message after a leading
    ``t = ... s:``, so that the same failure at different times is one cause), ``left table``,
@@ -144,6 +144,8 @@ def _column(label: str, records: list[dict], bins: dict[str, list[dict]]) -> dic
         "errors": sum("error" in r for r in records),
         "lift_time": _distribution(records, "lift_time"),
         "reaction_time": _distribution(records, "reaction_time"),
+        "max_torque_jump": _distribution(records, "max_torque_jump"),
+        "hand_rms_jerk": _distribution(records, "hand_rms_jerk"),
         "failures": dict(sorted(causes.items(), key=lambda kv: (-kv[1], kv[0]))),
         "skills": dict(sorted(skills.items(), key=lambda kv: (-kv[1], kv[0]))),
         "by_key": by_key,
@@ -161,8 +163,8 @@ def _groups(plan: SweepPlan, records: list[dict]) -> list[list[dict]]:
 def build_report(plan: SweepPlan, records: list[dict]) -> dict:
     """The content of report.json: ``sweep`` (the parameters, without the base scenario),
     ``runs``, ``columns`` (fact 1; each with ``label``, ``success``, ``errors``,
-    ``lift_time``, ``reaction_time``, ``failures``, ``skills``, ``by_key``) and ``figures``
-    (filled in by :func:`write_report`)."""
+    ``lift_time``, ``reaction_time``, ``max_torque_jump``, ``hand_rms_jerk``, ``failures``,
+    ``skills``, ``by_key``) and ``figures`` (filled in by :func:`write_report`)."""
     parameters = {k: v for k, v in plan.parameters().items() if k != "base_scenario"}
     bins = _bins(plan, records)
     return {
@@ -181,7 +183,7 @@ def _percent(rate: dict) -> str:
             f"[{100 * lo:.0f}%, {100 * hi:.0f}%]")
 
 
-def _seconds(distribution: dict) -> str:
+def _median(distribution: dict) -> str:
     if not distribution["n"]:
         return "- (n=0)"
     return f"{distribution['median']:.2f} (n={distribution['n']})"
@@ -209,8 +211,11 @@ def format_markdown(report: dict) -> str:
               "times: median over the runs where they are defined.", ""]
     lines += _table(["", *labels], [
         ["success", *(_percent(c["success"]) for c in columns)],
-        ["median lift time [s]", *(_seconds(c["lift_time"]) for c in columns)],
-        ["median reaction time [s]", *(_seconds(c["reaction_time"]) for c in columns)],
+        ["median lift time [s]", *(_median(c["lift_time"]) for c in columns)],
+        ["median reaction time [s]", *(_median(c["reaction_time"]) for c in columns)],
+        ["median largest torque jump at a switch [N m]",
+         *(_median(c["max_torque_jump"]) for c in columns)],
+        ["median hand RMS jerk [m/s^3]", *(_median(c["hand_rms_jerk"]) for c in columns)],
         ["errors", *(str(c["errors"]) for c in columns)],
     ])
     for key in columns[0]["by_key"]:
