@@ -1,0 +1,62 @@
+"""benchmarks/bench_coordinators.py: the sweep commands it runs and the table it writes."""
+
+import argparse
+import importlib.util
+import sys
+
+import pytest
+
+from drake_hds.sweep.cli import add_sweep_arguments
+
+
+@pytest.fixture(scope="module")
+def bench(repo_root):
+    path = repo_root / "benchmarks" / "bench_coordinators.py"
+    spec = importlib.util.spec_from_file_location("bench_coordinators", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    try:
+        spec.loader.exec_module(module)
+        yield module
+    finally:
+        del sys.modules[spec.name]
+
+
+def _column(label, successes, runs, lift):
+    return {
+        "label": label,
+        "success": {"runs": runs, "successes": successes, "rate": successes / runs,
+                    "ci95": [0.1, 0.9]},
+        "lift_time": {"n": successes, "median": lift},
+        "reaction_time": {"n": 0, "median": None},
+        "max_torque_jump": {"n": runs, "median": 2.25},
+        "hand_rms_jerk": {"n": runs, "median": 270.0},
+    }
+
+
+def test_each_scenario_is_one_compare_sweep_that_the_sweep_parser_reads(bench, tmp_path):
+    parser = argparse.ArgumentParser()
+    add_sweep_arguments(parser)
+    for scenario in bench.SCENARIOS:
+        command = bench.sweep_command(scenario, trials=3, workers=1, seed=4, out=tmp_path)
+        assert command[:3] == ["drake-hds", "sweep", scenario]
+        args = parser.parse_args(command[2:])
+        assert args.trials == 3 and args.seed == 4
+        assert "coordinator=activation_dynamics,behaviour_tree" in command
+        assert "predictor.enabled=false" in command
+
+
+def test_table_puts_the_coordinators_side_by_side(bench, tmp_path):
+    reports = {"falling_book": {"columns": [
+        _column("coordinator=activation_dynamics", 9, 10, 7.6),
+        _column("coordinator=behaviour_tree", 10, 10, 6.9),
+    ]}}
+    commands = {"falling_book": bench.sweep_command(
+        "falling_book", trials=10, workers=2, seed=0, out=tmp_path)}
+    text = bench.table(reports, commands)
+    assert "| falling_book | success | 9/10 (90%, 10-90%) | 10/10 (100%, 10-90%) |" in text
+    assert "| falling_book | median lift time [s] | 7.6 | 6.9 |" in text
+    assert "| falling_book | median reaction time [s] | - | - |" in text
+    assert "| falling_book | median largest arm-torque jump at a switch [N m] | 2.25 | 2.25 |" \
+        in text
+    assert "drake-hds sweep falling_book --trials 10" in text
