@@ -7,6 +7,7 @@ import logging
 import os
 import re
 import shlex
+import shutil
 import signal
 import subprocess
 import sys
@@ -312,6 +313,17 @@ def test_small_sweep_writes_a_record_per_run_and_a_report(small_sweep, capsys):
     assert main([*args[:-2], "--seed", "1"]) == 2
     assert "holds a sweep with other parameters (seed: 0 there, 1 now)" in \
         capsys.readouterr().err
+    # Fewer trials are refused; more extend the sweep (in a copy, the fixture is shared).
+    k = args.index("--trials") + 1
+    assert main([*args[:k], "1", *args[k + 1:]]) == 2
+    assert "(trials: 2 there, 1 now)" in capsys.readouterr().err
+    extended = out.parent / "extended"
+    shutil.copytree(out, extended)
+    more = [str(extended) if a == str(out) else a for a in [*args[:k], "3", *args[k + 1:]]]
+    assert main(more) == 0
+    assert "6 runs, 4 recorded, running 2" in capsys.readouterr().err
+    assert (extended / "trials.jsonl").read_text().startswith(before)
+    assert json.loads((extended / "sweep.json").read_text())["trials"] == 3
 
 
 def test_two_workers_give_the_same_records(small_sweep, tmp_path):

@@ -2,7 +2,10 @@
 
 1. ``sweep.json`` holds the command's parameters (:meth:`SweepPlan.parameters`). The first run
    writes it; a later run into the same directory with other parameters is refused, naming
-   the first that differs, so that trials of two sweeps never mix.
+   the first that differs, so that trials of two sweeps never mix. The one exception is a
+   larger ``trials``: a trial's draws depend on (seed, index) alone, so the trials already
+   recorded are those of the larger sweep too, and it runs only the new ones (and rewrites
+   ``sweep.json``).
 2. ``trials.jsonl`` has one JSON record per line, appended by the client process alone (one
    write and flush per record) as each run's future completes. A record: ``index``,
    ``compare`` (the --compare value, only with --compare), ``parameters`` (the drawn values
@@ -50,8 +53,9 @@ def succeeded(record: dict) -> bool:
 
 
 def check_sweep_file(out_dir: Path, parameters: dict) -> bool:
-    """Checks that ``out_dir`` holds no sweep or one with these parameters (fact 1); True if
-    it holds none yet (:func:`write_sweep_file` then writes it). Reads only.
+    """Checks that ``out_dir`` holds no sweep or one with these parameters, or with fewer
+    trials (fact 1); True if :func:`write_sweep_file` must (re)write it: it holds none yet, or
+    this sweep extends it. Reads only.
 
     Raises:
         InputError: the directory holds another sweep (or records without a sweep.json).
@@ -66,7 +70,11 @@ def check_sweep_file(out_dir: Path, parameters: dict) -> bool:
         stored = json.loads(path.read_text())
     except (OSError, ValueError) as e:
         raise InputError(f"--out {out_dir}: cannot read {SWEEP_FILE} ({e})") from None
+    extends = False
     for key, value in parameters.items():
+        if key == "trials" and isinstance(stored.get(key), int) and value > stored[key]:
+            extends = True
+            continue
         if stored.get(key) != value:
             if key == "base_scenario":
                 raise InputError(
@@ -78,7 +86,7 @@ def check_sweep_file(out_dir: Path, parameters: dict) -> bool:
                 f"{stored.get(key)!r} there, {value!r} now); use another --out or the same "
                 f"parameters"
             )
-    return False
+    return extends
 
 
 def write_sweep_file(out_dir: Path, parameters: dict) -> None:
