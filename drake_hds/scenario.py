@@ -898,30 +898,26 @@ def run_scenario(
     meshcat: Meshcat | None = None,
     progress: bool = True,
     wall_timeout: float | None = None,
+    figures: bool = True,
 ) -> dict:
     """Builds, simulates and writes a scenario's results into ``out_dir``.
 
-    Writes ``summary.json``, ``signals.npz``, the Fig. 5 style figures (``<skill>.png`` per
-    activation dynamics), with disturbances the Fig. 6 style ``activations.png``, with a
-    predictor the Fig. 7 style figure
-    (``<skill>.predicted_cost.png`` per activation dynamics with w_c != 0), ``replay.html``
-    (Meshcat, if given), ``diagram.dot`` and, where Graphviz is installed, ``diagram.svg``.
-    Each file is written whole or not at all, and bad input raises :class:`InputError`
-    before ``out_dir`` is created. If the simulation diverges, what was logged up to then is
-    still written, the summary says ``"success": false`` with the error, and the error is
-    raised afterwards.
+    Writes ``summary.json``, ``signals.npz`` and, with ``figures`` (the default), the Fig. 5
+    style figures (``<skill>.png`` per activation dynamics), with disturbances the Fig. 6
+    style ``activations.png``, with a predictor the Fig. 7 style figure
+    (``<skill>.predicted_cost.png`` per activation dynamics with w_c != 0), ``diagram.dot``
+    and, where Graphviz is installed, ``diagram.svg``; ``replay.html`` with a Meshcat.
+    Without ``figures`` (a sweep's trial) only the summary and the signals, from which every
+    figure can be drawn later. Each file is written whole or not at all, and bad input raises
+    :class:`InputError` before ``out_dir`` is created. If the simulation diverges, what was
+    logged up to then is still written, the summary says ``"success": false`` with the
+    error, and the error is raised afterwards.
 
     Returns:
         The summary.
     """
     from drake_hds._io import write_atomically, write_json
-    from drake_hds.neural.neuron import STIMULUS_TERM_NAMES
     from drake_hds.outputs.diagram_graph import GRAPHVIZ_HINT, write_diagram_graph
-    from drake_hds.outputs.figures import (
-        figure_disturbance_response,
-        figure_predicted_cost,
-        figure_skill_signals,
-    )
 
     out_dir = Path(out_dir)
     # Everything that reads the scenario (the diagram, the simulator settings) before the
@@ -929,7 +925,7 @@ def run_scenario(
     built = build_scenario_diagram(scenario, meshcat=meshcat)
     simulator = make_simulator(built)
     out_dir.mkdir(parents=True, exist_ok=True)
-    if write_diagram_graph(built.diagram, out_dir / "diagram.dot") is None:
+    if figures and write_diagram_graph(built.diagram, out_dir / "diagram.dot") is None:
         print(GRAPHVIZ_HINT, file=sys.stderr)
     if meshcat is not None:
         meshcat.StartRecording(frames_per_second=30.0, set_visualizations_while_recording=True)
@@ -945,6 +941,31 @@ def run_scenario(
     summary = summarize(built, signals, context, wall_time=wall_time, error=error)
     write_atomically(out_dir / "signals.npz", lambda tmp: np.savez_compressed(
         tmp.open("wb"), **signals))
+    if figures:
+        write_figures(built, signals, summary, out_dir)
+    if meshcat is not None:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        html = meshcat.StaticHtml()
+        write_atomically(out_dir / "replay.html", lambda tmp: tmp.write_text(html))
+    write_json(out_dir / "summary.json", summary)
+    if error is not None:
+        raise error
+    return summary
+
+
+def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summary: dict,
+                  out_dir: Path) -> None:
+    """The run's figures (see :func:`run_scenario`) from its signals and summary."""
+    from drake_hds._io import write_atomically
+    from drake_hds.neural.neuron import STIMULUS_TERM_NAMES
+    from drake_hds.outputs.figures import (
+        figure_disturbance_response,
+        figure_predicted_cost,
+        figure_skill_signals,
+    )
+
+    scenario = built.scenario
     for name, skill in built.spec.skills.items():
         children = list(skill.children)
         fig = figure_skill_signals(
@@ -987,12 +1008,3 @@ def run_scenario(
             )
             write_atomically(out_dir / f"{name}.predicted_cost.png",
                              lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
-    if meshcat is not None:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
-        html = meshcat.StaticHtml()
-        write_atomically(out_dir / "replay.html", lambda tmp: tmp.write_text(html))
-    write_json(out_dir / "summary.json", summary)
-    if error is not None:
-        raise error
-    return summary

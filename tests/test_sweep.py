@@ -289,7 +289,11 @@ def test_small_sweep_writes_a_record_per_run_and_a_report(small_sweep, capsys):
                                        if o["index"] == r["index"])
         if r["compare"] == "book_upright":
             assert r["summary"]["sim_time"] == pytest.approx(0.2) and "error" not in r
-            assert (out / "trials" / f"{r['index']}-0" / "summary.json").is_file()
+            trial_dir = out / "trials" / f"{r['index']}-0"
+            # A trial keeps its summary and signals; its figures only with --figures.
+            assert (trial_dir / "summary.json").is_file()
+            assert (trial_dir / "signals.npz").is_file()
+            assert not list(trial_dir.glob("*.png")) and not (trial_dir / "diagram.dot").exists()
         else:  # the run raised in the worker: a record with the error, the sweep went on
             assert r["summary"] is None
             assert r["error"] == f"InputError: scene: {empty}: expected a model instance " \

@@ -58,6 +58,9 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--compare", metavar="KEY=V1,V2,...",
                         help="run every trial once per value of KEY, e.g. "
                         "--compare predictor.enabled=true,false")
+    parser.add_argument("--figures", action="store_true",
+                        help="write each trial's figures and diagram graph into trials/<k>/ "
+                        "(default: its summary.json and signals.npz only)")
     parser.add_argument("--no-progress", action="store_true", help="no progress line")
 
 
@@ -99,7 +102,7 @@ def _run(args) -> int:
     out_dir = Path(args.out) if args.out else Path("out") / f"{plan.base.name}-sweep"
     try:
         records = run_sweep(plan, runs, out_dir, workers=workers, scheduler=args.scheduler,
-                            progress=not args.no_progress)
+                            progress=not args.no_progress, figures=args.figures)
     except SweepInterruptedError as e:
         print(f"drake-hds: interrupted: {e.recorded} of {e.total} runs recorded in "
               f"{out_dir}/; the same command runs the others", file=sys.stderr)

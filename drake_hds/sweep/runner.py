@@ -111,8 +111,9 @@ def _captured_stderr() -> contextlib.AbstractContextManager[io.StringIO]:
     return sys.stderr.capture()
 
 
-def run_trial(scenario_yaml: str, out_dir: str) -> dict:
-    """Runs one trial in a worker: ``run_scenario`` into ``out_dir``.
+def run_trial(scenario_yaml: str, out_dir: str, figures: bool = False) -> dict:
+    """Runs one trial in a worker: ``run_scenario`` into ``out_dir`` (its summary and signals;
+    its figures and diagram graph too with ``figures``, which cost about 3 s a run).
 
     What the run writes on stderr (e.g. the Graphviz hint) goes to ``out_dir/stderr.txt``
     instead of the worker's stderr, which is the sweep's terminal for a LocalCluster.
@@ -134,7 +135,8 @@ def run_trial(scenario_yaml: str, out_dir: str) -> dict:
     with _captured_stderr() as captured:
         try:
             scenario = load_typed(Scenario, data=scenario_yaml, where="trial scenario")
-            result["summary"] = run_scenario(scenario, out_dir=out, progress=False)
+            result["summary"] = run_scenario(scenario, out_dir=out, progress=False,
+                                             figures=figures)
         except Exception as e:
             result["error"] = one_line(e)
             with contextlib.suppress(OSError, ValueError):
@@ -249,8 +251,10 @@ def run_sweep(
     workers: int | None,
     scheduler: str | None,
     progress: bool,
+    figures: bool = False,
 ) -> list[dict]:
-    """Runs every run of ``runs`` that has no record in ``out_dir``, appending their records.
+    """Runs every run of ``runs`` that has no record in ``out_dir``, appending their records
+    (each run's figures too, with ``figures``).
 
     Checks the directory first (reading only), then connects, and writes ``sweep.json``
     only once the cluster is there: bad input leaves nothing behind. With every run
@@ -281,7 +285,7 @@ def run_sweep(
                 if new:
                     write_sweep_file(out_dir, parameters)
                 _run_on(client, plan, todo, records, len(runs), out_dir,
-                        scheduler=scheduler, progress=progress)
+                        scheduler=scheduler, progress=progress, figures=figures)
         except KeyboardInterrupt:
             raise SweepInterruptedError(len(records), len(runs)) from None
     elif new:
@@ -290,7 +294,7 @@ def run_sweep(
 
 
 def _run_on(client, plan: SweepPlan, todo: list[Run], records: TrialRecords, total: int,
-            out_dir: Path, *, scheduler: str | None, progress: bool) -> None:
+            out_dir: Path, *, scheduler: str | None, progress: bool, figures: bool) -> None:
     """Submits ``todo`` and appends each record as its future completes (facts 2-5)."""
     from dask.distributed import as_completed
 
@@ -298,7 +302,7 @@ def _run_on(client, plan: SweepPlan, todo: list[Run], records: TrialRecords, tot
         print(f"sweep: waiting for workers to join {scheduler}", file=sys.stderr)
     trials_dir = out_dir.resolve() / "trials"
     futures = {
-        client.submit(run_trial, run.scenario_yaml, str(trials_dir / run.name),
+        client.submit(run_trial, run.scenario_yaml, str(trials_dir / run.name), figures,
                       key=f"trial-{run.name}-{uuid.uuid4().hex[:12]}", pure=False): run
         for run in todo
     }
