@@ -93,7 +93,9 @@ def main(argv=None) -> int:
         command = sweep_command(scenario, trials=args.trials, workers=args.workers,
                                 seed=args.seed, out=args.out)
         commands[scenario] = command
-        result = subprocess.run(command, check=False)
+        # As the command reads, run by this interpreter (its drake-hds need not be on PATH).
+        result = subprocess.run([sys.executable, "-m", "drake_hds.cli", *command[1:]],
+                                check=False)
         if result.returncode != 0:
             print(f"bench_coordinators: the sweep of {scenario} ended with exit code "
                   f"{result.returncode}", file=sys.stderr)
