@@ -1,25 +1,16 @@
 """benchmarks/bench_coordinators.py: the sweep commands it runs and the table it writes."""
 
 import argparse
-import importlib.util
-import sys
 
 import pytest
+from benchmark_modules import load_benchmark
 
 from drake_hds.sweep.cli import add_sweep_arguments
 
 
 @pytest.fixture(scope="module")
 def bench(repo_root):
-    path = repo_root / "benchmarks" / "bench_coordinators.py"
-    spec = importlib.util.spec_from_file_location("bench_coordinators", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    try:
-        spec.loader.exec_module(module)
-        yield module
-    finally:
-        del sys.modules[spec.name]
+    yield from load_benchmark(repo_root, "bench_coordinators")
 
 
 def _column(label, successes, runs, lift):

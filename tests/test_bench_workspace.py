@@ -1,11 +1,9 @@
 """benchmarks/bench_workspace.py: its pose set and the overrides it runs them with (no
 simulation)."""
 
-import importlib.util
-import sys
-
 import numpy as np
 import pytest
+from benchmark_modules import load_benchmark
 
 from drake_hds.errors import SimulationDivergedError
 from drake_hds.scenario import load_scenario
@@ -13,16 +11,7 @@ from drake_hds.scenario import load_scenario
 
 @pytest.fixture(scope="module")
 def bench(repo_root):
-    path = repo_root / "benchmarks" / "bench_workspace.py"
-    spec = importlib.util.spec_from_file_location("bench_workspace", path)
-    module = importlib.util.module_from_spec(spec)
-    # dataclasses looks its module up in sys.modules while the module executes.
-    sys.modules[spec.name] = module
-    try:
-        spec.loader.exec_module(module)
-        yield module
-    finally:
-        del sys.modules[spec.name]
+    yield from load_benchmark(repo_root, "bench_workspace")
 
 
 def test_poses_are_deterministic_for_a_seed(bench):
