@@ -192,6 +192,10 @@ class FrictionChanges:
             g: ProximityProperties(inspector.GetProximityProperties(g)) for g in geometry_ids
         }
 
+    def IsActive(self, t: float) -> bool:
+        """Whether a window holds at time ``t`` (``start <= t < end``)."""
+        return any(start <= t < end for start, end, _, _ in self._windows)
+
     def boundaries(self) -> list[float]:
         """The start and end times of every window, sorted, without repeats."""
         return sorted({t for start, end, _, _ in self._windows for t in (start, end)})
@@ -217,9 +221,13 @@ class FrictionChanges:
 def advance_with_changes(simulator: Simulator, t_final: float,
                          changes: FrictionChanges | None) -> None:
     """``simulator.AdvanceTo(t_final)``, stopping at each window boundary of ``changes`` on
-    the way to apply them (the simulator must be initialized)."""
+    the way to apply them (the simulator must be initialized). A window that began before
+    the context's time (a simulator started within it) is applied first."""
     if changes is not None:
         context = simulator.get_mutable_context()
+        t0 = context.get_time()
+        if changes.IsActive(t0) and t0 not in changes.boundaries():
+            changes.Apply(context)
         for t in changes.boundaries():
             if context.get_time() <= t < t_final:
                 simulator.AdvanceTo(t)

@@ -90,6 +90,23 @@ def test_friction_change_holds_for_its_window_only():
     assert seen == pytest.approx([own, 0.05, 0.05, own])
 
 
+def test_friction_change_holds_when_the_run_starts_within_its_window():
+    scenario = load_scenario("undisturbed", [
+        f"disturbances=[{SLIPPERY_HAND}]", "predictor.enabled=false", "duration=0.01"
+    ])
+    built = build_scenario_diagram(scenario, log_signals=False)
+    plant = built.scene.plant
+    finger = plant.GetCollisionGeometriesForBody(plant.GetBodyByName("bh_finger3_distal"))[0]
+    simulator = make_simulator(built)
+    context = simulator.get_mutable_context()
+    context.SetTime(0.004)
+    simulator.Initialize()
+    advance_with_changes(simulator, 0.005, built.friction_changes)
+    assert _friction(built, context, finger) == pytest.approx(0.05)
+    advance_with_changes(simulator, 0.007, built.friction_changes)
+    assert _friction(built, context, finger) == pytest.approx(1.0)
+
+
 @pytest.mark.slow
 def test_slippery_fingers_drop_the_book_and_the_sequence_re_enters(tmp_path):
     """The finger pads lose their friction for 0.5 s while Lift holds the book 16 cm up: the
