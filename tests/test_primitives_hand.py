@@ -113,7 +113,8 @@ class Gripper:
             primitive=primitive,
         )
         if isinstance(primitive, FingersClosePrimitive):
-            builder.Connect(sensor.get_output_port(), primitive.get_grasp_force_input_port())
+            for sensed in primitive.extra_input_names():
+                builder.Connect(sensor.GetOutputPort(sensed), primitive.get_extra_input_port(sensed))
         source = builder.AddSystem(ConstantVectorSource([activation]))
         builder.Connect(source.get_output_port(), primitive.get_activation_input_port())
         controller = builder.AddSystem(PadVelocityController())
@@ -123,7 +124,7 @@ class Gripper:
         builder.Connect(controller.get_output_port(), plant.get_actuation_input_port())
         self.logs = {}
         for name, port in [
-            ("F", sensor.get_output_port()),
+            ("F", sensor.get_grasp_force_output_port()),
             ("g", primitive.get_goal_distance_output_port()),
             ("p", primitive.get_prediction_error_output_port()),
             ("u", controller.get_output_port()),
@@ -189,8 +190,12 @@ def test_grasp_force_sensor_reads_the_weight_of_a_resting_box():
         plant.GetMyMutableContextFromRoot(context), box, RigidTransform([0, 0, 0.05])
     )
     simulator.AdvanceTo(1.0)
-    force = sensor.get_output_port().Eval(sensor.GetMyContextFromRoot(context))[0]
+    sensor_context = sensor.GetMyContextFromRoot(context)
+    force = sensor.get_grasp_force_output_port().Eval(sensor_context)[0]
     np.testing.assert_allclose(force, 1.3 * 9.81, rtol=2e-3)
+    # The ground (here the "fingers") holds the box's whole weight up: the held load.
+    load = sensor.get_held_load_output_port().Eval(sensor_context)[0]
+    np.testing.assert_allclose(load, 1.3 * 9.81, rtol=2e-3)
 
 
 def test_fingers_close_grasps_with_the_configured_force_and_g_reaches_zero():
@@ -275,9 +280,46 @@ def test_fingers_close_formulas_with_fixed_inputs():
     )
 
 
+def test_fingers_close_prediction_error_reads_a_drop_of_the_held_load():
+    config = close_config(load_error_scale=2.0)
+    mp = FingersClosePrimitive(config)
+    assert mp.extra_input_names() == ["grasp_force", "held_load"]
+    context = mp.CreateDefaultContext()
+    q = np.array([0.07, 0.065])
+    mp.get_task_state_input_port().FixValue(context, np.concatenate([q, [0.0, 0.0]]))
+    mp.get_activation_input_port().FixValue(context, [1.0])
+    mp.get_grasp_force_input_port().FixValue(context, [9.0])
+    mp.get_held_load_input_port().FixValue(context, [0.5])
+    # y_hat = y, F_hat = F = 9 N (no force error), L_hat = 2 N: (2 - 0.5) / 2.
+    context.SetContinuousState([0.07, 0.065, 9.0, 2.0])
+    p = mp.get_prediction_error_output_port()
+    np.testing.assert_allclose(p.Eval(context), [0.75], rtol=1e-12)
+    context.SetContinuousState([0.07, 0.065, 9.0, 6.0])
+    np.testing.assert_allclose(p.Eval(context), [1.0])  # a lost load: clipped at 1
+    # L_hat lets go of a falling load with load_time_constant (0.5 s) ...
+    np.testing.assert_allclose(
+        mp.EvalTimeDerivatives(context).CopyToVector()[2:], [0.0, (0.5 - 6.0) / 0.5],
+        rtol=1e-12,
+    )
+    context.SetContinuousState([0.07, 0.065, 9.0, 0.2])
+    np.testing.assert_allclose(p.Eval(context), [0.0], atol=1e-12)  # a rising load: none
+    # ... and follows a rising one with force_time_constant (0.2 s).
+    np.testing.assert_allclose(
+        mp.EvalTimeDerivatives(context).CopyToVector()[2:], [0.0, (0.5 - 0.2) / 0.2],
+        rtol=1e-12,
+    )
+    # L_hat starts at the measured load.
+    np.testing.assert_allclose(
+        mp.InitialState(q, {"grasp_force": [9.0], "held_load": [0.5]})[2:], [9.0, 0.5]
+    )
+    # (tests/test_symbolic_primitives.py checks the C++ equations against these.)
+
+
 @pytest.mark.parametrize(
     "overrides, message",
     [
+        (dict(load_error_scale=0.0), r"FingersConfig.load_error_scale: expected a finite"),
+        (dict(load_time_constant=0.0), r"FingersConfig.load_time_constant: expected a finite"),
         (dict(grasp_force=0.0), r"FingersConfig.grasp_force: expected a finite number > 0"),
         (
             dict(position_weight=1.0),

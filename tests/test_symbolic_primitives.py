@@ -144,6 +144,7 @@ CASES = {
     ),
     "fingers_open": lambda: FingersOpenPrimitive(fingers(goal=[0.0, 0.0, 0.0])),
     "fingers_close": lambda: FingersClosePrimitive(fingers()),
+    "fingers_close_load": lambda: FingersClosePrimitive(fingers(load_error_scale=2.0)),
     "dmp": dmp_fitted,
     "dmp_unscaled_dimension": dmp_unscaled_dimension,
 }
@@ -219,8 +220,9 @@ def sample_points(mp, sp: SymbolicPrimitive, rng, k=40):
         if sp.situation is not None:
             size = sp.situation.stop - sp.situation.start
             inputs["situation"] = np.r_[0.5, 0.2, 0.6][:size] + 0.3 * rng.standard_normal(size)
-        if sp.has_input("grasp_force"):
-            inputs["grasp_force"] = rng.uniform(0.0, 14.0, 1)
+        for sensed in ("grasp_force", "held_load"):
+            if sp.has_input(sensed):
+                inputs[sensed] = rng.uniform(0.0, 14.0, 1)
         points.append((np.r_[y_hat, ds], inputs))
     return points
 
@@ -239,8 +241,8 @@ def ds_state_sample(mp, y, goal, scale, rng):
     if isinstance(mp, DmpPrimitive):
         n = mp.num_y
         return np.r_[rng.uniform(0.0, 1.0), rng.standard_normal(n), rng.standard_normal(n)]
-    if isinstance(mp, FingersClosePrimitive):
-        return rng.uniform(0.0, 12.0, 1)
+    if isinstance(mp, FingersClosePrimitive):  # F_hat (and L_hat)
+        return rng.uniform(0.0, 12.0, num_ds)
     if num_ds:  # latched: target = goal + y_L
         return y - goal + scale * rng.standard_normal(num_ds) / math.sqrt(num_ds)
     return np.zeros(0)
@@ -265,8 +267,8 @@ def set_python_inputs(mp, context, inputs):
     mp.get_task_state_input_port().FixValue(context, inputs["task_state"])
     if "situation" in inputs:
         mp.get_situation_input_port().FixValue(context, inputs["situation"])
-    if "grasp_force" in inputs:
-        mp.get_extra_input_port("grasp_force").FixValue(context, inputs["grasp_force"])
+    for sensed in mp.extra_input_names():
+        mp.get_extra_input_port(sensed).FixValue(context, inputs[sensed])
 
 
 def symbolic_input(sp, inputs):
@@ -361,8 +363,7 @@ def test_layout_and_system_properties(case):
         assert sp.situation.stop - sp.situation.start == mp.get_situation_input_port().size()
     else:
         assert sp.situation is None
-    if isinstance(mp, FingersClosePrimitive):
-        expected_inputs.append("grasp_force")
+    expected_inputs += mp.extra_input_names()
     assert [part for part, _ in sp.inputs] == expected_inputs
     assert [part for part, _ in sp.outputs] == list(PORTS)
     assert sp.output_sizes() == [m, 1, 1, 1, 1, sp.num_states]
@@ -387,12 +388,13 @@ def test_initial_state_is_what_the_initialization_event_sets(case):
         simulator = Simulator(mp, context)
         simulator.Initialize()
         y = inputs["task_state"][: mp.num_y]
-        extra = {k: v for k, v in inputs.items() if k == "grasp_force"}
+        extra = {k: v for k, v in inputs.items() if k in mp.extra_input_names()}
         initial = mp.InitialState(y, extra)
         np.testing.assert_array_equal(context.get_continuous_state_vector().CopyToVector(), initial)
         np.testing.assert_array_equal(initial[: mp.num_y], y)
         if isinstance(mp, FingersClosePrimitive):
-            assert initial[-1] == inputs["grasp_force"][0]
+            sensed = [inputs[k][0] for k in mp.extra_input_names()]
+            np.testing.assert_array_equal(initial[mp.num_y :], sensed)
         # InitializeFromTaskState sets the same.
         other = mp.CreateDefaultContext()
         set_python_inputs(mp, other, inputs)
@@ -411,7 +413,7 @@ def test_euler_simulations_of_both_systems_end_in_the_same_state(case):
     sym_context = sp.system.CreateDefaultContext()
     sp.system.get_input_port().FixValue(sym_context, symbolic_input(sp, inputs))
     y = inputs["task_state"][: mp.num_y]
-    extra = {k: v for k, v in inputs.items() if k == "grasp_force"}
+    extra = {k: v for k, v in inputs.items() if k in mp.extra_input_names()}
     sym_context.SetContinuousState(mp.InitialState(y, extra))
     final = []
     for system, context in ((mp, py_context), (sp.system, sym_context)):

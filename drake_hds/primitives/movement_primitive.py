@@ -254,6 +254,10 @@ class MovementPrimitive(LeafSystem):
     def get_extra_input_port(self, name: str):
         return self._extra_inputs[name]
 
+    def extra_input_names(self) -> list[str]:
+        """The names of the extra inputs (constructor's ``extra_inputs``), in their order."""
+        return list(self._extra_inputs)
+
     def get_task_command_output_port(self) -> OutputPort:
         return self._task_command
 

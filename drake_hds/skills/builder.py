@@ -581,9 +581,10 @@ def add_skill_hierarchy(
                 builder.Connect(source, mp.get_situation_input_port())
             if isinstance(mp, FingersClosePrimitive):
                 sensor = grasp_force[int(grasped[(mp_name, k)].index())]
-                builder.Connect(
-                    sensor.get_grasp_force_output_port(), mp.get_grasp_force_input_port()
-                )
+                for sensed in mp.extra_input_names():  # grasp_force (and held_load)
+                    builder.Connect(
+                        sensor.GetOutputPort(sensed), mp.get_extra_input_port(sensed)
+                    )
             coordinates[name] = coordinate
             task_commands[name] = (
                 mp.get_task_command_output_port(),

@@ -212,9 +212,9 @@ class SkillHierarchyDiagram:
                 extra = {}
                 if pname in self._grasp_sensors:
                     sensor = self._grasp_sensors[pname]
-                    extra["grasp_force"] = sensor.get_grasp_force_output_port().Eval(
-                        sensor.GetMyContextFromRoot(root_context)
-                    )
+                    sensor_context = sensor.GetMyContextFromRoot(root_context)
+                    extra = {sensed: sensor.GetOutputPort(sensed).Eval(sensor_context)
+                             for sensed in mp.extra_input_names()}
                 x[start : start + size] = mp.InitialState(y, extra)
                 start += size
         self.SetStateVector(root_context, x)
@@ -499,7 +499,7 @@ def BuildSkillHierarchyDiagram(
             if isinstance(mp, FingersClosePrimitive):
                 sensor = sensors[int(grasped[(mp_name, k)].index())]
                 grasp_sensor_of[pname] = sensor
-                sources.append(sensor.get_grasp_force_output_port())
+                sources += [sensor.GetOutputPort(sensed) for sensed in mp.extra_input_names()]
             inputs += [v for _, part_vars in equations.inputs for v in part_vars]
             states += equations.state
             dynamics += equations.dynamics
