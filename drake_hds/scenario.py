@@ -666,7 +666,8 @@ def collect_signals(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
     (``stimulus_terms`` as (6, N, K)); ``<name>.g/.r/.p/.activation`` (K,) for every MP and
     skill; ``book.pose`` (7, K) quaternion wxyz and position; ``book.height`` (K,) the lowest
     point above the table; ``hand.velocity`` (3, K) the grasp centre's velocity in the world;
-    ``actuation`` (11, M) the plant's net actuation at every plant step, at times
+    ``plant.state`` (nx, K) the plant's state [q; v] (every model instance, in the plant's
+    order); ``actuation`` (11, M) the plant's net actuation at every plant step, at times
     ``actuation.t`` (M,); with a predictor, ``predicted_cost`` (K,) C and
     ``predicted_first_collision_time`` (K,) [s into the horizon, inf: none]; in a scene with
     obstacles, ``obstacle.distance`` (K,) (:func:`obstacle_distances`).
@@ -697,6 +698,7 @@ def collect_signals(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
     scene = built.scene
     plant = scene.plant
     x = state_log.data()
+    signals["plant.state"] = x
     start = scene.book_body.floating_positions_start()
     signals["book.pose"] = x[start : start + 7]
     height = HeightAboveTable(
@@ -905,7 +907,9 @@ def run_scenario(
     Writes ``summary.json``, ``signals.npz`` and, with ``figures`` (the default), the Fig. 5
     style figures (``<skill>.png`` per activation dynamics), with disturbances the Fig. 6
     style ``activations.png``, with a predictor the Fig. 7 style figure
-    (``<skill>.predicted_cost.png`` per activation dynamics with w_c != 0), ``diagram.dot``
+    (``<skill>.predicted_cost.png`` per activation dynamics with w_c != 0), for a sequence
+    that re-entered an earlier stage ``<skill>.reentry.png`` (its primitives' prediction
+    errors and activations and the book's height), ``diagram.dot``
     and, where Graphviz is installed, ``diagram.svg``; ``replay.html`` with a Meshcat.
     Without ``figures`` (a sweep's trial) only the summary and the signals, from which every
     figure can be drawn later. Each file is written whole or not at all, and bad input raises
@@ -962,6 +966,7 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
     from drake_hds.outputs.figures import (
         figure_disturbance_response,
         figure_predicted_cost,
+        figure_sequence_reentry,
         figure_skill_signals,
     )
 
@@ -992,6 +997,22 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
         )
         write_atomically(out_dir / "activations.png",
                          lambda tmp: fig.savefig(tmp, dpi=110))
+    windows = [(d.start, d.start + d.duration) for d in scenario.disturbances]
+    for name, skill in built.spec.skills.items():
+        children = list(skill.children)
+        if skill.aggregation != "sequence" or not metrics.regrasp_count(
+                summary["events"], {name: children}):
+            continue
+        fig = figure_sequence_reentry(
+            signals["t"],
+            prediction_errors={c: signals[f"{c}.p"] for c in children},
+            activations={c: signals[f"{c}.activation"] for c in children},
+            object_height=signals["book.height"],
+            disturbance_windows=windows,
+            title=f"{scenario.name}: {name} re-enters its sequence",
+        )
+        write_atomically(out_dir / f"{name}.reentry.png",
+                         lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
     if "predicted_cost" in signals:
         for name, skill in built.spec.skills.items():
             if skill.w_c == 0.0 or f"{name}.stimulus_terms" not in signals:

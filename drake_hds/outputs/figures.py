@@ -190,3 +190,55 @@ def figure_disturbance_response(
     if title:
         fig.suptitle(title)
     return fig
+
+
+def figure_sequence_reentry(
+    t: np.ndarray,
+    *,
+    prediction_errors: Mapping[str, np.ndarray],
+    activations: Mapping[str, np.ndarray],
+    object_height: np.ndarray,
+    disturbance_windows: Sequence[tuple[float, float]] = (),
+    title: str = "",
+) -> Figure:
+    """A sequence that re-enters an earlier stage (paper Section IV-B, e.g. the book slipping
+    from the hand): the prediction errors p of the sequence's primitives, their activations,
+    and the object's height, with each disturbance's window shaded.
+
+    Args:
+        t: (K,) times [s].
+        prediction_errors, activations: primitive name -> (K,) p and activation, in the
+            sequence's order (the same names in both).
+        object_height: (K,) height of the object's lowest point above the table [m].
+        disturbance_windows: (start, end) of each disturbance [s].
+    """
+    fig = Figure(figsize=(8, 7.8), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
+    colors = dict(zip(activations, colormaps["tab10"](np.arange(len(activations)) % 10),
+                      strict=True))
+    for name, series in prediction_errors.items():
+        axes[0].plot(t, series, color=colors[name], label=name)
+    axes[0].set_ylabel("prediction error p")
+    for name, series in activations.items():
+        axes[1].plot(t, series, color=colors[name], label=name)
+        on = np.flatnonzero(np.diff((np.asarray(series) > 0.5).astype(int)) > 0)
+        for k in on[1:]:  # mark every re-entry: a second or later rise through 0.5
+            axes[1].annotate(f"{name} again", (t[k + 1], 0.5), fontsize="x-small",
+                             color=colors[name], rotation=90, va="bottom")
+    axes[1].set_ylabel("activation")
+    axes[1].legend(loc="upper left", fontsize="small", ncol=2)
+    axes[2].plot(t, np.asarray(object_height) * 100.0, color="black")
+    axes[2].set_ylabel("object height\n[cm]")
+    for ax in axes[:2]:
+        ax.set_ylim(-0.05, 1.05)
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        for start, end in disturbance_windows:
+            ax.axvspan(start, end, color="tab:blue", alpha=0.12, linewidth=0)
+    if disturbance_windows:
+        axes[0].annotate("disturbance", (disturbance_windows[0][0], 1.0), fontsize="small",
+                         color="tab:blue", ha="left", va="top")
+    axes[-1].set_xlabel("time [s]")
+    if title:
+        fig.suptitle(title)
+    return fig
