@@ -9,7 +9,7 @@ from pydrake.systems.primitives import ConstantVectorSource, Gain
 
 from drake_hds.outputs.diagram_graph import write_diagram_graph
 from drake_hds.outputs.events import crossing_events, first_time_above, time_above_to_the_end
-from drake_hds.outputs.figures import figure_skill_signals
+from drake_hds.outputs.figures import figure_sequence_reentry, figure_skill_signals
 
 
 def test_crossing_events_are_the_first_samples_past_the_threshold():
@@ -76,3 +76,25 @@ def test_skill_figure_has_one_panel_per_signal():
     assert len(fig.axes) == 5
     assert len(fig.axes[1].lines) == 2
     np.testing.assert_allclose(fig.axes[0].lines[0].get_ydata(), t * 10.0)
+
+
+def test_reentry_figure_marks_each_second_rise_and_shades_the_disturbance():
+    t = np.linspace(0.0, 4.0, 401)
+    # "close" comes on, goes off at 2 s (its p rises) and comes on again at 3 s.
+    close = ((t > 0.5) & (t < 2.0)) | (t > 3.0)
+    lift = (t > 1.0) & (t < 2.2)
+    p_close = np.where((t > 1.9) & (t < 2.1), 1.0, 0.0)
+    fig = figure_sequence_reentry(
+        t,
+        prediction_errors={"close": p_close, "lift": np.zeros_like(t)},
+        activations={"close": close.astype(float), "lift": lift.astype(float)},
+        object_height=np.where(lift, 0.05, 0.0),
+        disturbance_windows=[(1.8, 2.3)],
+    )
+    p_ax, a_ax, h_ax = fig.axes
+    np.testing.assert_array_equal(p_ax.lines[0].get_ydata(), p_close)
+    marks = [text.get_text() for text in a_ax.texts]
+    assert marks == ["close again"]  # only the re-entry, not the first rise
+    assert a_ax.texts[0].xy[0] == pytest.approx(3.01)
+    assert all(len(ax.patches) == 1 for ax in fig.axes)  # the shaded window
+    np.testing.assert_allclose(max(h_ax.lines[0].get_ydata()), 5.0)
