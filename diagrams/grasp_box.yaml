@@ -262,7 +262,12 @@ primitives:
   # Fingers-Close: towards 1.9 / 1.9 / 2.36 rad, beyond the ~1.44 rad contact on the 0.03 m
   # book, so the blocked fingers squeeze; F3's overshoot is twice F1's and F2's, so that its
   # torque balances theirs (the hand's torque grows with the commanded velocity when blocked).
-  # At goal with 15 N of grasping force (sum of contact force magnitudes) on the book.
+  # At goal with 15 N of grasping force (sum of contact force magnitudes) on the book.  Its
+  # prediction error also reads the load it holds (the fingers' upward force on the book, its
+  # 5.9 N weight once lifted): a loss of 1 N or more makes p = 1.  A book that slips down
+  # through the still-squeezing fingers sheds 2 N or more of it at once (it then hangs on
+  # their kinetic friction, then stands on the table), while the lift's own accelerations
+  # move the load by less than 0.3 N.
   Fingers-Close:
     parts:
     - name: fingers
@@ -276,6 +281,7 @@ primitives:
         goal_range: 2.0
         grasp_force: 15.0
         position_weight: 0.5
+        load_error_scale: 1.0
         prediction: {time_constant: 0.05, error_scale: 1.0}
 
   # ---------------------------------------------------------------- Top (upright or flat)

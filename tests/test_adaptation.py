@@ -73,3 +73,69 @@ def test_without_prediction_error_the_falling_book_is_not_recovered(tmp_path):
     for other in ("Top", "Slide-and-Grasp"):
         assert events[other]["on"] == [], other
     assert summary["lift_time"] is None
+
+
+def _after(times, t0):
+    return [t for t in times if t > t0]
+
+
+@pytest.mark.slow
+def test_slipped_book_is_regrasped_after_the_sequence_re_enters(tmp_path):
+    """The finger pads lose their grip just after Lift came on: the book slides out of the
+    closed hand back onto the table and the hand rises off it. Fingers-Close's prediction
+    error becomes large, the sequence re-enters (Pre-Grasp, Fingers-Open, then Grasp and
+    Fingers-Close again after the first Lift on), and the re-grasp lifts the book."""
+    result, summary, signals = _simulate(tmp_path, "slip")
+    assert result.returncode == 0, result.stderr
+    assert summary["success"] is True
+    assert summary["skill"] == "Frontal"
+    assert summary["regrasp_count"] >= 1
+    events = summary["events"]
+    t_lift = events["Lift"]["on"][0]
+    assert _after(events["Grasp"]["on"], t_lift) or _after(events["Fingers-Close"]["on"], t_lift)
+    # Fingers-Close went off (inhibited by its own prediction error) after the slip began
+    # and before the re-entry.
+    t_slip = summary["disturbance_time"]
+    t_close_off = events["Fingers-Close"]["off"][0]
+    assert t_slip < t_close_off < _after(events["Pre-Grasp"]["on"], t_lift)[0]
+    t, p_close = signals["t"], signals["Fingers-Close.p"]
+    window = (t > t_slip) & (t <= t_close_off)
+    assert p_close[window].max() > 0.9
+    assert summary["reaction_time"] is not None
+    # The book was lifted again after the re-grasp; no skill switch.
+    assert summary["lift_time"] > events["Fingers-Close"]["on"][-1]
+    for other in ("Top", "Slide-and-Grasp"):
+        assert events[other]["on"] == [], other
+    assert (tmp_path / "Frontal.reentry.png").is_file()
+
+
+def _spec_without_close_prediction_error(tmp_path: Path) -> Path:
+    """grasp_box.yaml with Fingers-Close's prediction error disabled: neither its position
+    error, nor a drop of the grasping force, nor (no load_error_scale) a lost load can raise
+    p."""
+    return edited_grasp_box(
+        tmp_path,
+        "        load_error_scale: 1.0\n"
+        "        prediction: {time_constant: 0.05, error_scale: 1.0}\n",
+        "        force_error_fraction: 1.0e+9\n"
+        "        prediction: {time_constant: 0.05, error_scale: 1.0e+9}\n",
+    )
+
+
+@pytest.mark.slow
+def test_without_close_prediction_error_the_slipped_book_is_not_regrasped(tmp_path):
+    """The negative control of the slip: with Fingers-Close's prediction error disabled,
+    nothing tells the sequence that the book is gone; it does not re-enter, and the book
+    stays on the table."""
+    result, summary, signals = _simulate(
+        tmp_path / "out", "slip",
+        f"skill_spec={_spec_without_close_prediction_error(tmp_path)}",
+    )
+    assert result.returncode == 1, result.stderr  # ran to the end, without success
+    assert summary["success"] is False
+    assert summary["regrasp_count"] == 0
+    assert signals["Fingers-Close.p"].max() < 1e-3
+    events = summary["events"]
+    t_lift = events["Lift"]["on"][0]
+    assert not _after(events["Grasp"]["on"], t_lift)
+    assert not _after(events["Fingers-Close"]["on"], t_lift)
