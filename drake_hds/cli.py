@@ -79,7 +79,9 @@ def _add_simulate_parser(subparsers) -> None:
         "simulate",
         help="Run a scenario: the skill hierarchy grasps the book under physics.",
         description="Simulates a scenario and writes summary.json, signals.npz, Fig. 5 style "
-        "figures, replay.html and diagram.dot (and diagram.svg with Graphviz) into --out. "
+        "figures (with a disturbance the Fig. 6 style activations.png, with a re-entered "
+        "sequence <skill>.reentry.png), replay.html and diagram.dot (and diagram.svg with "
+        "Graphviz) into --out. "
         "summary.json holds success, the skill that ran, the on/off events, lift_time (when "
         "the book was lifted, for good), left_table (when it fell off the table, or null), "
         "dropped (lifted above 10 cm and back below 1 cm), disturbance_time (the first "

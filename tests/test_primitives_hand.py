@@ -114,7 +114,9 @@ class Gripper:
         )
         if isinstance(primitive, FingersClosePrimitive):
             for sensed in primitive.extra_input_names():
-                builder.Connect(sensor.GetOutputPort(sensed), primitive.get_extra_input_port(sensed))
+                builder.Connect(
+                    sensor.GetOutputPort(sensed), primitive.get_extra_input_port(sensed)
+                )
         source = builder.AddSystem(ConstantVectorSource([activation]))
         builder.Connect(source.get_output_port(), primitive.get_activation_input_port())
         controller = builder.AddSystem(PadVelocityController())
