@@ -10,7 +10,8 @@ with the same ``--out`` and only the missing trials run.
 Usage::
 
     python3 benchmarks/bench_coordinators.py [--trials 40] [--workers 2] [--seed 0]
-        [--out out/coordinators] [--table benchmarks/results/coordinators.md]
+        [--scenarios undisturbed,falling_book,moved_book,slip] [--out out/coordinators]
+        [--table benchmarks/results/coordinators.md]
 """
 
 import argparse
@@ -25,6 +26,7 @@ SCENARIOS = {
     "undisturbed": ["book_position_noise=uniform(0,0.03)"],
     "falling_book": ["disturbances.0.start=uniform(1.0,1.4)"],
     "moved_book": ["disturbances.0.start=uniform(1.0,1.4)"],
+    "slip": ["disturbances.0.start=uniform(3.0,3.4)"],
 }
 COMPARE = "coordinator=activation_dynamics,behaviour_tree"
 
@@ -82,6 +84,8 @@ def main(argv=None) -> int:
     parser.add_argument("--trials", type=int, default=40)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--scenarios", default=",".join(SCENARIOS),
+                        help="comma-separated subset of " + ", ".join(SCENARIOS))
     parser.add_argument("--out", type=Path, default=Path("out/coordinators"))
     parser.add_argument("--table", type=Path,
                         default=Path(__file__).parent / "results" / "coordinators.md")
@@ -91,8 +95,14 @@ def main(argv=None) -> int:
         print("bench_coordinators: --trials and --workers: expected integers >= 1",
               file=sys.stderr)
         return 2
+    scenarios = [name for name in args.scenarios.split(",") if name]
+    unknown = [name for name in scenarios if name not in SCENARIOS]
+    if unknown or not scenarios:
+        print(f"bench_coordinators: --scenarios: expected names from {', '.join(SCENARIOS)}, "
+              f"got {args.scenarios!r}", file=sys.stderr)
+        return 2
     reports, commands = {}, {}
-    for scenario in SCENARIOS:
+    for scenario in scenarios:
         command = sweep_command(scenario, trials=args.trials, workers=args.workers,
                                 seed=args.seed, out=args.out)
         commands[scenario] = command

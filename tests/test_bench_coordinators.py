@@ -51,3 +51,10 @@ def test_table_puts_the_coordinators_side_by_side(bench, tmp_path):
     assert "| falling_book | median largest arm-torque jump at a switch [N m] | 2.25 | 2.25 |" \
         in text
     assert "drake-hds sweep falling_book --trials 10" in text
+
+
+@pytest.mark.parametrize("scenarios", ["slipp", "", "slip,,nope"])
+def test_unknown_scenarios_exit_2_before_any_sweep(bench, scenarios, capsys, tmp_path):
+    assert bench.main(["--scenarios", scenarios, "--out", str(tmp_path)]) == 2
+    assert "--scenarios: expected names from undisturbed, falling_book" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
