@@ -49,13 +49,14 @@ so Frontal reads::
   primitives the ADs keep on. The last stage never succeeds: the lifted book is held.
 - A stage's postcondition ``Done`` is a threshold on its primitives' g
   (:attr:`BehaviourTreeConfig.reached`), and, for a grasp, Fingers-Close's p below
-  :attr:`BehaviourTreeConfig.slip_prediction_error` (the force it expects is there). While
+  :attr:`BehaviourTreeConfig.slip_prediction_error` (the force and, where the spec sets
+  ``load_error_scale``, the held load it expects are there). While
   the next stage runs (all its primitives were on at the previous tick), the looser
   :attr:`BehaviourTreeConfig.hold` threshold applies: the hand leaves the pre-grasp pose when
   it moves in to grasp, and a latched primitive (Slide-Push) no longer sees its goal once it
   is off; a hold above 1 keeps the stage done for as long as the next one runs.
 - Re-entry: when a postcondition is lost, the tree falls back to the stage that restores it.
-  When the book slips out of the lifted hand, Fingers-Close's force drops (g rises, p
+  When the book slips out of the lifted hand, Fingers-Close's force or held load drops (p
   jumps), or, for Frontal, the book slides in the squeezing hand (Grasp's g, the hand's
   pose relative to the book, rises above its hold), "close done?" fails, and the tree
   checks the earlier stages: with the hand still at the grasp pose it closes again;
