@@ -298,16 +298,16 @@ def test_fingers_close_prediction_error_reads_a_drop_of_the_held_load():
     np.testing.assert_allclose(p.Eval(context), [0.75], rtol=1e-12)
     context.SetContinuousState([0.07, 0.065, 9.0, 6.0])
     np.testing.assert_allclose(p.Eval(context), [1.0])  # a lost load: clipped at 1
-    # L_hat lets go of a falling load with load_time_constant (0.5 s) ...
+    # L_hat lets go of a falling load with load_release_time_constant (0.5 s) ...
     np.testing.assert_allclose(
         mp.EvalTimeDerivatives(context).CopyToVector()[2:], [0.0, (0.5 - 6.0) / 0.5],
         rtol=1e-12,
     )
     context.SetContinuousState([0.07, 0.065, 9.0, 0.2])
     np.testing.assert_allclose(p.Eval(context), [0.0], atol=1e-12)  # a rising load: none
-    # ... and follows a rising one with force_time_constant (0.2 s).
+    # ... and follows a rising one with load_rise_time_constant (0.1 s).
     np.testing.assert_allclose(
-        mp.EvalTimeDerivatives(context).CopyToVector()[2:], [0.0, (0.5 - 0.2) / 0.2],
+        mp.EvalTimeDerivatives(context).CopyToVector()[2:], [0.0, (0.5 - 0.2) / 0.1],
         rtol=1e-12,
     )
     # L_hat starts at the measured load.
@@ -321,7 +321,10 @@ def test_fingers_close_prediction_error_reads_a_drop_of_the_held_load():
     "overrides, message",
     [
         (dict(load_error_scale=0.0), r"FingersConfig.load_error_scale: expected a finite"),
-        (dict(load_time_constant=0.0), r"FingersConfig.load_time_constant: expected a finite"),
+        (dict(load_rise_time_constant=0.0),
+         r"FingersConfig.load_rise_time_constant: expected a finite"),
+        (dict(load_release_time_constant=-1.0),
+         r"FingersConfig.load_release_time_constant: expected a finite"),
         (dict(grasp_force=0.0), r"FingersConfig.grasp_force: expected a finite number > 0"),
         (
             dict(position_weight=1.0),

@@ -443,8 +443,9 @@ class FingersConfig:
 
     With ``load_error_scale``, Close also expects to keep the load it holds: L, the upward
     force of the fingers on the object (the object's weight once it is lifted), against its
-    expected load L_hat, which follows a rising L as F_hat follows F and lets go of it more
-    slowly (dL_hat/dt = max(0, L - L_hat) / T_F + min(0, L - L_hat) / load_time_constant).
+    expected load L_hat, which follows a rising L quickly and lets go of a falling one slowly
+    (dL_hat/dt = max(0, L - L_hat) / load_rise_time_constant + min(0, L - L_hat) /
+    load_release_time_constant).
     A slip drops L while the fingers still squeeze: the object slides down through them onto
     the table, so F hardly changes but L falls::
 
@@ -462,11 +463,14 @@ class FingersConfig:
         load_error_scale: drop of the held load L [N] at which p = 1 (Close only); null:
             p does not read the load. Below the object's weight, so that losing it makes
             p = 1, and above the load's swings while the arm accelerates it.
-        load_time_constant: T_L [s] with which the expected load L_hat lets go of a
-            falling L (Close only, with load_error_scale). Longer than T_F: a slipping
-            object sheds only part of its load at once (it hangs on the fingers' kinetic
-            friction, then stands on the table), and p must stay up long enough to switch
-            Close off.
+        load_rise_time_constant: [s] with which L_hat follows a rising L (Close only, with
+            load_error_scale): short, so that an object that slips soon after the lift has
+            its load expected, yet longer than the load's overshoot at lift-off, so that
+            L_hat stays below it.
+        load_release_time_constant: [s] with which L_hat lets go of a falling L: long, since
+            a slipping object sheds only part of its load at once (it hangs on the fingers'
+            kinetic friction, then stands on the table), and p must stay up long enough to
+            switch Close off.
         prediction, responsibility: as for every MP. Being stopped by the object is what
             Close expects, so its default error_scale (0.1 rad) is large against
             T_p * max_speed and its p is driven by the force term.
@@ -482,7 +486,8 @@ class FingersConfig:
     force_time_constant: float = 0.2
     force_error_fraction: float = 0.5
     load_error_scale: float | None = None
-    load_time_constant: float = 0.5
+    load_rise_time_constant: float = 0.1
+    load_release_time_constant: float = 0.5
     prediction: PredictionConfig = field(
         default_factory=lambda: PredictionConfig(time_constant=0.05, error_scale=0.1)
     )
@@ -491,7 +496,7 @@ class FingersConfig:
     def validate(self, where: str = "FingersConfig") -> None:
         _check_vector(where, "goal", self.goal)
         for key in ("gain", "max_speed", "grasp_force", "force_time_constant",
-                    "load_time_constant"):
+                    "load_rise_time_constant", "load_release_time_constant"):
             _check_positive(where, key, getattr(self, key))
         if not isinstance(self.position_weight, (int, float)) or not (
             0.0 <= self.position_weight < 1.0

@@ -58,7 +58,8 @@ class FingersClosePrimitive(LinearAttractorPrimitive):
 
     With ``load_error_scale`` set, the input ``held_load`` L (the fingers' upward force on the
     object, :class:`GraspForceSensor`) and the load it expects, L_hat (which follows a rising
-    L with ``force_time_constant`` and a falling one with the longer ``load_time_constant``),
+    L with ``load_rise_time_constant`` and a falling one with the longer
+    ``load_release_time_constant``),
     add (L_hat - L) / load_error_scale to p: a slip that keeps the fingers on the object but
     drops it out of their hold.
 
@@ -91,7 +92,8 @@ class FingersClosePrimitive(LinearAttractorPrimitive):
         self._inv_force_error = 1.0 / (config.force_error_fraction * config.grasp_force)
         self._reads_load = config.load_error_scale is not None
         self._inv_load_error = 1.0 / config.load_error_scale if self._reads_load else 0.0
-        self._inv_load_time_constant = 1.0 / float(config.load_time_constant)
+        self._inv_load_rise = 1.0 / float(config.load_rise_time_constant)
+        self._inv_load_release = 1.0 / float(config.load_release_time_constant)
         extra_inputs = [("grasp_force", 1)] + ([("held_load", 1)] if self._reads_load else [])
         super().__init__(
             config.as_attractor(),
@@ -132,10 +134,10 @@ class FingersClosePrimitive(LinearAttractorPrimitive):
         n = self._n
         sensed = self._sensed(extra)
         rates = [(sensed[0] - x[n]) * self._inv_force_time_constant]
-        if self._reads_load:  # L_hat rises with T_F, decays with T_L
+        if self._reads_load:  # L_hat follows a rise quickly, lets go of a fall slowly
             d = sensed[1] - x[n + 1]
-            rates.append(sm.maximum(d, 0.0) * self._inv_force_time_constant
-                         + sm.minimum(d, 0.0) * self._inv_load_time_constant)
+            rates.append(sm.maximum(d, 0.0) * self._inv_load_rise
+                         + sm.minimum(d, 0.0) * self._inv_load_release)
         return rates
 
     def _ds_initial_state(self, y, extra) -> list:
