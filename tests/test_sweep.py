@@ -380,8 +380,11 @@ def test_a_killed_worker_loses_no_trial_and_doubles_none(tmp_path):
 @pytest.mark.slow
 def test_ctrl_c_keeps_the_records_and_a_rerun_runs_only_the_rest(tmp_path):
     out = tmp_path / "sweep"
+    # Enough trials that the sweep is still running when the interrupt arrives, even on a
+    # loaded machine where this loop polls slowly.
+    trials = 16
     command = [sys.executable, "-m", "drake_hds.cli",
-               *sweep_args(out, "--workers", "2", trials=6)]
+               *sweep_args(out, "--workers", "2", trials=trials)]
     sweep = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                              text=True)
     while not (out / "trials.jsonl").is_file() or len(read_records(out)) < 2:
@@ -394,11 +397,11 @@ def test_ctrl_c_keeps_the_records_and_a_rerun_runs_only_the_rest(tmp_path):
     kept = (out / "trials.jsonl").read_text()
     assert kept.endswith("\n")
     done = len(kept.splitlines())
-    assert 2 <= done < 6
-    rerun = subprocess.run(command, capture_output=True, text=True, timeout=120)
+    assert 2 <= done < trials
+    rerun = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert rerun.returncode == 0, rerun.stderr
-    assert f"6 runs, {done} recorded, running {6 - done}" in rerun.stderr
+    assert f"{trials} runs, {done} recorded, running {trials - done}" in rerun.stderr
     after = (out / "trials.jsonl").read_text()
     assert after.startswith(kept)
-    assert sorted(r["index"] for r in read_records(out)) == list(range(6))
+    assert sorted(r["index"] for r in read_records(out)) == list(range(trials))
     assert (out / "report.md").is_file()
