@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults, MultibodyPlant
 from pydrake.multibody.tree import Body
-from pydrake.systems.framework import LeafSystem, OutputPort
+from pydrake.systems.framework import LeafSystem, OutputPort, ValueProducer
 
 from drake_hds.primitives import scalar_math as sm
 from drake_hds.primitives.attractor import LinearAttractorPrimitive
@@ -200,12 +200,22 @@ class GraspForceSensor(LeafSystem):
         self._contact_results = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults())
         )
-        prerequisites = {self._contact_results.ticket()}
+        # [F, L], computed once per change of the contact results for both outputs.
+        self._sensed = self.DeclareCacheEntry(
+            description="grasp force and held load",
+            value_producer=ValueProducer(
+                allocate=AbstractValue.Make(np.zeros(2)).Clone, calc=self._calc_sensed
+            ),
+            prerequisites_of_calc={self._contact_results.ticket()},
+        )
+        prerequisites = {self._sensed.ticket()}
         self._grasp_force = self.DeclareVectorOutputPort(
-            "grasp_force", 1, self._calc_grasp_force, prerequisites_of_calc=prerequisites
+            "grasp_force", 1, lambda context, output: output.SetAtIndex(
+                0, self._sensed.Eval(context)[0]), prerequisites_of_calc=prerequisites
         )
         self._held_load = self.DeclareVectorOutputPort(
-            "held_load", 1, self._calc_held_load, prerequisites_of_calc=prerequisites
+            "held_load", 1, lambda context, output: output.SetAtIndex(
+                0, self._sensed.Eval(context)[1]), prerequisites_of_calc=prerequisites
         )
 
     def get_contact_results_input_port(self):
@@ -216,6 +226,13 @@ class GraspForceSensor(LeafSystem):
 
     def get_held_load_output_port(self) -> OutputPort:
         return self._held_load
+
+    def _calc_sensed(self, context, value) -> None:
+        forces = self._finger_forces_on_object(context)
+        value.set_value(np.array([
+            float(sum(np.linalg.norm(f) for f in forces)),
+            max(0.0, float(sum(f[2] for f in forces))),
+        ]))
 
     def _finger_forces_on_object(self, context) -> list[np.ndarray]:
         """The force of each finger contact on the object, in the world frame."""
@@ -241,11 +258,3 @@ class GraspForceSensor(LeafSystem):
             elif m in finger_geometries and n in object_geometries:
                 forces.append(-info.F_Ac_W().translational())
         return forces
-
-    def _calc_grasp_force(self, context, output) -> None:
-        forces = self._finger_forces_on_object(context)
-        output.SetAtIndex(0, float(sum(np.linalg.norm(f) for f in forces)))
-
-    def _calc_held_load(self, context, output) -> None:
-        forces = self._finger_forces_on_object(context)
-        output.SetAtIndex(0, max(0.0, float(sum(f[2] for f in forces))))
