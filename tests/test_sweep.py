@@ -385,8 +385,11 @@ def test_ctrl_c_keeps_the_records_and_a_rerun_runs_only_the_rest(tmp_path):
     trials = 16
     command = [sys.executable, "-m", "drake_hds.cli",
                *sweep_args(out, "--workers", "2", trials=trials)]
+    # Ctrl-C as in a terminal: a test run started in the background (e.g. `pytest &`)
+    # passes SIGINT on ignored, and Python then raises no KeyboardInterrupt.
     sweep = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             text=True)
+                             text=True,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     while not (out / "trials.jsonl").is_file() or len(read_records(out)) < 2:
         assert sweep.poll() is None, sweep.communicate()
         time.sleep(0.1)
