@@ -1,11 +1,12 @@
 # Adaptation within the sequence (paper Section IV-B): the book slips from the closed hand
 # during Lift. From t = 3.2 s, just after Lift came on and the book left the table, the
 # finger pads lose their grip (Coulomb friction 0.05 instead of the pads' own, as if oiled)
-# for 1.5 s: the book slides out of the fingers back onto the table, and the hand rises off
-# it. The fingers then close on nothing, so Fingers-Close's prediction error becomes large
-# and inhibits it; the sequence re-enters at an earlier point (Pre-Grasp and Fingers-Open,
-# then Grasp and Fingers-Close again), and once the pads' friction is back the re-grasp lifts
-# the book.
+# for 1.5 s: the book slides down through the still-squeezing fingers back onto the table.
+# The load the fingers held is gone, so Fingers-Close's prediction error becomes large and
+# inhibits it (where the book had barely left the table, once the rising hand's fingers close
+# on nothing past its top); the sequence re-enters at an earlier point (Pre-Grasp and
+# Fingers-Open, then Grasp and Fingers-Close again), and once the pads' friction is back the
+# re-grasp lifts the book.
 #
 # Every field not given here is the default of drake_hds.scenario.Scenario (the undisturbed
 # scenario's values); any can be overridden with --set, e.g. a slip 0.2 s later:

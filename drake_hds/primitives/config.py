@@ -445,9 +445,8 @@ class FingersConfig:
     force of the fingers on the object (the object's weight once it is lifted), against its
     expected load L_hat, which follows a rising L quickly and lets go of a falling one slowly
     (dL_hat/dt = max(0, L - L_hat) / load_rise_time_constant + min(0, L - L_hat) /
-    load_release_time_constant).
-    A slip drops L while the fingers still squeeze: the object slides down through them onto
-    the table, so F hardly changes but L falls::
+    load_release_time_constant). A slip drops L while the fingers still squeeze: the object
+    slides down through them onto the table, so F hardly changes but L falls::
 
         p = min(1, max(p_y, p_F, (L_hat - L) / load_error_scale))
 

@@ -59,9 +59,8 @@ class FingersClosePrimitive(LinearAttractorPrimitive):
     With ``load_error_scale`` set, the input ``held_load`` L (the fingers' upward force on the
     object, :class:`GraspForceSensor`) and the load it expects, L_hat (which follows a rising
     L with ``load_rise_time_constant`` and a falling one with the longer
-    ``load_release_time_constant``),
-    add (L_hat - L) / load_error_scale to p: a slip that keeps the fingers on the object but
-    drops it out of their hold.
+    ``load_release_time_constant``), add (L_hat - L) / load_error_scale to p: a slip that
+    keeps the fingers on the object but drops it out of their hold.
 
     .. pydrake_system::
 
@@ -141,7 +140,7 @@ class FingersClosePrimitive(LinearAttractorPrimitive):
         return rates
 
     def _ds_initial_state(self, y, extra) -> list:
-        for name in ("grasp_force", "held_load")[: 1 + self._reads_load]:
+        for name in self.extra_input_names():
             if name not in extra:
                 raise ValueError(
                     f"{self.get_name()}: the initial state needs the measured {name} "
