@@ -98,6 +98,10 @@ def test_slipped_book_is_regrasped_after_the_sequence_re_enters(tmp_path):
     t_slip = summary["disturbance_time"]
     t_close_off = events["Fingers-Close"]["off"][0]
     assert t_slip < t_close_off < _after(events["Pre-Grasp"]["on"], t_lift)[0]
+    # The lost load gives the slip away while the fingers still hold the book's sides (0.19
+    # s after it); without Close's held-load term only the fingers closing past the book's
+    # top, 0.8 s after it, did.
+    assert t_close_off - t_slip < 0.4
     t, p_close = signals["t"], signals["Fingers-Close.p"]
     window = (t > t_slip) & (t <= t_close_off)
     assert p_close[window].max() > 0.9
