@@ -1,16 +1,20 @@
 """The activation dynamics against the behaviour-tree baseline on identical randomised trials.
 
 For each scenario, one ``drake-hds sweep ... --compare
-coordinator=activation_dynamics,behaviour_tree`` (both with the predictor off: the tree has
-none), then one table of the reports side by side: success rate with its 95% Wilson
+coordinator=activation_dynamics,behaviour_tree``, then one table of the reports side by
+side: success rate with its 95% Wilson
 interval, median lift time, median reaction time, the median over the runs of the largest
-arm-torque jump at a switch, and the median hand RMS jerk. The sweeps resume: run it again
+arm-torque jump at a switch, and the median hand RMS jerk. Both coordinators run with the
+predictor off, except in ``obstacle`` (paper Fig. 7), where only the predicted cost can tell
+that Frontal's reach is blocked: there both have it, the ADs as the inhibition of Eq. 11,
+the tree as a block of the skill it predicts to collide. The sweeps resume: run it again
 with the same ``--out`` and only the missing trials run.
 
 Usage::
 
     python3 benchmarks/bench_coordinators.py [--trials 40] [--workers 2] [--seed 0]
-        [--scenarios undisturbed,falling_book,moved_book,slip] [--out out/coordinators]
+        [--scenarios undisturbed,falling_book,moved_book,slip,obstacle]
+        [--out out/coordinators]
         [--table benchmarks/results/coordinators.md]
 """
 
@@ -27,7 +31,10 @@ SCENARIOS = {
     "falling_book": ["disturbances.0.start=uniform(1.0,1.4)"],
     "moved_book": ["disturbances.0.start=uniform(1.0,1.4)"],
     "slip": ["disturbances.0.start=uniform(3.0,3.4)"],
+    "obstacle": ["book_position_noise=uniform(0,0.02)"],
 }
+#: The scenarios whose comparison keeps the scenario's predictor (on).
+WITH_PREDICTOR = {"obstacle"}
 COMPARE = "coordinator=activation_dynamics,behaviour_tree"
 
 ROWS = [
@@ -40,9 +47,11 @@ ROWS = [
 
 
 def sweep_command(scenario: str, *, trials: int, workers: int, seed: int, out: Path) -> list:
-    command = ["drake-hds", "sweep", scenario, "--trials", str(trials), "--seed", str(seed),
-               "--set", "predictor.enabled=false", "--compare", COMPARE,
-               "--workers", str(workers), "--out", str(out / scenario), "--no-progress"]
+    command = ["drake-hds", "sweep", scenario, "--trials", str(trials), "--seed", str(seed)]
+    if scenario not in WITH_PREDICTOR:
+        command += ["--set", "predictor.enabled=false"]
+    command += ["--compare", COMPARE, "--workers", str(workers), "--out", str(out / scenario),
+                "--no-progress"]
     for vary in SCENARIOS[scenario]:
         command += ["--vary", vary]
     return command
@@ -76,6 +85,11 @@ def table(reports: dict[str, dict], commands: dict[str, list], argv: list[str] =
         for name, key in ROWS:
             cells = [_cell(column, key) for column in report["columns"]]
             lines.append(f"| {scenario} | {name} | " + " | ".join(cells) + " |")
+        contacts = [column.get("obstacle_contacts", {"runs": 0}) for column in report["columns"]]
+        if any(c["runs"] for c in contacts):
+            cells = [f"{c['touched']}/{c['runs']}" if c["runs"] else "-" for c in contacts]
+            lines.append(f"| {scenario} | runs touching the obstacle | "
+                         + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 

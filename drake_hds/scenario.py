@@ -151,10 +151,9 @@ class Scenario:
             by default; ``predictor.enabled: false`` leaves C = 0.
         coordinator: what switches the primitives on and off: ``"activation_dynamics"``
             (default, the paper's) or ``"behaviour_tree"``, the baseline of
-            :mod:`drake_hds.coordination.behaviour_tree` (``hierarchy: lean`` and
-            ``predictor.enabled: false`` only: the predictor restores a copy's hierarchy
-            from the continuous state vector, which would also have to carry the tree's
-            discrete state, its activations and last decisions).
+            :mod:`drake_hds.coordination.behaviour_tree` (``hierarchy: lean`` only). With
+            the predictor on, the look-ahead runs a copy of the tree, and a predicted cost
+            blocks the skill that runs (``behaviour_tree.predicted_cost_threshold``).
         behaviour_tree: the tree's tick period, blend time and thresholds (coordinator
             ``behaviour_tree``).
         log_period: sampling period of the logged signals [s], a whole number of plant steps
@@ -225,9 +224,6 @@ class Scenario:
         if self.coordinator == "behaviour_tree":
             if self.hierarchy != "lean":
                 fail("hierarchy", "'lean' with coordinator 'behaviour_tree'", self.hierarchy)
-            if self.predictor.enabled:
-                fail("predictor.enabled", "false with coordinator 'behaviour_tree' (the "
-                     "predictor copies the activation dynamics' state)", self.predictor.enabled)
         try:
             self.behaviour_tree.validate()
         except ValueError as e:
@@ -439,6 +435,8 @@ def build_scenario_diagram(
             spec, scene, controller_config=controller_config,
             controller_period=scenario.controller_period, logging_outputs=log_signals,
             coordinator=scenario.coordinator, behaviour_tree=scenario.behaviour_tree,
+            predicted_cost_period=(
+                scenario.predictor.period if scenario.predictor.enabled else 0.0),
         )
         sub = builder.AddSystem(hierarchy.diagram)
         builder.Connect(plant.get_state_output_port(), sub.GetInputPort("plant_state"))
@@ -1015,7 +1013,9 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
                          lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
     if "predicted_cost" in signals:
         for name, skill in built.spec.skills.items():
-            if skill.w_c == 0.0 or f"{name}.stimulus_terms" not in signals:
+            terms = signals.get(f"{name}.stimulus_terms")
+            # The ADs: every skill that C inhibits; the tree: the root, whose skills C blocks.
+            if (skill.w_c == 0.0) if terms is not None else (name != built.spec.root):
                 continue
             fig = figure_predicted_cost(
                 signals["t"],
@@ -1023,7 +1023,7 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
                 first_collision_time=signals["predicted_first_collision_time"],
                 names=list(skill.children),
                 activation=signals[f"{name}.child_activation"],
-                stimulus_terms=signals[f"{name}.stimulus_terms"],
+                stimulus_terms=terms,
                 term_names=STIMULUS_TERM_NAMES,
                 title=f"{scenario.name}: predicted cost and {name}",
             )

@@ -1,6 +1,7 @@
 """The behaviour-tree coordinator: its decisions on synthetic (g, r, p), its activations in
-Drake (switch and ramp), its config errors, and an end-to-end grasp through drake-hds
-simulate."""
+Drake (switch and ramp), the skills a predicted cost blocks, its config errors, and
+end-to-end grasps through drake-hds simulate (undisturbed; the obstacle, with the
+predictor)."""
 
 import json
 import subprocess
@@ -191,6 +192,8 @@ def test_the_drake_system_ticks_and_holds_its_activations_in_its_state(blend_tim
      "expected a number in (0, 1], got 0"),
     ("behaviour_tree.reached.Grasp=-1", "behaviour_tree.reached.Grasp: expected a goal "
      "distance > 0, got -1"),
+    ("behaviour_tree.predicted_cost_threshold=1.5", "behaviour_tree.predicted_cost_threshold: "
+     "expected a number in (0, 1], got 1.5"),
 ])
 def test_bad_config_is_one_line(override, message):
     overrides = ["coordinator=behaviour_tree", "predictor.enabled=false", override]
@@ -200,10 +203,70 @@ def test_bad_config_is_one_line(override, message):
     assert "\n" not in text and message in text, text
 
 
-def test_the_tree_requires_the_predictor_off():
-    with pytest.raises(InputError, match=r"predictor.enabled: expected false with coordinator "
-                       r"'behaviour_tree'.*got True$"):
-        load_scenario("undisturbed", ["coordinator=behaviour_tree"])
+def test_a_blocked_skill_is_not_eligible(tree):
+    """A skill that a predicted cost blocked gives way to the next most responsible."""
+    assert tree.tick(situation(), blocked=["Frontal"]).skill == "Top"
+    assert tree.tick(situation(), blocked=["Frontal", "Top"]).skill is None
+    assert tree.tick(situation("flat"), blocked=["Frontal"]).skill == "Slide-and-Grasp"
+
+
+def _coordinator_context(period=0.1):
+    system = BehaviourTreeCoordinator(SPEC, list(SPEC.primitives), predicted_cost_period=period)
+    context = system.CreateDefaultContext()
+    table = situation()
+    system.get_primitive_signals_input_port().FixValue(
+        context, np.concatenate([table[n] for n in SPEC.primitives]))
+    system.get_root_activation_input_port().FixValue(context, [1.0])
+    return system, context
+
+
+def test_a_predicted_cost_blocks_the_running_skill_until_the_root_goes_off():
+    system, context = _coordinator_context()
+    cost = system.get_predicted_cost_input_port()
+    cost.FixValue(context, [0.0])
+    simulator = Simulator(system, context)
+    simulator.AdvanceTo(0.05)  # ticks at 0, 0.02, 0.04: Frontal runs
+    assert system.GetOutputPort("Frontal.activation").Eval(context)[0] == 1.0
+    assert system.blocked_skills(context) == []
+    # The look-ahead of Frontal's flow sees a collision: the next tick blocks Frontal and
+    # Top takes over at once.
+    cost.FixValue(context, [0.8])
+    simulator.AdvanceTo(0.07)
+    assert system.blocked_skills(context) == ["Frontal"]
+    assert system.GetOutputPort("Top.activation").Eval(context)[0] == 1.0
+    assert system.GetOutputPort("Frontal.activation").Eval(context)[0] == 0.0
+    # C is still the value the look-ahead of Frontal gave: within one predictor period
+    # Top is not blocked by it.
+    simulator.AdvanceTo(0.15)
+    assert system.blocked_skills(context) == ["Frontal"]
+    # The next look-ahead (now of Top's flow) is clear; Frontal stays blocked.
+    cost.FixValue(context, [0.0])
+    simulator.AdvanceTo(0.31)
+    assert system.blocked_skills(context) == ["Frontal"]
+    assert system.GetOutputPort("Top.activation").Eval(context)[0] == 1.0
+    # A new attempt (root off, then on) unblocks.
+    system.get_root_activation_input_port().FixValue(context, [0.0])
+    simulator.AdvanceTo(0.35)
+    assert system.blocked_skills(context) == []
+    # The state output is the discrete state (the predictor copies it).
+    np.testing.assert_array_equal(
+        system.get_state_output_port().Eval(context),
+        context.get_discrete_state_vector().CopyToVector())
+
+
+def test_an_unconnected_predicted_cost_is_zero():
+    system, context = _coordinator_context()
+    simulator = Simulator(system, context)
+    simulator.AdvanceTo(0.05)
+    assert system.blocked_skills(context) == []
+    assert system.GetOutputPort("Frontal.activation").Eval(context)[0] == 1.0
+
+
+def test_the_tree_takes_the_predictor_and_its_period():
+    scenario = load_scenario("obstacle", ["coordinator=behaviour_tree"])
+    assert scenario.predictor.enabled
+    with pytest.raises(ValueError, match=r"predicted_cost_period: expected a period >= 0 s"):
+        BehaviourTreeCoordinator(SPEC, list(SPEC.primitives), predicted_cost_period=-1.0)
 
 
 def test_a_threshold_for_an_unknown_primitive_is_refused():
@@ -237,3 +300,25 @@ def test_undisturbed_grasp_with_the_behaviour_tree(tmp_path):
     assert on == sorted(on)
     assert events["Fingers-Close"]["off"] == [] and events["Lift"]["off"] == []
     assert (out / "Frontal.png").is_file()
+
+
+@pytest.mark.slow
+def test_the_predictor_turns_the_tree_from_frontal_to_top_before_the_obstacle(tmp_path):
+    """Fig. 7 with the tree: the look-ahead runs a copy of the tree; the predicted collision
+    blocks Frontal and Top grasps the book over the obstacle without touching it."""
+    out = tmp_path / "bt"
+    result = subprocess.run(
+        [sys.executable, "-m", "drake_hds.cli", "simulate", "obstacle", "--no-progress",
+         "--out", str(out), "--set", "coordinator=behaviour_tree", "--set", "duration=5"],
+        capture_output=True, text=True, check=False, timeout=900,
+    )
+    assert result.returncode == 0, result.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["success"] and summary["skill"] == "Top", summary
+    assert summary["robot_obstacle_contact"] is None
+    assert summary["max_predicted_cost"] >= 0.5
+    events = summary["events"]
+    # Frontal ran before the cost was predicted, and never again once blocked.
+    assert events["Frontal"]["on"] == [pytest.approx(0.5, abs=0.03)]
+    assert events["Frontal"]["off"][0] < events["Top"]["on"][0] + 0.03
+    assert events["Grasp"]["on"] == []

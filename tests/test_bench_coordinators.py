@@ -34,7 +34,7 @@ def test_each_scenario_is_one_compare_sweep_that_the_sweep_parser_reads(bench, t
         args = parser.parse_args(command[2:])
         assert args.trials == 3 and args.seed == 4
         assert "coordinator=activation_dynamics,behaviour_tree" in command
-        assert "predictor.enabled=false" in command
+        assert ("predictor.enabled=false" in command) == (scenario != "obstacle")
 
 
 def test_table_puts_the_coordinators_side_by_side(bench, tmp_path):
@@ -51,6 +51,20 @@ def test_table_puts_the_coordinators_side_by_side(bench, tmp_path):
     assert "| falling_book | median largest arm-torque jump at a switch [N m] | 2.25 | 2.25 |" \
         in text
     assert "drake-hds sweep falling_book --trials 10" in text
+
+
+def test_table_counts_obstacle_contacts_where_the_reports_have_them(bench, tmp_path):
+    columns = [_column("coordinator=activation_dynamics", 9, 10, 5.4),
+               _column("coordinator=behaviour_tree", 10, 10, 3.4)]
+    columns[0]["obstacle_contacts"] = {"runs": 10, "touched": 0}
+    columns[1]["obstacle_contacts"] = {"runs": 10, "touched": 3}
+    reports = {"obstacle": {"columns": columns},
+               "undisturbed": {"columns": [_column("a", 1, 1, 3.0), _column("b", 1, 1, 3.0)]}}
+    commands = {s: bench.sweep_command(s, trials=10, workers=2, seed=0, out=tmp_path)
+                for s in reports}
+    text = bench.table(reports, commands)
+    assert "| obstacle | runs touching the obstacle | 0/10 | 3/10 |" in text
+    assert "| undisturbed | runs touching" not in text
 
 
 @pytest.mark.parametrize("scenarios", ["slipp", "", "slip,,nope"])

@@ -94,6 +94,32 @@ def test_state_vector_layout_and_round_trip():
         hierarchy.SetStateVector(context, x[:-1])
 
 
+def test_state_vector_of_a_tree_coordinator_ends_with_the_trees_discrete_state():
+    """With the behaviour tree, the state vector (which the predictor copies) holds the MP
+    states and then the tree's discrete state: its activations, decisions and blocks."""
+    scenario = load_scenario("obstacle", ["coordinator=behaviour_tree"])
+    built = build_scenario_diagram(scenario, log_signals=False)
+    hierarchy = built.hierarchy
+    tree = hierarchy.tree
+    layout = hierarchy.StateLayout()
+    assert [b.kind for b in layout][-1] == "behaviour_tree"
+    assert {b.kind for b in layout[:-1]} == {"primitive"}
+    context = built.diagram.CreateDefaultContext()
+    initialize_context(scenario, built.scene, context)
+    hierarchy.InitializeState(context)
+    block = layout[-1]
+    x = hierarchy.GetStateVector(context)
+    np.testing.assert_array_equal(x[block.start :], 0.0)
+    x = np.random.default_rng(1).uniform(size=hierarchy.num_states)
+    hierarchy.SetStateVector(context, x)
+    np.testing.assert_array_equal(hierarchy.GetStateVector(context), x)
+    np.testing.assert_array_equal(
+        tree.GetMyContextFromRoot(context).get_discrete_state_vector().CopyToVector(),
+        x[block.start :])
+    sub_context = hierarchy.diagram.GetMyContextFromRoot(context)
+    np.testing.assert_array_equal(hierarchy.diagram.GetOutputPort("state").Eval(sub_context), x)
+
+
 def test_initial_state_is_what_the_python_systems_initialise():
     """InitializeState sets what the Python MPs' and ADs' initialisation events set."""
     scenario = load_scenario("undisturbed", ["predictor.enabled=false"])

@@ -9,7 +9,11 @@ from pydrake.systems.primitives import ConstantVectorSource, Gain
 
 from drake_hds.outputs.diagram_graph import write_diagram_graph
 from drake_hds.outputs.events import crossing_events, first_time_above, time_above_to_the_end
-from drake_hds.outputs.figures import figure_sequence_reentry, figure_skill_signals
+from drake_hds.outputs.figures import (
+    figure_predicted_cost,
+    figure_sequence_reentry,
+    figure_skill_signals,
+)
 
 
 def test_crossing_events_are_the_first_samples_past_the_threshold():
@@ -76,6 +80,20 @@ def test_skill_figure_has_one_panel_per_signal():
     assert len(fig.axes) == 5
     assert len(fig.axes[1].lines) == 2
     np.testing.assert_allclose(fig.axes[0].lines[0].get_ydata(), t * 10.0)
+
+
+def test_predicted_cost_figure_without_stimulus_has_the_cost_and_activation_panels():
+    """The tree has no stimulus: its Fig. 7 shows C and the skills' activations only."""
+    t = np.linspace(0, 1, 11)
+    activation = np.vstack([1 - t, t])
+    fig = figure_predicted_cost(t, predicted_cost=t, names=["Frontal", "Top"],
+                                activation=activation)
+    assert len(fig.axes) == 2
+    np.testing.assert_allclose(fig.axes[1].lines[1].get_ydata(), t)
+    with_terms = figure_predicted_cost(
+        t, predicted_cost=t, names=["Frontal", "Top"], activation=activation,
+        stimulus_terms=np.zeros((2, 2, 11)), term_names=["a", "b"])
+    assert len(with_terms.axes) == 4
 
 
 def test_reentry_figure_marks_each_second_rise_and_shades_the_disturbance():

@@ -22,7 +22,12 @@ from drake_hds.errors import InputError
 from drake_hds.scenario import load_scenario
 from drake_hds.sweep.plan import Vary, make_plan, yaml_number
 from drake_hds.sweep.records import TrialRecords
-from drake_hds.sweep.report import build_report, failure_cause, wilson_interval
+from drake_hds.sweep.report import (
+    build_report,
+    failure_cause,
+    format_markdown,
+    wilson_interval,
+)
 
 #: A trial of a few seconds: 0.2 s of simulated time, no look-ahead.
 SHORT = ["--set", "duration=0.2", "--set", "predictor.enabled=false"]
@@ -258,6 +263,24 @@ def test_report_bins_each_varied_key_per_compared_value():
     assert sum(scenes.values()) == 10 and set(scenes) == {"book_upright", "book_flat"}
     assert left["failures"] == {"not lifted": 10 - left["success"]["successes"]}
     assert right["reaction_time"]["median"] == 0.3
+
+
+def test_report_counts_the_runs_that_touched_an_obstacle():
+    plan = make_plan("obstacle", trials=3, overrides=[], seed=0,
+                     vary=["book_position_noise=uniform(0,0.02)"],
+                     compare="coordinator=activation_dynamics,behaviour_tree")
+    records = [{"index": run.index, "compare": run.compare_value, "parameters": run.parameters,
+                "summary": summary(robot_obstacle_contact=(2.5 if run.compare and run.index
+                                                           else None))}
+               for run in plan.runs()]
+    records.append({**records[-1], "summary": None, "error": "RuntimeError: boom"})
+    left, right = build_report(plan, records)["columns"]
+    assert left["obstacle_contacts"] == {"runs": 3, "touched": 0}
+    assert right["obstacle_contacts"] == {"runs": 3, "touched": 2}
+    assert "| runs touching an obstacle | 0/3 | 2/3 |" in format_markdown(
+        build_report(plan, records))
+    plain = build_report(plan, [{**r, "summary": summary()} for r in records[:6]])
+    assert "touching" not in format_markdown(plain)
 
 
 # -- Sweeps on a cluster ---------------------------------------------------------------------

@@ -74,6 +74,20 @@ an upright book and below Slide-and-Grasp's ~1 for a flat one, and above the oth
 so it is the fallback for both, and it takes over whenever neither specialist is
 responsible (a book tipping over passes through it).
 
+**The predicted cost.** With the scenario's predictor on, the tree reads the same C as the
+ADs' competition (the look-ahead then runs a copy of this tree, see
+:class:`~drake_hds.prediction.Predictor`). A tree cannot be inhibited by degrees, so it does
+what a behaviour-tree user does with a failed precondition: a tick that sees C at or above
+:attr:`BehaviourTreeConfig.predicted_cost_threshold` marks the skill that ran at the previous
+tick *blocked*, and a blocked skill is not eligible (the Selector falls back to the next most
+responsible) until the root activation goes off. So the skill stays blocked once the
+look-ahead of the skill that took over no longer sees the cost, which, for Frontal blocked
+by an obstacle and Top running, is at once: unblocked, Frontal would rank first again and
+run into the obstacle once more. C is held between look-aheads, so after a block the tree
+blocks no other skill for one predictor period (``predicted_cost_period``): until the
+next look-ahead, which predicts the flow of the skill that took over, C is still the blocked
+skill's.
+
 **Activations.** Each tick gives a target 0 or 1 per (skill, child) pair (1: its
 ``Activate`` leaf was ticked). With ``blend_time: 0`` the activations switch to it; with
 ``blend_time > 0`` they ramp linearly towards it at 1 / blend_time per second. A primitive
@@ -83,15 +97,17 @@ same way.
 
 **In Drake**, :class:`BehaviourTreeCoordinator` is a LeafSystem with a periodic discrete
 update every ``tick_period`` that ticks the tree; its discrete state holds the activations
-it outputs and the previous tick's targets (the tree's decisions), and every output but the
-logged skill signals depends on that state alone, so it forms no algebraic loop with the
-primitives, whose g, r, p it reads. The tree's leaves read only the inputs and that state, so
-a tick is a function of the context (py_trees' own statuses do not change a decision).
+it outputs, the previous tick's targets (the tree's decisions) and the blocked skills, and
+every output but the logged skill signals depends on that state alone, so it forms no
+algebraic loop with the primitives, whose g, r, p it reads. The tree's leaves read only the
+inputs and that state, so a tick is a function of the context (py_trees' own statuses do not
+change a decision): a copy of the system given the same state and inputs decides the same,
+which is what the predictor's look-ahead relies on.
 """
 
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -201,6 +217,8 @@ class BehaviourTreeConfig:
         reached: primitive -> the goal distance g below which its part of a stage is done
             (entries given in a scenario replace the defaults one by one).
         hold: primitive -> the looser g threshold that applies while the next stage runs.
+        predicted_cost_threshold: a predicted cost C at or above this blocks the skill that
+            runs (see the module's docstring).
     """
 
     tick_period: float = 0.02
@@ -210,6 +228,7 @@ class BehaviourTreeConfig:
     slip_prediction_error: float = 0.6
     reached: dict[str, float] = field(default_factory=_default_reached)
     hold: dict[str, float] = field(default_factory=_default_hold)
+    predicted_cost_threshold: float = 0.5
 
     def validate(self) -> None:
         """Raises ValueError naming the first field that is not as documented."""
@@ -228,7 +247,7 @@ class BehaviourTreeConfig:
         ):
             fail("blend_time", f"0 (switch) or a time >= tick_period "
                  f"({self.tick_period:g} s)", self.blend_time)
-        for key in ("responsibility_min", "slip_prediction_error"):
+        for key in ("responsibility_min", "slip_prediction_error", "predicted_cost_threshold"):
             value = getattr(self, key)
             if not number(value) or not 0 < value <= 1:
                 fail(key, "a number in (0, 1]", value)
@@ -271,6 +290,7 @@ class _Inputs:
         self.root = 0.0
         self.running: frozenset[tuple[str, str]] = frozenset()
         self.previous_skill: str | None = None
+        self.blocked: frozenset[str] = frozenset()
         # Written by the leaves.
         self.targets: set[tuple[str, str]] = set()
         self.skill: str | None = None
@@ -406,7 +426,7 @@ class BehaviourTree:
         best, best_score = None, -math.inf
         for skill in self.skills:
             r = self.responsibility(skill)
-            if r < config.responsibility_min:
+            if r < config.responsibility_min or skill in inputs.blocked:
                 continue
             score = r + (config.responsibility_margin if skill == inputs.previous_skill else 0)
             if score > best_score:
@@ -447,6 +467,7 @@ class BehaviourTree:
         root: float = 1.0,
         running: Sequence[tuple[str, str]] = (),
         previous_skill: str | None = None,
+        blocked: Collection[str] = (),
     ) -> Decision:
         """Ticks the tree once.
 
@@ -455,6 +476,7 @@ class BehaviourTree:
             root: the root activation.
             running: the pairs that were targeted at the previous tick (the stages that run).
             previous_skill: the skill the Selector ran at the previous tick, or None.
+            blocked: the skills that a predicted cost blocked (not eligible).
         """
         inputs = self._inputs
         inputs.g = {n: float(s[0]) for n, s in signals.items()}
@@ -463,6 +485,7 @@ class BehaviourTree:
         inputs.root = float(root)
         inputs.running = frozenset(running)
         inputs.previous_skill = previous_skill
+        inputs.blocked = frozenset(blocked)
         inputs.targets, inputs.skill, inputs.stages = set(), None, {}
         self.root.tick_once()
         return Decision(
@@ -490,23 +513,36 @@ class BehaviourTreeCoordinator(LeafSystem):
         input_ports:
         - primitive_signals
         - root_activation
+        - predicted_cost
         output_ports:
         - <skill>/<child> (one per pair)
         - <skill>.activation
         - <skill>.child_activation
         - <skill>.signals
+        - state
 
     ``primitive_signals`` (3 P): every primitive's (g, r, p), in ``primitives`` order.
-    Discrete state: [a (M pairs); targets (M); skill a (S); skill targets (S); root (1)],
-    updated every ``tick_period`` from t = 0. Every output but ``<skill>.signals`` (for
-    logging: what the skill's parent would see, as the ADs compute it) depends on the
-    discrete state only. ``<root>.child_activation`` is the skill activations.
+    ``predicted_cost`` (1): the predictor's C (optional: unconnected, C = 0).
+    Discrete state: [a (M pairs); targets (M); skill a (S); skill targets (S); root (1);
+    blocked (S); no block before this time (1)], updated every ``tick_period`` from t = 0;
+    ``state`` outputs it (the predictor copies it into its own tree).
+    ``predicted_cost_period``: the predictor's period [s] (see the module's docstring).
+    Every output but ``<skill>.signals`` (for logging: what the skill's parent would see, as
+    the ADs compute it) depends on the discrete state only. ``<root>.child_activation`` is
+    the skill activations.
     """
 
     def __init__(self, spec, primitives: Sequence[str],
                  config: BehaviourTreeConfig | None = None,
-                 stages: Mapping[str, Sequence[Stage]] | None = None):
+                 stages: Mapping[str, Sequence[Stage]] | None = None,
+                 predicted_cost_period: float = 0.0):
         super().__init__()
+        if not math.isfinite(predicted_cost_period) or predicted_cost_period < 0:
+            raise ValueError(
+                f"BehaviourTreeCoordinator.predicted_cost_period: expected a period >= 0 s, "
+                f"got {predicted_cost_period!r}"
+            )
+        self.predicted_cost_period = float(predicted_cost_period)
         self.tree = BehaviourTree(spec, config, stages)
         self.config = self.tree.config
         self.primitives = list(primitives)
@@ -515,7 +551,8 @@ class BehaviourTreeCoordinator(LeafSystem):
         self._M, self._S = M, S
         self._signals = self.DeclareVectorInputPort("primitive_signals", 3 * len(primitives))
         self._root = self.DeclareVectorInputPort("root_activation", 1)
-        self._xd = self.DeclareDiscreteState(2 * M + 2 * S + 1)
+        self._cost = self.DeclareVectorInputPort("predicted_cost", 1)
+        self._xd = self.DeclareDiscreteState(2 * M + 3 * S + 2)
         self.DeclarePeriodicDiscreteUpdateEvent(self.config.tick_period, 0.0, self._tick)
         state = {self.xd_ticket()}
         self._pair_index = {pair: i for i, pair in enumerate(tree.pairs)}
@@ -547,12 +584,28 @@ class BehaviourTreeCoordinator(LeafSystem):
                     self._skill_signals(context, name)),
                 prerequisites_of_calc={self.xd_ticket(), self._signals.ticket()},
             )
+        self.DeclareVectorOutputPort(
+            "state", 2 * M + 3 * S + 2,
+            lambda context, output: output.SetFromVector(self._state(context)),
+            prerequisites_of_calc=state,
+        )
 
     def get_primitive_signals_input_port(self):
         return self._signals
 
     def get_root_activation_input_port(self):
         return self._root
+
+    def get_predicted_cost_input_port(self):
+        return self._cost
+
+    def get_state_output_port(self):
+        return self.GetOutputPort("state")
+
+    def blocked_skills(self, context) -> list[str]:
+        """The skills that a predicted cost has blocked."""
+        x = self._state(context)[2 * self._M + 2 * self._S + 1 : -1]
+        return [s for s, b in zip(self.tree.skills, x, strict=True) if b > 0.5]
 
     def get_pair_output_port(self, skill: str, child: str):
         return self.GetOutputPort(f"{skill}/{child}")
@@ -604,12 +657,23 @@ class BehaviourTreeCoordinator(LeafSystem):
         x = self._state(context)
         a, targets = x[:M], x[M : 2 * M]
         skill_a, skill_targets = x[2 * M : 2 * M + S], x[2 * M + S : 2 * M + 2 * S]
+        blocked, not_before = x[2 * M + 2 * S + 1 : -1].copy(), x[-1]
         running = [pair for pair, t in zip(tree.pairs, targets, strict=True) if t > 0.5]
         previous = (tree.skills[int(np.argmax(skill_targets))]
                     if S and skill_targets.max() > 0.5 else None)
         root = float(self._root.Eval(context)[0])
-        decision = tree.tick(self._signal_table(context), root=root, running=running,
-                             previous_skill=previous)
+        cost = float(self._cost.Eval(context)[0]) if self._cost.HasValue(context) else 0.0
+        t = context.get_time()
+        if root <= 0.5:
+            blocked[:] = 0.0
+        elif (previous is not None and cost >= config.predicted_cost_threshold
+              and t >= not_before - 1e-9):
+            blocked[tree.skills.index(previous)] = 1.0
+            not_before = t + self.predicted_cost_period
+        decision = tree.tick(
+            self._signal_table(context), root=root, running=running, previous_skill=previous,
+            blocked=[s for s, b in zip(tree.skills, blocked, strict=True) if b > 0.5],
+        )
         new_targets = np.array([1.0 if pair in decision.targets else 0.0
                                 for pair in tree.pairs])
         new_skill_targets = np.array([1.0 if s == decision.skill else 0.0
@@ -617,7 +681,8 @@ class BehaviourTreeCoordinator(LeafSystem):
         kwargs = dict(tick_period=config.tick_period, blend_time=config.blend_time)
         discrete_state.get_mutable_vector(self._xd).SetFromVector(np.concatenate([
             blend(a, new_targets, **kwargs), new_targets,
-            blend(skill_a, new_skill_targets, **kwargs), new_skill_targets, [root],
+            blend(skill_a, new_skill_targets, **kwargs), new_skill_targets, [root], blocked,
+            [not_before],
         ]))
         return EventStatus.Succeeded()
 

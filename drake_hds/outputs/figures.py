@@ -83,25 +83,27 @@ def figure_predicted_cost(
     predicted_cost: np.ndarray,
     names: Sequence[str],
     activation: np.ndarray,
-    stimulus_terms: np.ndarray,
-    term_names: Sequence[str],
+    stimulus_terms: np.ndarray | None = None,
+    term_names: Sequence[str] = (),
     first_collision_time: np.ndarray | None = None,
     title: str = "",
 ) -> Figure:
     """Fig. 7: the predicted cost C; the activations of competing skills; and, per skill, its
-    stimulus broken down into the terms of Eq. 5-10, stacked.
+    stimulus broken down into the terms of Eq. 5-10, stacked (not for a coordinator without
+    stimulus, the behaviour tree: ``stimulus_terms`` None).
 
     Args:
         t: (K,) times [s].
         predicted_cost: (K,) C in [0, 1].
         names: the N skills shown (e.g. Frontal and Top).
         activation: (N, K) their outputs f(u).
-        stimulus_terms: (T, N, K) their stimulus terms, in the order of ``term_names``.
+        stimulus_terms: (T, N, K) their stimulus terms, in the order of ``term_names``, or
+            None.
         first_collision_time: (K,) the time into the horizon of the first predicted contact
             [s] (inf: none), drawn on a second axis of the C panel; or None.
     """
     names = list(names)
-    n = len(names)
+    n = len(names) if stimulus_terms is not None else 0
     fig = Figure(figsize=(8, 2.0 * (2 + n) + 0.6), layout="constrained")
     axes = fig.subplots(2 + n, 1, sharex=True, squeeze=False)[:, 0]
     ax = axes[0]
@@ -125,8 +127,8 @@ def figure_predicted_cost(
     ax.set_ylim(-0.05, 1.05)
     ax.legend(fontsize="small", loc="upper right")
     ax.grid(True, alpha=0.3)
-    terms = np.asarray(stimulus_terms)
-    for i, (ax, name) in enumerate(zip(axes[2:], names, strict=True)):
+    terms = np.asarray(stimulus_terms) if n else np.zeros((0, 0))
+    for i, (ax, name) in enumerate(zip(axes[2:], names[:n], strict=True)):
         positive = np.where(terms[:, i] > 0.0, terms[:, i], 0.0)
         negative = np.where(terms[:, i] < 0.0, terms[:, i], 0.0)
         colors = [f"C{j}" for j in range(len(term_names))]

@@ -36,6 +36,7 @@ from pydrake.systems.framework import (
 from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource, MatrixGain
 
 from drake_hds.control import TaskSpaceControllerConfig
+from drake_hds.coordination import BehaviourTreeConfig
 from drake_hds.errors import InputError, SimulationDivergedError
 from drake_hds.prediction.cost import PredictionCost, StepCost
 from drake_hds.prediction.robot_model import KinematicRobot, acceleration_limits
@@ -147,7 +148,8 @@ class Lookahead:
 
     The copy is built by :func:`~drake_hds.skills.BuildSkillHierarchyDiagram` from ``spec``
     (the call that builds the live hierarchy), on a scene of its own built from the same
-    ``scene`` file; it has no predictor inside. Its ``predicted_cost`` input is 0: the copy
+    ``scene`` file, with the same ``coordinator`` (and ``behaviour_tree`` settings); it has
+    no predictor inside. Its ``predicted_cost`` input is 0: the copy
     predicts the current action flow as it would go on, unaltered by the cost it is there to
     estimate (fed its own C, a predicted collision would stop the predicted motion, and C
     would oscillate between predictions). Cost inhibition already in the copied AD states
@@ -164,6 +166,8 @@ class Lookahead:
         plant_config: MultibodyPlantConfig,
         controller_config: TaskSpaceControllerConfig,
         config: PredictorConfig,
+        coordinator: str = "activation_dynamics",
+        behaviour_tree: BehaviourTreeConfig | None = None,
     ):
         config.validate()
         self.config = config
@@ -178,7 +182,8 @@ class Lookahead:
             self._model_context = self._model_diagram.CreateDefaultContext()
             hierarchy = BuildSkillHierarchyDiagram(
                 spec, robot_scene, controller_config=controller_config, logging_outputs=False,
-                name="skill_hierarchy_copy",
+                name="skill_hierarchy_copy", coordinator=coordinator,
+                behaviour_tree=behaviour_tree,
             )
             sub = builder.AddSystem(hierarchy.diagram)
             plant = robot_scene.plant
@@ -211,7 +216,8 @@ class Lookahead:
             )
             hierarchy = BuildSkillHierarchyDiagram(
                 spec, robot_scene, controller_config=scaled, logging_outputs=False,
-                name="skill_hierarchy_copy",
+                name="skill_hierarchy_copy", coordinator=coordinator,
+                behaviour_tree=behaviour_tree,
             )
             sub = builder.AddSystem(hierarchy.diagram)
             plant = robot_scene.plant
@@ -584,15 +590,18 @@ def AddPredictor(
     in ``builder``) and wires it: the live plant's state and contact results, the hierarchy's
     ``state`` and ``root_activation`` (the output port ``root_activation``) in; C out to the
     ``predicted_cost`` of every activation dynamics with w_c != 0 (0 to the others: their
-    w_c c_i term is 0 anyway, and their c_i stays 0).
+    w_c c_i term is 0 anyway, and their c_i stays 0), or, for a behaviour-tree coordinator,
+    to the root's entry, which the tree reads.
 
     The look-ahead's copy is built from ``spec`` and ``scene_name`` (the file the live scene
-    came from) with the same plant and controller configs as the live hierarchy.
+    came from) with the same plant and controller configs and the same coordinator as the
+    live hierarchy.
     ``time_step``: see :class:`Predictor`.
     """
     lookahead = Lookahead(
         spec, scene_name, plant_config=plant_config, controller_config=controller_config,
-        config=config,
+        config=config, coordinator=hierarchy.coordinator,
+        behaviour_tree=hierarchy.tree.config if hierarchy.tree is not None else None,
     )
     if lookahead.hierarchy.StateLayout() != hierarchy.StateLayout():
         raise ValueError("AddPredictor: the copy's state layout differs from the live one's")
@@ -604,7 +613,11 @@ def AddPredictor(
                     predictor.get_contact_results_input_port())
     builder.Connect(sub.GetOutputPort("state"), predictor.get_hierarchy_state_input_port())
     builder.Connect(root_activation, predictor.get_root_activation_input_port())
-    gain = np.array([[1.0 if spec.skills[s].w_c != 0.0 else 0.0] for s in hierarchy.skills])
+    if hierarchy.tree is not None:  # the tree reads the root's entry
+        gain = np.array([[1.0 if s == spec.root else 0.0] for s in hierarchy.skills])
+    else:
+        gain = np.array([[1.0 if spec.skills[s].w_c != 0.0 else 0.0]
+                         for s in hierarchy.skills])
     to_skills = builder.AddNamedSystem("predicted_cost_to_skills", MatrixGain(gain))
     builder.Connect(predictor.get_predicted_cost_output_port(), to_skills.get_input_port())
     builder.Connect(to_skills.get_output_port(), sub.GetInputPort("predicted_cost"))

@@ -112,7 +112,7 @@ class StateBlock:
     """Where one system's state sits in the hierarchy's state vector."""
 
     name: str
-    kind: str  # "primitive" or "activation_dynamics"
+    kind: str  # "primitive", "activation_dynamics" or "behaviour_tree" (discrete state)
     start: int
     size: int
 
@@ -172,9 +172,12 @@ class SkillHierarchyDiagram:
         return self.diagram.GetMyContextFromRoot(root_context)
 
     def GetStateVector(self, root_context) -> np.ndarray:
-        """Every MP and AD state, in :meth:`StateLayout` order (a copy)."""
+        """Every MP and AD state (and the tree's), in :meth:`StateLayout` order (a copy)."""
         x = self._own_context(root_context).get_continuous_state_vector().CopyToVector()
-        return x[self._index]
+        if self.tree is None:
+            return x[self._index]
+        xd = self.tree.GetMyContextFromRoot(root_context).get_discrete_state_vector()
+        return np.concatenate([x[self._index], xd.CopyToVector()])
 
     def SetStateVector(self, root_context, x: Sequence[float]) -> None:
         """Sets every MP and AD state from a vector in :meth:`StateLayout` order.
@@ -190,8 +193,11 @@ class SkillHierarchyDiagram:
             )
         context = self.diagram.GetMyMutableContextFromRoot(root_context)
         x_all = context.get_continuous_state_vector().CopyToVector()
-        x_all[self._index] = x
+        n = self._index.size
+        x_all[self._index] = x[:n]
         context.SetContinuousState(x_all)
+        if self.tree is not None:
+            self.tree.GetMyMutableContextFromRoot(root_context).SetDiscreteState(x[n:])
 
     def InitializeState(self, root_context) -> None:
         """Sets the state that the Python systems' initialisation events would: each MP's
@@ -201,6 +207,8 @@ class SkillHierarchyDiagram:
         )
         x = np.zeros(self.num_states)
         for block in self.blocks:
+            if block.kind == "behaviour_tree":
+                continue  # at rest: no activation, nothing blocked
             if block.kind == "activation_dynamics":
                 x[block.start : block.start + block.size] = self._ad_initial[block.name]
                 continue
@@ -329,6 +337,7 @@ def BuildSkillHierarchyDiagram(
     name: str = "skill_hierarchy",
     coordinator: str = "activation_dynamics",
     behaviour_tree: BehaviourTreeConfig | None = None,
+    predicted_cost_period: float = 0.0,
 ) -> SkillHierarchyDiagram:
     """Builds the hierarchy of ``spec`` for ``scene``'s plant as one sub-Diagram.
 
@@ -347,9 +356,12 @@ def BuildSkillHierarchyDiagram(
             which reads every MP's (g, r, p) and the root activation and drives the MPs'
             activation inputs where the ADs' outputs did. Its skills log
             ``<skill>.activation``, ``.child_activation`` and ``.signals`` (no potential,
-            stimulus or cost inhibition); ``predicted_cost`` is an input that nothing reads,
-            and the ``state`` output and state vector hold the MP states only.
+            stimulus or cost inhibition); the tree reads the root's entry of
+            ``predicted_cost``, and the ``state`` output and state vector hold the MP states
+            and then the tree's discrete state.
         behaviour_tree: the tree's settings (coordinator ``"behaviour_tree"``).
+        predicted_cost_period: the period of the predictor that feeds ``predicted_cost``
+            [s], for the tree (see :class:`~drake_hds.coordination.BehaviourTreeCoordinator`).
 
     Raises:
         InputError: the spec is invalid, or names a frame, body or joint the scene lacks.
@@ -410,7 +422,8 @@ def BuildSkillHierarchyDiagram(
     tree = None
     if use_tree:
         tree = builder.AddNamedSystem("behaviour_tree", BehaviourTreeCoordinator(
-            spec, list(spec.primitives), behaviour_tree))
+            spec, list(spec.primitives), behaviour_tree,
+            predicted_cost_period=predicted_cost_period))
     for skill_name, entry in spec.skills.items() if not use_tree else ():
         n = len(entry.children)
         parents = parents_of.get(skill_name, [])
@@ -549,6 +562,8 @@ def BuildSkillHierarchyDiagram(
             tree.get_primitive_signals_input_port(),
         )
         builder.Connect(root_pass.get_output_port(0), tree.get_root_activation_input_port())
+        builder.Connect(predicted_cost.get_output_port(skills.index(spec.root)),
+                        tree.get_predicted_cost_input_port())
     for skill_name, entry in spec.skills.items() if not use_tree else ():
         split, signals = ad_out[skill_name]
         num_a, parents = ad_inputs[skill_name]
@@ -627,8 +642,8 @@ def BuildSkillHierarchyDiagram(
             builder.ExportOutput(probe.GetOutputPort(port_name), f"{skill_name}.{port_name}")
         builder.ExportOutput(signals.get_output_port(), f"{skill_name}.signals")
 
-    # The state vector: every MP and AD state, ADs first, then the MP parts; the ``state``
-    # output stacks the same pieces.
+    # The state vector: every MP and AD state, ADs first, then the MP parts, then (with a
+    # tree) the tree's discrete state; the ``state`` output stacks the same pieces.
     blocks, start, pieces = [], 0, []
     for skill_name, ad in ad_systems.items():
         size = ad.num_continuous_states()
@@ -643,6 +658,10 @@ def BuildSkillHierarchyDiagram(
         out, K = mp_out[mp_name]
         pieces.append(out.get_output_port(K + 2))
         start += size
+    if use_tree:
+        size = tree.get_state_output_port().size()
+        blocks.append(StateBlock(tree.get_name(), "behaviour_tree", start, size))
+        pieces.append(tree.get_state_output_port())
     builder.ExportOutput(_mux(builder, "state", pieces).get_output_port(0), "state")
     diagram = builder.Build()
     diagram.set_name(name)
@@ -653,7 +672,8 @@ def BuildSkillHierarchyDiagram(
         offsets[system.get_name()] = offset
         offset += system.num_continuous_states()
     index = np.concatenate(
-        [np.arange(offsets[b.name], offsets[b.name] + b.size) for b in blocks]
+        [np.arange(offsets[b.name], offsets[b.name] + b.size) for b in blocks
+         if b.kind != "behaviour_tree"]
     ).astype(int)
     return SkillHierarchyDiagram(
         diagram=diagram, spec=spec, scene=scene, skills=skills,

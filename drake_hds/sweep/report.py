@@ -16,6 +16,8 @@
    SUCCESS_HEIGHT), ``not grasped`` (fewer than SUCCESS_FINGERS fingers on the book at the
    end), else ``other``.
 6. The completed skills: how many runs ended with each skill (``none``: no skill completed).
+7. In a scene with obstacles: how many runs touched one (``robot_obstacle_contact`` not null)
+   of the runs that report it.
 """
 
 from __future__ import annotations
@@ -100,6 +102,14 @@ def _distribution(records: list[dict], key: str) -> dict:
             "q75": float(q75), "min": float(values.min()), "max": float(values.max())}
 
 
+def _obstacle_contacts(records: list[dict]) -> dict:
+    """Fact 7: ``runs`` (those whose summary has ``robot_obstacle_contact``), ``touched``."""
+    summaries = [r["summary"] for r in records
+                 if r.get("summary") and "robot_obstacle_contact" in r["summary"]]
+    return {"runs": len(summaries),
+            "touched": sum(s["robot_obstacle_contact"] is not None for s in summaries)}
+
+
 def _bins(plan: SweepPlan, records: list[dict]) -> dict[str, list[dict]]:
     """key -> the bins of fact 3: ``{"bin", "low", "high"}`` or ``{"bin", "value"}``, with the
     indices of the trials in it (``"trials"``, dropped from the report)."""
@@ -146,6 +156,7 @@ def _column(label: str, records: list[dict], bins: dict[str, list[dict]]) -> dic
         "reaction_time": _distribution(records, "reaction_time"),
         "max_torque_jump": _distribution(records, "max_torque_jump"),
         "hand_rms_jerk": _distribution(records, "hand_rms_jerk"),
+        "obstacle_contacts": _obstacle_contacts(records),
         "failures": dict(sorted(causes.items(), key=lambda kv: (-kv[1], kv[0]))),
         "skills": dict(sorted(skills.items(), key=lambda kv: (-kv[1], kv[0]))),
         "by_key": by_key,
@@ -163,8 +174,9 @@ def _groups(plan: SweepPlan, records: list[dict]) -> list[list[dict]]:
 def build_report(plan: SweepPlan, records: list[dict]) -> dict:
     """The content of report.json: ``sweep`` (the parameters, without the base scenario),
     ``runs``, ``columns`` (fact 1; each with ``label``, ``success``, ``errors``,
-    ``lift_time``, ``reaction_time``, ``max_torque_jump``, ``hand_rms_jerk``, ``failures``,
-    ``skills``, ``by_key``) and ``figures`` (filled in by :func:`write_report`)."""
+    ``lift_time``, ``reaction_time``, ``max_torque_jump``, ``hand_rms_jerk``,
+    ``obstacle_contacts``, ``failures``, ``skills``, ``by_key``) and ``figures`` (filled in
+    by :func:`write_report`)."""
     parameters = {k: v for k, v in plan.parameters().items() if k != "base_scenario"}
     bins = _bins(plan, records)
     return {
@@ -216,6 +228,10 @@ def format_markdown(report: dict) -> str:
         ["median largest torque jump at a switch [N m]",
          *(_median(c["max_torque_jump"]) for c in columns)],
         ["median hand RMS jerk [m/s^3]", *(_median(c["hand_rms_jerk"]) for c in columns)],
+        *([["runs touching an obstacle",
+            *(f"{c['obstacle_contacts']['touched']}/{c['obstacle_contacts']['runs']}"
+              for c in columns)]]
+          if any(c["obstacle_contacts"]["runs"] for c in columns) else []),
         ["errors", *(str(c["errors"]) for c in columns)],
     ])
     for key in columns[0]["by_key"]:
