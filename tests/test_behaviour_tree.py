@@ -235,6 +235,7 @@ def test_a_predicted_cost_blocks_the_running_skill_until_the_root_goes_off():
     assert system.blocked_skills(context) == ["Frontal"]
     assert system.GetOutputPort("Top.activation").Eval(context)[0] == 1.0
     assert system.GetOutputPort("Frontal.activation").Eval(context)[0] == 0.0
+    assert system.GetOutputPort("Grasp-Box.activation").Eval(context)[0] == 1.0
     # C is still the value the look-ahead of Frontal gave: within one predictor period
     # Top is not blocked by it.
     simulator.AdvanceTo(0.15)

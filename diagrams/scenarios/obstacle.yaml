@@ -6,7 +6,8 @@
 #
 # Every field not given here is the default of drake_hds.scenario.Scenario; any can be
 # overridden with --set, e.g. --set predictor.enabled=false for the same run without the
-# look-ahead.
+# look-ahead, or --set coordinator=behaviour_tree for the behaviour-tree baseline, whose
+# look-ahead runs a copy of the tree (the predicted cost blocks Frontal, and Top takes over).
 name: obstacle
 skill_spec: grasp_box.yaml
 scene: book_upright_obstacle

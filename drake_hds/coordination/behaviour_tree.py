@@ -617,7 +617,7 @@ class BehaviourTreeCoordinator(LeafSystem):
     def _skill_activation(self, context, name: str) -> float:
         x = self._state(context)
         if name == self.tree.spec.root:
-            return float(x[-1])
+            return float(x[2 * self._M + 2 * self._S])
         return float(x[2 * self._M + self.tree.skills.index(name)])
 
     def _child_activations(self, context, name: str) -> np.ndarray:

@@ -34,7 +34,8 @@ analysis. ``tests/test_lean_hierarchy.py`` checks that both give the same activa
   see them) for every primitive and skill, and per skill ``<skill>.child_activation``,
   ``<skill>.potential``, ``<skill>.cost_inhibition`` (N each), ``<skill>.stimulus`` (N) and
   ``<skill>.stimulus_terms`` (6 N, term-major). Outputs that nothing reads cost nothing;
-- ``state``: every MP and AD state, in the order of :meth:`SkillHierarchyDiagram.StateLayout`.
+- ``state``: every MP and AD state (with a behaviour-tree coordinator: every MP state and
+  then the tree's discrete state), in the order of :meth:`SkillHierarchyDiagram.StateLayout`.
 
 **The state vector.** :meth:`SkillHierarchyDiagram.GetStateVector` and
 :meth:`SkillHierarchyDiagram.SetStateVector` read and write those states in a root context;
