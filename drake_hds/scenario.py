@@ -502,9 +502,16 @@ def build_scenario_diagram(
         if scenario.hierarchy == "python":
             log(f"{spec.root}.activation", step.get_output_port())
     if meshcat is not None:
+        # About 30 frames a second, at plant steps: a publish between them would split the
+        # integrator's steps of the MP and AD states, and the run would differ (in the last
+        # digits, and more where contact amplifies them) from the same run without Meshcat,
+        # a sweep's trial.
+        h = scenario.plant_config.time_step
         MeshcatVisualizer.AddToBuilder(
             builder, scene.scene_graph, meshcat,
-            MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 30),
+            MeshcatVisualizerParams(role=Role.kIllustration,
+                                    publish_period=max(1, round(1 / 30 / h)) * h if h > 0
+                                    else 1 / 30),
         )
     diagram = builder.Build()
     diagram.set_name(scenario.name or "scenario")

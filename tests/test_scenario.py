@@ -333,3 +333,28 @@ def test_book_pushed_off_the_table_comes_to_rest_on_the_floor(tmp_path):
     height = signals["book.height"]
     k = int(np.argmax(height < -0.05))
     assert t[k] == pytest.approx(left, abs=1e-9) and np.all(height[:k] >= -0.05)
+
+
+def test_meshcat_does_not_change_the_run():
+    """The recording visualizer publishes at plant steps, so a run with Meshcat (drake-hds
+    simulate) takes the same integrator steps as the same run without it (a sweep's trial):
+    the same state after the same steps."""
+    from pydrake.geometry import Meshcat
+
+    from drake_hds.scenario import make_simulator
+
+    scenario = load_scenario("undisturbed", ["predictor.enabled=false", "duration=0.1"])
+    runs = []
+    for meshcat in (None, Meshcat()):
+        built = build_scenario_diagram(scenario, meshcat=meshcat, log_signals=False)
+        simulator = make_simulator(built)
+        context = simulator.get_mutable_context()
+        initialize_context(scenario, built.scene, context)
+        built.hierarchy.InitializeState(context)
+        simulator.Initialize()
+        simulator.AdvanceTo(0.1)
+        runs.append((simulator.get_num_steps_taken(),
+                     context.get_continuous_state_vector().CopyToVector()))
+    (steps, x), (steps_meshcat, x_meshcat) = runs
+    assert steps_meshcat == steps == 100
+    np.testing.assert_array_equal(x_meshcat, x)
