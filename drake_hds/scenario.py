@@ -127,7 +127,9 @@ class Scenario:
         book_position: the book centre's world position at t = 0 [m]; default the scene's.
         book_rpy_deg: the book's world roll-pitch-yaw at t = 0 [deg]; default the scene's.
         book_position_noise: standard deviation [m] of a random horizontal offset of the book,
-            drawn from ``random_seed`` (0: none).
+            drawn from ``random_seed`` (0: none). A start pose (with its offset) more than
+            1 mm inside another body is an input error (the book starts 5 mm from the
+            obstacle of ``book_upright_obstacle``).
         disturbances: physical disturbances during the run: pushes on bodies (untagged
             items, :class:`~drake_hds.disturbances.Push`) and changes of a body's friction
             (``!FrictionChange`` items, :class:`~drake_hds.disturbances.FrictionChange`).
@@ -548,6 +550,35 @@ def initialize_context(scenario: Scenario, scene: RobotScene, context) -> None:
         rng = np.random.default_rng(scenario.random_seed)
         p = p + np.array([*rng.normal(0.0, scenario.book_position_noise, 2), 0.0])
     scene.plant.SetFreeBodyPose(plant_context, scene.book_body, RigidTransform(R, p))
+    _check_book_is_clear(scenario, scene, context)
+
+
+#: How deep [m] the book may start in another body (it rests on the table at about 0).
+START_PENETRATION_TOLERANCE = 1e-3
+
+
+def _check_book_is_clear(scenario: Scenario, scene: RobotScene, context) -> None:
+    """Raises InputError if the book's start pose overlaps another body by more than
+    START_PENETRATION_TOLERANCE: contact would throw it out at the first step, and the run
+    would say nothing of the skills (a book position or noise draw next to an obstacle)."""
+    scene_graph = scene.scene_graph
+    inspector = scene_graph.model_inspector()
+    book = set(inspector.GetGeometries(
+        scene.plant.GetBodyFrameIdOrThrow(scene.book_body.index()), Role.kProximity))
+    query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
+    for pair in query.ComputeSignedDistancePairwiseClosestPoints(max_distance=0.0):
+        if pair.distance >= -START_PENETRATION_TOLERANCE or not ({pair.id_A, pair.id_B} & book):
+            continue
+        other = pair.id_B if pair.id_A in book else pair.id_A
+        keys = "book_position" if scenario.book_position is not None else "the scene's book pose"
+        if scenario.book_position_noise > 0:
+            keys += (f" with book_position_noise {scenario.book_position_noise:g} "
+                     f"(random_seed {scenario.random_seed})")
+        raise InputError(
+            f"scenario {scenario.name!r}: {keys}: expected a start pose of the book clear of "
+            f"the other bodies, got one {1e3 * -pair.distance:.1f} mm inside "
+            f"{inspector.GetName(other)}"
+        )
 
 
 class ProgressBar:
@@ -933,6 +964,7 @@ def run_scenario(
     # first file is written: bad input leaves no output behind.
     built = build_scenario_diagram(scenario, meshcat=meshcat)
     simulator = make_simulator(built)
+    initialize_context(scenario, built.scene, simulator.get_mutable_context())  # the start pose
     out_dir.mkdir(parents=True, exist_ok=True)
     if figures and write_diagram_graph(built.diagram, out_dir / "diagram.dot") is None:
         print(GRAPHVIZ_HINT, file=sys.stderr)

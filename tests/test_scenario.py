@@ -358,3 +358,21 @@ def test_meshcat_does_not_change_the_run():
     (steps, x), (steps_meshcat, x_meshcat) = runs
     assert steps_meshcat == steps == 100
     np.testing.assert_array_equal(x_meshcat, x)
+
+
+def test_a_book_that_starts_inside_another_body_is_one_input_error(tmp_path):
+    """A start pose of the book 5 mm into the obstacle (contact would throw it off the table at
+    the first step): one line naming the key and the body, exit 2, nothing written."""
+    out = tmp_path / "run"
+    result = _drake_hds("simulate", "obstacle", "--no-progress", "--out", out,
+                        "--set", "book_position=[0.79, -0.4, 0.87]")
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1
+    assert re.search(r"book_position: expected a start pose of the book clear of the other "
+                     r"bodies, got one 5\.0 mm inside obstacle::", lines[0]), lines[0]
+    assert not out.exists()
+    # Resting on the table (about 0 mm) is clear.
+    scenario = load_scenario("obstacle")
+    built = build_scenario_diagram(scenario, log_signals=False)
+    initialize_context(scenario, built.scene, built.diagram.CreateDefaultContext())
