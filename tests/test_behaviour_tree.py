@@ -315,10 +315,13 @@ def test_the_predictor_turns_the_tree_from_frontal_to_top_before_the_obstacle(tm
     )
     assert result.returncode == 0, result.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["success"] and summary["skill"] == "Top", summary
+    # 5 s: the book is lifted, though Top's lift has not reached its goal (no completed
+    # skill yet); its events say which skill lifted it.
+    assert summary["success"], summary
     assert summary["robot_obstacle_contact"] is None
     assert summary["max_predicted_cost"] >= 0.5
     events = summary["events"]
+    assert events["Top-Lift"]["on"] and events["Top"]["off"] == []
     # Frontal ran before the cost was predicted, and never again once blocked.
     assert events["Frontal"]["on"] == [pytest.approx(0.5, abs=0.03)]
     assert events["Frontal"]["off"][0] < events["Top"]["on"][0] + 0.03
