@@ -16,6 +16,10 @@ Usage::
         [--scenarios undisturbed,falling_book,moved_book,slip,obstacle]
         [--out out/coordinators]
         [--table benchmarks/results/coordinators.md]
+        [--set KEY=VALUE ...]
+
+``--set`` goes to every sweep, e.g. ``--set behaviour_tree.blend_time=0.2`` for the tree's
+ramped switching (the activation dynamics ignore the ``behaviour_tree`` keys).
 """
 
 import argparse
@@ -46,10 +50,13 @@ ROWS = [
 ]
 
 
-def sweep_command(scenario: str, *, trials: int, workers: int, seed: int, out: Path) -> list:
+def sweep_command(scenario: str, *, trials: int, workers: int, seed: int, out: Path,
+                  overrides: tuple[str, ...] = ()) -> list:
     command = ["drake-hds", "sweep", scenario, "--trials", str(trials), "--seed", str(seed)]
     if scenario not in WITH_PREDICTOR:
         command += ["--set", "predictor.enabled=false"]
+    for override in overrides:
+        command += ["--set", override]
     command += ["--compare", COMPARE, "--workers", str(workers), "--out", str(out / scenario),
                 "--no-progress"]
     for vary in SCENARIOS[scenario]:
@@ -103,6 +110,8 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=Path("out/coordinators"))
     parser.add_argument("--table", type=Path,
                         default=Path(__file__).parent / "results" / "coordinators.md")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a scenario override for every sweep (repeatable)")
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)
     if args.trials < 1 or args.workers < 1:
@@ -118,7 +127,7 @@ def main(argv=None) -> int:
     reports, commands = {}, {}
     for scenario in scenarios:
         command = sweep_command(scenario, trials=args.trials, workers=args.workers,
-                                seed=args.seed, out=args.out)
+                                seed=args.seed, out=args.out, overrides=tuple(args.set))
         commands[scenario] = command
         # As the command reads, run by this interpreter (its drake-hds need not be on PATH).
         result = subprocess.run([sys.executable, "-m", "drake_hds.cli", *command[1:]],

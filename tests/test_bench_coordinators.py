@@ -37,6 +37,16 @@ def test_each_scenario_is_one_compare_sweep_that_the_sweep_parser_reads(bench, t
         assert ("predictor.enabled=false" in command) == (scenario != "obstacle")
 
 
+def test_overrides_go_to_every_sweep_after_the_predictor_switch(bench, tmp_path):
+    for scenario in bench.SCENARIOS:
+        command = bench.sweep_command(scenario, trials=3, workers=1, seed=0, out=tmp_path,
+                                      overrides=("behaviour_tree.blend_time=0.2",))
+        i = command.index("behaviour_tree.blend_time=0.2")
+        assert command[i - 1] == "--set"
+        if scenario != "obstacle":
+            assert command.index("predictor.enabled=false") < i
+
+
 def test_table_puts_the_coordinators_side_by_side(bench, tmp_path):
     reports = {"falling_book": {"columns": [
         _column("coordinator=activation_dynamics", 9, 10, 7.6),
