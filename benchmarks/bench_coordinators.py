@@ -13,7 +13,7 @@ with the same ``--out`` and only the missing trials run.
 Usage::
 
     python3 benchmarks/bench_coordinators.py [--trials 40] [--workers 2] [--seed 0]
-        [--scenarios undisturbed,falling_book,moved_book,slip,obstacle]
+        [--scenarios undisturbed,falling_book,moved_book,slip,slip_after_lift,obstacle]
         [--out out/coordinators]
         [--table benchmarks/results/coordinators.md]
         [--set KEY=VALUE ...]
@@ -35,6 +35,8 @@ SCENARIOS = {
     "falling_book": ["disturbances.0.start=uniform(1.0,1.4)"],
     "moved_book": ["disturbances.0.start=uniform(1.0,1.4)"],
     "slip": ["disturbances.0.start=uniform(3.0,3.4)"],
+    # The same slip 0.0-0.4 s after Lift came on: each coordinator in the same phase.
+    "slip_after_lift": ["disturbances.0.start=uniform(0.0,0.4)"],
     "obstacle": ["book_position_noise=uniform(0,0.02)"],
 }
 #: The scenarios whose comparison keeps the scenario's predictor (on).

@@ -54,7 +54,7 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource, TrajectorySo
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_hds.disturbances import FrictionChange, FrictionChanges, Push, advance_with_changes
-from drake_hds.errors import SimulationDivergedError
+from drake_hds.errors import InputError, SimulationDivergedError
 from drake_hds.robot import (
     JointPdController,
     JointPdGains,
@@ -359,6 +359,11 @@ def _split(timed: dict, has_contact: bool) -> dict:
 def run_bench(scenario: Scenario, *, duration: float | None = None, profile: int = 0) -> dict:
     """Measures the plant alone, the full hierarchy and the physics floor on ``scenario``;
     returns the figures (see the module docstring and ``drake-hds bench --help``)."""
+    for k, d in enumerate(scenario.disturbances):
+        if d.after:
+            raise InputError(
+                f"bench: disturbances[{k}].after: expected \"\" (the physics floor replays "
+                f"disturbances at fixed times), got {d.after!r}")
     duration = scenario.duration if duration is None else duration
     scenario = dataclasses.replace(scenario, duration=duration)
     h = float(scenario.plant_config.time_step)

@@ -35,11 +35,14 @@ from drake_hds._yaml import apply_overrides, load_typed
 from drake_hds.control import TaskSpaceControllerConfig
 from drake_hds.coordination import COORDINATORS, BehaviourTreeConfig
 from drake_hds.disturbances import (
+    DisturbanceTrigger,
     FrictionChange,
     FrictionChanges,
     Push,
     PushDisturbances,
     advance_with_changes,
+    resolve_disturbances,
+    trigger_names,
 )
 from drake_hds.errors import InputError, SimulationDivergedError
 from drake_hds.outputs import metrics
@@ -372,10 +375,21 @@ class ScenarioDiagram:
     meshcat: Meshcat | None
     predictor: Predictor | None = None
     friction_changes: FrictionChanges | None = None
+    trigger: DisturbanceTrigger | None = None
 
     @property
     def spec(self):
         return self.hierarchy.spec
+
+    def disturbances(self, context) -> list[Push | FrictionChange]:
+        """The scenario's disturbances with absolute start times, as they happened in the run
+        in ``context`` (the root context): one that starts after an event, ``start`` after
+        its trigger fired; one whose trigger had not fired is left out."""
+        disturbances = self.scenario.disturbances
+        if self.trigger is None:
+            return list(disturbances)
+        return resolve_disturbances(disturbances, self.trigger.TriggerTimes(
+            self.trigger.GetMyContextFromRoot(context)))
 
 
 def _control_step(scenario: Scenario) -> float:
@@ -431,11 +445,16 @@ def build_scenario_diagram(
     plant = scene.plant
     controller_config = effective_controller_config(scenario)
     step = _add_root_activation(builder, scenario.activation_time)
+    triggers = trigger_names(scenario.disturbances)
+    _check_triggers(scenario, spec)
     predictor = None
+    sub = None  # the lean hierarchy's sub-Diagram, as added
     if scenario.hierarchy == "lean":
         hierarchy = BuildSkillHierarchyDiagram(
             spec, scene, controller_config=controller_config,
-            controller_period=scenario.controller_period, logging_outputs=log_signals,
+            controller_period=scenario.controller_period,
+            # A trigger reads its primitive's or skill's activation output.
+            logging_outputs=log_signals or bool(triggers),
             coordinator=scenario.coordinator, behaviour_tree=scenario.behaviour_tree,
             predicted_cost_period=(
                 scenario.predictor.period if scenario.predictor.enabled else 0.0),
@@ -465,18 +484,31 @@ def build_scenario_diagram(
             builder, spec=spec, scene=scene, controller_config=controller_config
         )
         builder.Connect(step.get_output_port(), hierarchy.root_activation_input)
+    trigger = None
+    if triggers:
+        trigger = builder.AddNamedSystem(
+            "disturbance_trigger",
+            DisturbanceTrigger(triggers, period=scenario.plant_config.time_step))
+        for name in triggers:
+            builder.Connect(_activation_port(hierarchy, sub, step, name),
+                            trigger.GetInputPort(name))
     pushes = scenario_disturbances(scenario, Push)
     friction_changes = None
     try:
         if pushes:
-            system = PushDisturbances(plant, list(pushes.values()), where=list(pushes))
+            system = PushDisturbances(plant, list(pushes.values()), where=list(pushes),
+                                      triggers=triggers)
             builder.AddNamedSystem("disturbances", system)
-            builder.Connect(system.get_output_port(),
+            builder.Connect(system.GetOutputPort("applied_spatial_force"),
                             plant.get_applied_spatial_force_input_port())
+            if system.HasInputPort("trigger_times"):
+                builder.Connect(trigger.GetOutputPort("trigger_times"),
+                                system.GetInputPort("trigger_times"))
         changes = scenario_disturbances(scenario, FrictionChange)
         if changes:
             friction_changes = FrictionChanges(
-                plant, scene.scene_graph, list(changes.values()), where=list(changes)
+                plant, scene.scene_graph, list(changes.values()), where=list(changes),
+                trigger=trigger,
             )
     except ValueError as e:
         raise InputError(f"scenario: {e}") from None
@@ -520,7 +552,28 @@ def build_scenario_diagram(
     return ScenarioDiagram(
         scenario=scenario, diagram=diagram, scene=scene, hierarchy=hierarchy, logs=logs,
         meshcat=meshcat, predictor=predictor, friction_changes=friction_changes,
+        trigger=trigger,
     )
+
+
+def _check_triggers(scenario: Scenario, spec) -> None:
+    """Every ``after`` names a primitive or skill of the scenario's skill spec."""
+    names = [*spec.primitives, *spec.skills]
+    for k, d in enumerate(scenario.disturbances):
+        if d.after and d.after not in names:
+            raise InputError(
+                f"scenario: disturbances[{k}].after: expected \"\" or a primitive or skill of "
+                f"{scenario.skill_spec} ({', '.join(names)}), got {d.after!r}")
+
+
+def _activation_port(hierarchy, sub, step, name: str):
+    """The output port of ``name``'s activation: of the lean hierarchy's sub-Diagram ``sub``
+    as added, or of the Python hierarchy's systems (the root's is the step ``step``)."""
+    if sub is not None:
+        return sub.GetOutputPort(f"{name}.activation")
+    if name == hierarchy.spec.root:
+        return step.get_output_port()
+    return hierarchy.activation[name]
 
 
 def scenario_disturbances(scenario: Scenario, kind: type) -> dict[str, object]:
@@ -856,7 +909,9 @@ def summarize(
     ``left_table`` (the first time [s] it was more than LEFT_TABLE_DEPTH below the table top,
     i.e. the book fell off the table, or null); ``dropped`` (it was lifted above
     SUCCESS_HEIGHT and came back below LIFT_HEIGHT); ``disturbance_time`` (the start of the
-    first disturbance [s], or null); ``reaction_time`` (from then to the first rise through
+    first disturbance [s], or null; of one that starts after an event, when it did);
+    ``disturbance_windows`` (each disturbance's [start, end] as it happened; one whose
+    trigger never fired is left out); ``reaction_time`` (from then to the first rise through
     0.5 of an activation that was below it, i.e. a new skill or a re-entered stage, or null);
     ``regrasp_count`` (how often a sequence re-entered an earlier stage: on events of a child
     after a later child of its sequence had come on); ``max_torque_jump`` (the largest change
@@ -879,8 +934,8 @@ def summarize(
         name: skill.children for name, skill in spec.skills.items()
         if skill.aggregation == "sequence"
     }
-    pushes = built.scenario.disturbances
-    disturbance_time = min(p.start for p in pushes) if pushes else None
+    disturbances = built.disturbances(context)
+    disturbance_time = min(d.start for d in disturbances) if disturbances else None
     height = signals["book.height"]
     fingers = _fingers_touching_book(
         built.scene, built.scene.plant.GetMyContextFromRoot(context)
@@ -897,6 +952,7 @@ def summarize(
         "left_table": metrics.left_table_time(t, height),
         "dropped": metrics.dropped(t, height),
         "disturbance_time": disturbance_time,
+        "disturbance_windows": [[d.start, d.start + d.duration] for d in disturbances],
         "reaction_time": metrics.reaction_time(t, activations, disturbance_time),
         "regrasp_count": metrics.regrasp_count(events, sequences),
         "max_torque_jump": (
@@ -1034,7 +1090,7 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
         )
         write_atomically(out_dir / "activations.png",
                          lambda tmp: fig.savefig(tmp, dpi=110))
-    windows = [(d.start, d.start + d.duration) for d in scenario.disturbances]
+    windows = [tuple(w) for w in summary["disturbance_windows"]]
     for name, skill in built.spec.skills.items():
         children = list(skill.children)
         if skill.aggregation != "sequence" or not metrics.regrasp_count(

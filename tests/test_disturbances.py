@@ -137,3 +137,171 @@ def test_slippery_fingers_drop_the_book_and_the_sequence_re_enters(tmp_path):
     signals = np.load(out / "signals.npz")
     t, p = signals["t"], signals["Fingers-Close.p"]
     assert p[(t > 5.0) & (t < t_close_off)].max() == pytest.approx(1.0)
+
+
+# ---------------------------------------------------------------- windows after an event
+
+def test_trigger_records_the_first_step_at_the_level_and_keeps_it():
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from drake_hds.disturbances import DisturbanceTrigger
+
+    builder = DiagramBuilder()
+    # Rises through 0.5 at t = 0.0125 s, falls back below it at 0.03 s.
+    a = PiecewisePolynomial.FirstOrderHold([0.0, 0.025, 0.03, 0.04], [[0.0, 1.0, 0.2, 0.2]])
+    source = builder.AddSystem(TrajectorySource(a))
+    never = builder.AddSystem(TrajectorySource(PiecewisePolynomial(np.array([[0.49]]))))
+    trigger = builder.AddSystem(DisturbanceTrigger(["Lift", "Close"], period=0.001))
+    builder.Connect(source.get_output_port(), trigger.GetInputPort("Lift"))
+    builder.Connect(never.get_output_port(), trigger.GetInputPort("Close"))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = trigger.GetMyContextFromRoot(simulator.get_context())
+    simulator.AdvanceTo(0.012)
+    assert trigger.TriggerTimes(context) == {"Lift": None, "Close": None}
+    simulator.AdvanceTo(0.04)
+    times = trigger.TriggerTimes(context)
+    assert times["Lift"] == pytest.approx(0.013) and times["Close"] is None
+    assert trigger.GetOutputPort("trigger_times").Eval(context)[0] == pytest.approx(0.013)
+
+
+def test_resolve_gives_absolute_starts_and_drops_what_never_fired():
+    from drake_hds.disturbances import resolve_disturbances
+
+    fixed = Push(start=1.0)
+    after_lift = FrictionChange(body="book", start=0.2, after="Lift")
+    after_close = Push(start=0.1, after="Fingers-Close")
+    resolved = resolve_disturbances([fixed, after_lift, after_close],
+                                    {"Lift": 3.0, "Fingers-Close": None})
+    assert resolved[0] is fixed
+    assert len(resolved) == 2
+    assert resolved[1].start == pytest.approx(3.2) and resolved[1].after == ""
+    assert after_lift.start == 0.2  # the scenario's own item is left alone
+
+
+def _start(built, simulator):
+    """Initializes the run as simulate() does: the start state, then the hierarchy's."""
+    from drake_hds.scenario import initialize_context
+
+    context = simulator.get_mutable_context()
+    initialize_context(built.scenario, built.scene, context)
+    if hasattr(built.hierarchy, "InitializeState"):  # the lean hierarchy's start state
+        built.hierarchy.InitializeState(context)
+    simulator.Initialize()
+    return context
+
+
+@pytest.mark.parametrize("hierarchy, after, steps", [
+    ("lean", "Grasp-Box", 30), ("python", "Grasp-Box", 30), ("lean", "Pre-Grasp", 400)])
+def test_push_after_an_event_acts_for_its_window_from_the_trigger(hierarchy, after, steps):
+    """Pushed 0.002 s after the trigger fired, for 0.003 s. The root comes on at 0.004 s
+    (the activation time); Pre-Grasp, Frontal's first stage, about 0.38 s later."""
+    scenario = load_scenario("undisturbed", [
+        f"disturbances=[{{body: book, after: {after}, start: 0.002, duration: 0.003, "
+        "force: [0, 1, 0]}]", "predictor.enabled=false", "activation_time=0.004",
+        f"duration={steps * 0.001}", f"hierarchy={hierarchy}"])
+    built = build_scenario_diagram(scenario, log_signals=False)
+    pushes = built.diagram.GetSubsystemByName("disturbances")
+    simulator = make_simulator(built)
+    context = _start(built, simulator)
+    active = []
+    for k in range(1, steps + 1):
+        simulator.AdvanceTo(k * 0.001)
+        forces = pushes.GetOutputPort("applied_spatial_force").Eval(
+            pushes.GetMyContextFromRoot(context))
+        active.append(len(forces))
+    fired = built.trigger.TriggerTimes(built.trigger.GetMyContextFromRoot(context))[after]
+    assert fired is not None and fired >= 0.004 - 1e-12
+    if after == "Grasp-Box":
+        assert fired == pytest.approx(0.004)
+    # The push holds on [fired + 0.002, fired + 0.005): three plant steps.
+    k0 = int(round((fired + 0.002) / 0.001))
+    assert active == [int(k0 <= k < k0 + 3) for k in range(1, steps + 1)]
+    [push] = built.disturbances(context)
+    assert push.start == pytest.approx(fired + 0.002) and push.after == ""
+
+
+def test_friction_change_after_an_event_holds_for_its_window_from_the_trigger():
+    scenario = load_scenario("undisturbed", [
+        "disturbances=[!FrictionChange {model: hand, body: '', after: Grasp-Box, "
+        "start: 0.002, duration: 0.003, mu: 0.05}]",
+        "predictor.enabled=false", "activation_time=0.004", "duration=0.02"])
+    built = build_scenario_diagram(scenario, log_signals=False)
+    plant = built.scene.plant
+    finger = plant.GetCollisionGeometriesForBody(plant.GetBodyByName("bh_finger3_distal"))[0]
+    simulator = make_simulator(built)
+    context = _start(built, simulator)
+    seen = []
+    for t in (0.005, 0.0065, 0.0085, 0.0095, 0.012):
+        advance_with_changes(simulator, t, built.friction_changes)
+        seen.append(_friction(built, context, finger))
+    # Applied at the first plant step at or after each boundary (0.006 s and 0.009 s).
+    assert seen == pytest.approx([1.0, 0.05, 0.05, 1.0, 1.0])
+    assert simulator.get_monitor() is None  # the monitor it added is gone
+
+
+def test_a_trigger_keeps_the_simulators_own_monitor():
+    scenario = load_scenario("undisturbed", [
+        "disturbances=[!FrictionChange {model: hand, body: '', after: Grasp-Box, "
+        "start: 0.0, duration: 0.003, mu: 0.05}]",
+        "predictor.enabled=false", "activation_time=0.002", "duration=0.01"])
+    built = build_scenario_diagram(scenario, log_signals=False)
+    simulator = make_simulator(built)
+    calls = []
+
+    def own(root_context):
+        calls.append(root_context.get_time())
+        from pydrake.systems.framework import EventStatus
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(own)
+    _start(built, simulator)
+    advance_with_changes(simulator, 0.01, built.friction_changes)
+    assert len(calls) >= 10 and calls[-1] == pytest.approx(0.01)
+    assert simulator.get_monitor() is not None
+
+
+@pytest.mark.parametrize(
+    "item, message",
+    [
+        ("{body: book, after: Lfit}",
+         r"disturbances\[0\]\.after: expected \"\" or a primitive or skill of grasp_box\.yaml"),
+        ("!FrictionChange {body: book, after: 3}",
+         r"disturbances\[0\]\.after: expected a string, got 3"),
+    ],
+)
+def test_bad_trigger_is_one_input_error(item, message):
+    with pytest.raises(InputError, match=message):
+        scenario = load_scenario("undisturbed", [f"disturbances=[{item}]",
+                                                 "predictor.enabled=false"])
+        build_scenario_diagram(scenario, log_signals=False)
+
+
+def test_summary_times_a_triggered_disturbance_from_the_run(tmp_path):
+    """disturbance_time is when the push happened: 0.1 s after the root came on at 0.5 s; a
+    push after Lift, which never comes on in 0.7 s, did not happen."""
+    from drake_hds.scenario import run_scenario
+
+    scenario = load_scenario("undisturbed", [
+        "disturbances=[{body: book, after: Grasp-Box, start: 0.1, duration: 0.05, "
+        "force: [0, 0.1, 0]}, {body: book, after: Lift, start: 0.0, force: [0, 0.1, 0]}]",
+        "predictor.enabled=false", "duration=0.7"])
+    summary = run_scenario(scenario, out_dir=tmp_path, progress=False)
+    assert summary["disturbance_time"] == pytest.approx(0.6)
+    [window] = summary["disturbance_windows"]
+    assert window == pytest.approx([0.6, 0.65])
+    assert (tmp_path / "activations.png").is_file()
+    assert json.loads((tmp_path / "summary.json").read_text())["disturbance_time"] == \
+        pytest.approx(0.6)
+
+
+def test_bench_refuses_a_triggered_disturbance():
+    from drake_hds.bench import run_bench
+
+    scenario = load_scenario("undisturbed", [
+        "disturbances=[{body: book, after: Lift, start: 0.1}]", "predictor.enabled=false"])
+    with pytest.raises(InputError, match=r"bench: disturbances\[0\]\.after: expected \"\""):
+        run_bench(scenario, duration=0.01)
