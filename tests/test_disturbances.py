@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 import pytest
+from pydrake.systems.framework import EventStatus
 
 from drake_hds.disturbances import FrictionChange, Push, advance_with_changes
 from drake_hds.errors import InputError
@@ -224,12 +225,18 @@ def test_push_after_an_event_acts_for_its_window_from_the_trigger(hierarchy, aft
     assert push.start == pytest.approx(fired + 0.002) and push.after == ""
 
 
-def test_friction_change_after_an_event_holds_for_its_window_from_the_trigger():
+def _built_with_slippery_hand_after_the_root(start: float, activation_time: float):
+    """A short undisturbed run whose hand turns slippery ``start`` after the root came on,
+    for 0.003 s."""
     scenario = load_scenario("undisturbed", [
         "disturbances=[!FrictionChange {model: hand, body: '', after: Grasp-Box, "
-        "start: 0.002, duration: 0.003, mu: 0.05}]",
-        "predictor.enabled=false", "activation_time=0.004", "duration=0.02"])
-    built = build_scenario_diagram(scenario, log_signals=False)
+        f"start: {start}, duration: 0.003, mu: 0.05}}]",
+        "predictor.enabled=false", f"activation_time={activation_time}", "duration=0.02"])
+    return build_scenario_diagram(scenario, log_signals=False)
+
+
+def test_friction_change_after_an_event_holds_for_its_window_from_the_trigger():
+    built = _built_with_slippery_hand_after_the_root(0.002, 0.004)
     plant = built.scene.plant
     finger = plant.GetCollisionGeometriesForBody(plant.GetBodyByName("bh_finger3_distal"))[0]
     simulator = make_simulator(built)
@@ -244,17 +251,12 @@ def test_friction_change_after_an_event_holds_for_its_window_from_the_trigger():
 
 
 def test_a_trigger_keeps_the_simulators_own_monitor():
-    scenario = load_scenario("undisturbed", [
-        "disturbances=[!FrictionChange {model: hand, body: '', after: Grasp-Box, "
-        "start: 0.0, duration: 0.003, mu: 0.05}]",
-        "predictor.enabled=false", "activation_time=0.002", "duration=0.01"])
-    built = build_scenario_diagram(scenario, log_signals=False)
+    built = _built_with_slippery_hand_after_the_root(0.0, 0.002)
     simulator = make_simulator(built)
     calls = []
 
     def own(root_context):
         calls.append(root_context.get_time())
-        from pydrake.systems.framework import EventStatus
         return EventStatus.Succeeded()
 
     simulator.set_monitor(own)
