@@ -26,9 +26,11 @@ from pydrake.multibody.plant import CoulombFriction, ExternallyAppliedSpatialFor
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-#: An activation at or above this level fires the triggers named after its primitive or skill
-#: (the on level of the run's events, :data:`drake_hds.outputs.metrics.ON_LEVEL`).
-TRIGGER_LEVEL = 0.5
+from drake_hds.outputs.metrics import ON_LEVEL
+
+#: An activation at or above this level fires the triggers named after its primitive or skill:
+#: the on level of the run's events.
+TRIGGER_LEVEL = ON_LEVEL
 
 
 @dataclass
