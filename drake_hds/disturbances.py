@@ -200,7 +200,7 @@ def resolve_disturbances(disturbances: Sequence[Push | FrictionChange],
     return resolved
 
 
-def _start_offsets(disturbances, triggers: Sequence[str], where: Sequence[str]) -> list:
+def _trigger_indices(disturbances, triggers: Sequence[str], where: Sequence[str]) -> list:
     """Each disturbance's trigger index in ``triggers`` (None for an absolute start)."""
     indices = []
     for d, name in zip(disturbances, where, strict=True):
@@ -248,7 +248,7 @@ class PushDisturbances(LeafSystem):
                 tau=np.asarray(push.torque, dtype=float), f=np.asarray(push.force, dtype=float)
             )
             self._forces.append((push.start, push.duration, force))
-        self._trigger = _start_offsets(pushes, list(triggers), where)
+        self._trigger = _trigger_indices(pushes, list(triggers), where)
         tickets = {self.time_ticket()}
         self._trigger_times = None
         if any(k is not None for k in self._trigger):
@@ -324,15 +324,16 @@ class FrictionChanges:
             self._windows.append((change.start, change.start + change.duration,
                                   float(change.mu), tuple(ids)))
         # Each window's trigger index (None: a fixed start).
-        self._after = _start_offsets(changes, trigger.names() if trigger else [], where)
+        self._after = _trigger_indices(changes, trigger.names() if trigger else [], where)
         self._fixed = [w for w, k in zip(self._windows, self._after, strict=True) if k is None]
+        self._has_triggers = len(self._fixed) < len(self._windows)
         self._original = {
             g: ProximityProperties(inspector.GetProximityProperties(g)) for g in geometry_ids
         }
 
     def HasTriggers(self) -> bool:
         """Whether a window starts after an event rather than at a fixed time."""
-        return any(k is not None for k in self._after)
+        return self._has_triggers
 
     def IsActive(self, t: float) -> bool:
         """Whether a window with a fixed start holds at time ``t`` (``start <= t < end``)."""
