@@ -116,6 +116,20 @@ def test_a_slip_re_enters_the_close_or_the_reach(tree):
     assert d.targets == pairs("Frontal", "Pre-Grasp", "Fingers-Open")
 
 
+def test_a_re_closed_grasp_on_a_book_that_slid_in_the_hand_is_lifted(tree):
+    # After a slip the fingers close again on the book 1.7 cm from the grasp pose (Grasp g
+    # 0.29): with the book between the fingers the hand cannot get closer, so the close is
+    # done once the force holds, while the hand is within Grasp's hold.
+    closing = pairs("Frontal", "Grasp", "Fingers-Close")
+    re_closed = situation(Pre_Grasp=(0.7, 1.0, 0.0), Grasp=(0.29, 1.0, 0.0),
+                          **{"Fingers-Close": (0.0, 1.0, 0.285)})
+    d = tree.tick(re_closed, running=closing)
+    assert d.stage("Frontal") == "lift"
+    # Beyond the hold the hand is not at the book: back to the reach.
+    off = dict(re_closed, Grasp=(0.6, 1.0, 0.0))
+    assert tree.tick(off, running=closing).stage("Frontal") == "reach"
+
+
 def test_slide_and_grasp_pushes_then_lifts_holding_the_book(tree):
     grasped = situation("flat", Slide_Grasp=(1.0, 1.0, 0.0),
                         **{"Fingers-Close": (0.0, 1.0, 0.3)})

@@ -29,7 +29,7 @@ so Frontal reads::
 
     Sequence  Frontal: lift
     ├── Selector  Frontal: close done?
-    │   ├── Condition  Fingers-Close g < 0.1 and p < 0.6 and Grasp g < 0.15
+    │   ├── Condition  Fingers-Close g < 0.1 and p < 0.6 and Grasp g < 0.5
     │   └── Sequence  Frontal: close
     │       ├── Selector  Frontal: approach done?
     │       │   ├── Condition  Grasp g < 0.15
@@ -54,7 +54,9 @@ so Frontal reads::
   the next stage runs (all its primitives were on at the previous tick), the looser
   :attr:`BehaviourTreeConfig.hold` threshold applies: the hand leaves the pre-grasp pose when
   it moves in to grasp, and a latched primitive (Slide-Push) no longer sees its goal once it
-  is off; a hold above 1 keeps the stage done for as long as the next one runs.
+  is off; a hold above 1 keeps the stage done for as long as the next one runs. What a
+  stage must keep rather than reach (Frontal's close keeps the hand at the grasp pose that
+  the approach reached) is held to its ``hold`` threshold always.
 - Re-entry: when a postcondition is lost, the tree falls back to the stage that restores it.
   When the book slips out of the lifted hand, Fingers-Close's force or held load drops (p
   jumps), or, for Frontal, the book slides in the squeezing hand (Grasp's g, the hand's
@@ -133,12 +135,16 @@ class Stage:
             postcondition (empty for the last stage, which never ends).
         slip: the children whose prediction error must also be below
             ``slip_prediction_error`` (a grasp that holds).
+        keep: the children whose goal distance must stay below its ``hold`` threshold,
+            whichever stage runs: what an earlier stage reached and this one must not lose
+            (the hand at the grasp pose while the fingers close), not a goal of this stage.
     """
 
     name: str
     act: tuple[str, ...]
     done: tuple[str, ...] = ()
     slip: tuple[str, ...] = ()
+    keep: tuple[str, ...] = ()
 
 
 #: The stages of the three grasping skills of ``diagrams/grasp_box.yaml``: the primitives the
@@ -150,9 +156,11 @@ GRASP_BOX_STAGES: dict[str, tuple[Stage, ...]] = {
         # Grasp's g (the hand's pose relative to the book) tells that the book slides through
         # the squeezing fingers, which keep their force; Top's and Slide-and-Grasp's grasp
         # primitives cannot tell it (their g includes a finger pre-shape, left once the
-        # fingers close).
-        Stage("close", ("Grasp", "Fingers-Close"), done=("Fingers-Close", "Grasp"),
-              slip=("Fingers-Close",)),
+        # fingers close). It is kept, not reached: with the fingers closed on the book the
+        # hand cannot move relative to it, so a grasp re-closed on a book that slid a
+        # centimetre in the hand is lifted as it is, not waited on for ever.
+        Stage("close", ("Grasp", "Fingers-Close"), done=("Fingers-Close",),
+              slip=("Fingers-Close",), keep=("Grasp",)),
         Stage("lift", ("Fingers-Close", "Lift")),
     ),
     "Top": (
@@ -352,7 +360,7 @@ class BehaviourTree:
                 )
             children = spec.skills[skill].children
             for stage in stages[skill]:
-                for name in (*stage.act, *stage.done, *stage.slip):
+                for name in (*stage.act, *stage.done, *stage.slip, *stage.keep):
                     if name not in children or name not in spec.primitives:
                         raise InputError(
                             f"{where}: coordinator behaviour_tree: stage {stage.name!r} of "
@@ -380,17 +388,21 @@ class BehaviourTree:
         config, inputs = self.config, self._inputs
         following = self.stages[skill][k + 1]
         running = all((skill, c) in inputs.running for c in following.act)
-        table = config.hold if running else config.reached
+        return self._lookup(config.hold if running else config.reached, name)
+
+    def _lookup(self, table: Mapping[str, float], name: str) -> float:
         if name in table:
             return table[name]
-        if name in config.reached:
-            return config.reached[name]
+        if name in self.config.reached:
+            return self.config.reached[name]
         raise InputError(f"behaviour_tree.reached: expected a threshold for {name!r}")
 
     def _done(self, skill: str, k: int) -> bool:
-        stage, inputs = self.stages[skill][k], self._inputs
-        return all(inputs.g[n] < self._threshold(skill, k, n) for n in stage.done) and all(
-            inputs.p[n] < self.config.slip_prediction_error for n in stage.slip
+        stage, inputs, config = self.stages[skill][k], self._inputs, self.config
+        return (
+            all(inputs.g[n] < self._threshold(skill, k, n) for n in stage.done)
+            and all(inputs.g[n] < self._lookup(config.hold, n) for n in stage.keep)
+            and all(inputs.p[n] < config.slip_prediction_error for n in stage.slip)
         )
 
     def _chain(self, skill: str, k: int):
