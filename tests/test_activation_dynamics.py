@@ -259,7 +259,23 @@ def test_parent_signals_aggregate_as_documented():
         else:
             assert g == pytest.approx(np.sum(o * inp["g"]) / np.sum(o), rel=1e-9)
             assert r == inp["r"].max()
-        assert p == pytest.approx(np.max(o * inp["p"]), rel=1e-12)
+        assert p == pytest.approx(np.max(np.maximum(o, 1.0 - inp["r"]) * inp["p"]), rel=1e-12)
+
+
+def test_a_child_switched_off_by_its_lost_responsibility_still_reports_its_error():
+    # The falling book of Fig. 6: Pre-Grasp's error is high and its responsibility gone, so
+    # Frontal has switched it off; the error must still reach Grasp Box. A later child that is
+    # off but still responsible (Lift, waiting) reports nothing.
+    system = ActivationDynamics(table_i_params(aggregation="sequence"))
+    context = system.CreateDefaultContext()
+    fix_inputs(system, context, a_AD=1.0, g=np.ones(5), r=np.array([0.0, 1, 1, 1, 1]),
+               p=np.array([0.9, 0, 0, 0, 0.8]), C=0.0)
+    off = np.full(5, -1.8)
+    context.SetContinuousState(np.concatenate([off, np.zeros(5)]))
+    assert system.GetOutputPort("prediction_error").Eval(context)[0] == pytest.approx(0.9)
+    fix_inputs(system, context, a_AD=1.0, g=np.ones(5), r=np.ones(5),
+               p=np.array([0.9, 0, 0, 0, 0.8]), C=0.0)
+    assert system.GetOutputPort("prediction_error").Eval(context)[0] < 1e-3
 
 
 def test_non_finite_input_stops_with_time_and_system_name():

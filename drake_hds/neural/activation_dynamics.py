@@ -209,10 +209,20 @@ def ActivationDynamics_(T):
         - ``aggregation = "sequence"``: g is the goal distance of the last child (the sequence
           has reached its goal when its final primitive has); r is the smallest child
           responsibility (every step of the sequence must be feasible); p is the largest
-          activation-weighted prediction error, max_i f(u_i) p_i.
+          prediction error of a child that is active or has lost its responsibility,
+          max_i max(f(u_i), 1 - r_i) p_i.
         - ``aggregation = "competition"``: g is the activation-weighted mean of the children's
           goal distances; r is the largest child responsibility (some option is feasible); p
-          is max_i f(u_i) p_i as above.
+          is max_i max(f(u_i), 1 - r_i) p_i as above.
+
+        Why 1 - r_i as well as f(u_i): the event that makes a child's prediction error rise
+        often takes away its responsibility too (the book that falls during Frontal's reach is
+        no longer upright, so Pre-Grasp is no longer responsible). The child's own w_r then
+        switches it off within about tau, while the parent's w_p needs p for about as long to
+        inhibit this AD; weighted by f(u_i) alone, the error would vanish with the child and
+        the AD would stay on with no child running. An inactive child that is still
+        responsible (a later step of the sequence) does not count, and an inactive child's p
+        decays by itself (its prediction follows the measured motion while a = 0).
 
         These depend on the state and the child inputs, never on ``activation``.
 
@@ -477,7 +487,8 @@ def ActivationDynamics_(T):
         def _calc_prediction_error(self, context, output):
             u, _ = self._state(context)
             o = sigmoid(u, self._params.beta)
-            output.SetFromVector([reduce_max(o * self._child_prediction_error.Eval(context))])
+            weight = elementwise_max(o, 1.0 - self._child_responsibility.Eval(context))
+            output.SetFromVector([reduce_max(weight * self._child_prediction_error.Eval(context))])
 
     return Impl
 
