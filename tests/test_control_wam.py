@@ -232,3 +232,33 @@ def test_wam_joint_limit_avoidance_keeps_driven_joint_inside(joint_index, start,
         joint_index, start, torque, TaskSpaceControllerConfig(joint_limit_gain=0.0), hold_hand
     )
     assert without < 0.05, without
+
+
+def test_wam_velocity_limits_clip_the_arm_and_leave_the_hand():
+    rng = np.random.default_rng(7)
+    commands = {"xyz_hand_book": np.array([0.5, -0.3, 0.2]), "fingers": np.full(3, 2.0)}
+    activations = {"xyz_hand_book": 1.0, "fingers": 1.0}
+    limited = TaskSpaceControllerConfig(joint_velocity_gain=100.0, joint_velocity_limit_scale=1.5)
+    free_diagram, scene, free, _ = _build(commands, activations)
+    lim_diagram, lim_scene, lim, _ = _build(commands, activations, limited)
+    v_max = np.array([j.velocity_upper_limits()[0] for j in scene.arm_joints])
+    clipped = 0
+    for _ in range(5):
+        q_arm = FRONTAL_PRE_GRASP_Q_ARM + rng.uniform(-0.3, 0.3, 7)
+        v_arm = rng.uniform(-2.0, 2.0, 7) * v_max
+        vdots = []
+        for diagram, s, controller in ((free_diagram, scene, free), (lim_diagram, lim_scene, lim)):
+            context = diagram.CreateDefaultContext()
+            pc = s.plant.GetMyMutableContextFromRoot(context)
+            set_robot_configuration(s, pc, q_arm=q_arm, q_hand=np.full(4, 0.5))
+            v = s.plant.GetVelocities(pc)
+            v[[j.velocity_start() for j in s.arm_joints]] = v_arm
+            s.plant.SetVelocities(pc, v)
+            vdots.append(controller.CalcDesiredAcceleration(
+                controller.GetMyContextFromRoot(context)))
+        vdot_free, vdot_lim = vdots
+        low, high = 100.0 * (-1.5 * v_max - v_arm), 100.0 * (1.5 * v_max - v_arm)
+        np.testing.assert_allclose(vdot_lim[:7], np.clip(vdot_free[:7], low, high), rtol=1e-12)
+        np.testing.assert_array_equal(vdot_lim[7:], vdot_free[7:])
+        clipped += int(np.sum((vdot_free[:7] < low) | (vdot_free[:7] > high)))
+    assert clipped > 0  # the draws include joints beyond 1.5 v_max, which must be slowed

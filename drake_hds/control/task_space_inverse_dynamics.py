@@ -63,6 +63,13 @@ class TaskSpaceControllerConfig:
             position limit where the joint-limit gradient acts.
         hand_joint_inertia: I_h (kg m^2), the diagonal virtual inertia that replaces the
             hand's own inertia in the hand part (see :class:`TaskSpaceInverseDynamics`).
+        joint_velocity_gain: k_v, 1/s, of the arm's velocity limits: each arm joint's
+            acceleration is clipped to k_v (s v_min - v) .. k_v (s v_max - v), with s
+            ``joint_velocity_limit_scale`` and v_min, v_max the joint's velocity limits in
+            the plant (see :class:`TaskSpaceInverseDynamics`). 0 (the default) leaves the
+            velocities free.
+        joint_velocity_limit_scale: s, the factor on the plant's velocity limits that the
+            clipping above keeps (> 0).
     """
 
     task_gain: float = 20.0
@@ -74,6 +81,8 @@ class TaskSpaceControllerConfig:
     joint_limit_gain: float = 100.0
     joint_limit_margin: float = 0.3
     hand_joint_inertia: float = 0.01
+    joint_velocity_gain: float = 0.0
+    joint_velocity_limit_scale: float = 1.0
 
     def validate(self) -> None:
         """Raises ValueError naming the first field that is not as documented."""
@@ -83,11 +92,12 @@ class TaskSpaceControllerConfig:
             "null_space_regularization",
             "joint_limit_margin",
             "hand_joint_inertia",
+            "joint_velocity_limit_scale",
         ):
             value = getattr(self, key)
             if not _is_number(value) or not math.isfinite(value) or value <= 0:
                 _fail(key, "a finite number > 0", value)
-        for key in ("joint_damping", "joint_limit_gain"):
+        for key in ("joint_damping", "joint_limit_gain", "joint_velocity_gain"):
             value = getattr(self, key)
             if not _is_number(value) or not math.isfinite(value) or value < 0:
                 _fail(key, "a finite number >= 0", value)
@@ -294,6 +304,17 @@ class TaskSpaceInverseDynamics(LeafSystem):
     acceleration; the hand rows include M[hand, arm] vdot_arm.
 
     **Limits.** T is clipped to each actuator's effort limit; ``saturation`` reports T - clip(T).
+    With ``joint_velocity_gain`` k_v > 0, each arm joint's vdot is first clipped to
+    k_v (s v_min - v) .. k_v (s v_max - v) (s: ``joint_velocity_limit_scale``), so that a joint
+    approaching s times its velocity limit slows to it within about 1/k_v, and one above it is
+    brought back. A task relative to an object that moves fast (a book falling at 10 rad/s
+    during a reach) otherwise drives the arm as fast as the effort limits allow. The clip acts
+    per joint, so while it acts the task is not tracked exactly. The hand's joints are not
+    clipped: their acceleration is a squeeze through ``hand_joint_inertia``, not a motion. The
+    WAM model's velocity limits are tool defaults, not Barrett's numbers, and the shipped
+    skills exceed them: the reach of ``undisturbed`` by up to 2.3 times (J7) and the start of
+    Slide-Push at the far corner of the flat workspace by 2.6 times, where the elbow is nearly
+    straight. So the limits are off by default.
 
     **Scratch context.** The system evaluates the plant on a scratch context that it holds; it
     carries no state (it is overwritten from ``plant_state`` on every evaluation) and has the
@@ -354,7 +375,7 @@ class TaskSpaceInverseDynamics(LeafSystem):
             actuator = plant.get_joint_actuator(index)
             joint_actuator[int(actuator.joint().index())] = actuator
         v_index, q_index, u_index, limit = [], [], [], []
-        lower, upper = [], []
+        lower, upper, v_lower, v_upper = [], [], [], []
         for key, joints in (("arm_joints", arm_joints), ("hand_joints", hand_joints)):
             for joint in joints:
                 if not isinstance(joint, Joint) or joint.GetParentPlant() is not plant:
@@ -378,6 +399,8 @@ class TaskSpaceInverseDynamics(LeafSystem):
                 limit.append(actuator.effort_limit())
                 lower.append(joint.position_lower_limits()[0])
                 upper.append(joint.position_upper_limits()[0])
+                v_lower.append(joint.velocity_lower_limits()[0])
+                v_upper.append(joint.velocity_upper_limits()[0])
         if len(set(v_index)) != len(v_index):
             raise ValueError("TaskSpaceInverseDynamics.arm_joints: a joint is listed twice")
         self._v_R = np.array(v_index, dtype=int)
@@ -386,6 +409,12 @@ class TaskSpaceInverseDynamics(LeafSystem):
         self._effort_limit = np.array(limit, dtype=float)
         self._q_lower = np.array(lower, dtype=float)
         self._q_upper = np.array(upper, dtype=float)
+        self._v_lower = np.array(v_lower, dtype=float)
+        self._v_upper = np.array(v_upper, dtype=float)
+        n_arm = len(arm_joints)
+        self._arm_velocity_limited = bool(
+            np.isfinite(self._v_lower[:n_arm]).any() or np.isfinite(self._v_upper[:n_arm]).any()
+        )
         # The joint-limit zones that exist (infinite limits have none), precomputed.
         m = float(config.joint_limit_margin)
         self._upper_index = np.flatnonzero(np.isfinite(self._q_upper))
@@ -686,7 +715,20 @@ class TaskSpaceInverseDynamics(LeafSystem):
             J_R, w, cfg.regularization, w_N, cfg.null_space_regularization
         )
         xi = cfg.joint_damping * v_R + cfg.joint_limit_gain * self._limit_gradient(q_R)
-        return J_pinv @ target - N @ xi
+        return self._limit_velocity(v_R, J_pinv @ target - N @ xi)
+
+    def _limit_velocity(self, v_R: np.ndarray, vdot_R: np.ndarray) -> np.ndarray:
+        """vdot_R with each arm joint's acceleration clipped to k_v (s v_min - v) ..
+        k_v (s v_max - v) (see the class docstring); the hand's is left as it is."""
+        k_v = self._config.joint_velocity_gain
+        if k_v == 0.0 or not self._arm_velocity_limited:
+            return vdot_R
+        arm = slice(0, self._n_arm)
+        scale = self._config.joint_velocity_limit_scale
+        low = k_v * (scale * self._v_lower[arm] - v_R[arm])
+        high = k_v * (scale * self._v_upper[arm] - v_R[arm])
+        vdot_R[arm] = np.clip(vdot_R[arm], low, high)
+        return vdot_R
 
     def _limit_gradient(self, q_R: np.ndarray) -> np.ndarray:
         m = self._config.joint_limit_margin
