@@ -312,9 +312,10 @@ class TaskSpaceInverseDynamics(LeafSystem):
     per joint, so while it acts the task is not tracked exactly. The hand's joints are not
     clipped: their acceleration is a squeeze through ``hand_joint_inertia``, not a motion. The
     WAM model's velocity limits are tool defaults, not Barrett's numbers, and the shipped
-    skills exceed them: the reach of ``undisturbed`` by up to 2.3 times (J7) and the start of
-    Slide-Push at the far corner of the flat workspace by 2.6 times, where the elbow is nearly
-    straight. So the limits are off by default.
+    skills exceed them: in ``undisturbed``, J7 turns at 2.3 times its limit in the reach and at
+    3.4 times in the lift; the start of Slide-Push at the far corner of the flat workspace,
+    where the elbow is nearly straight, drives J7 at 2.6 times. So the limits are off by
+    default.
 
     **Scratch context.** The system evaluates the plant on a scratch context that it holds; it
     carries no state (it is overwritten from ``plant_state`` on every evaluation) and has the
