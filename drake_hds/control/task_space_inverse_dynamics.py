@@ -412,10 +412,6 @@ class TaskSpaceInverseDynamics(LeafSystem):
         self._q_upper = np.array(upper, dtype=float)
         self._v_lower = np.array(v_lower, dtype=float)
         self._v_upper = np.array(v_upper, dtype=float)
-        n_arm = len(arm_joints)
-        self._arm_velocity_limited = bool(
-            np.isfinite(self._v_lower[:n_arm]).any() or np.isfinite(self._v_upper[:n_arm]).any()
-        )
         # The joint-limit zones that exist (infinite limits have none), precomputed.
         m = float(config.joint_limit_margin)
         self._upper_index = np.flatnonzero(np.isfinite(self._q_upper))
@@ -720,9 +716,10 @@ class TaskSpaceInverseDynamics(LeafSystem):
 
     def _limit_velocity(self, v_R: np.ndarray, vdot_R: np.ndarray) -> np.ndarray:
         """vdot_R with each arm joint's acceleration clipped to k_v (s v_min - v) ..
-        k_v (s v_max - v) (see the class docstring); the hand's is left as it is."""
+        k_v (s v_max - v) (see the class docstring); the hand's is left as it is. An infinite
+        limit gives an infinite bound, which leaves that joint free."""
         k_v = self._config.joint_velocity_gain
-        if k_v == 0.0 or not self._arm_velocity_limited:
+        if k_v == 0.0:
             return vdot_R
         arm = slice(0, self._n_arm)
         scale = self._config.joint_velocity_limit_scale
