@@ -90,9 +90,17 @@ def _rcs_weight(a, row, lam):
 
 def _expected_torque(plant, box, x, commands, activations, cfg: TaskSpaceControllerConfig):
     """Eq. 2 written out with quantities taken from the plant directly."""
+    nq = plant.num_positions()
+    # The tasks see the box's twist scaled down to the followed speeds; M and h do not
+    # depend on it (the box is not connected to the robot).
+    x_true = x
+    x = x.copy()
+    start = nq + box.floating_velocities_start_in_v()
+    w, u = np.linalg.norm(x[start : start + 3]), np.linalg.norm(x[start + 3 : start + 6])
+    x[start : start + 6] *= min(1.0, cfg.followed_angular_speed / w,
+                                cfg.followed_linear_speed / u)
     context = plant.CreateDefaultContext()
     plant.SetPositionsAndVelocities(context, x)
-    nq = plant.num_positions()
     q, v = x[:nq], x[nq:]
     arm = [plant.GetJointByName(j) for j in ARM_JOINTS]
     hand = [plant.GetJointByName(j) for j in HAND_JOINTS]
@@ -138,6 +146,7 @@ def _expected_torque(plant, box, x, commands, activations, cfg: TaskSpaceControl
     grad = limit_gradient(q[qR], lo, hi, cfg.joint_limit_margin)
     xi = cfg.joint_damping * v[R] + cfg.joint_limit_gain * grad
     vdot_R = J_pinv @ (a_y - bias) - N @ xi
+    plant.SetPositionsAndVelocities(context, x_true)
     M = plant.CalcMassMatrix(context)
     h = plant.CalcBiasTerm(context)
     tau_g = plant.CalcGravityGeneralizedForces(context)
@@ -379,6 +388,38 @@ def test_tracking_constant_task_velocity_on_test_arm():
 # Bad input.
 
 
+def test_a_fast_free_body_is_followed_at_the_followed_speeds():
+    """Above the followed speeds the tasks see the box's twist scaled down to them (the
+    accelerations are those of a controller that follows everything, at the scaled state);
+    below them nothing changes."""
+    plant, _, box = make_test_plant()
+    rng = np.random.default_rng(11)
+    capped = _controller(plant, box, TaskSpaceControllerConfig())
+    free = _controller(plant, box, TaskSpaceControllerConfig(
+        followed_angular_speed=float("inf"), followed_linear_speed=float("inf")))
+    commands, activations = _random_inputs(capped, rng)
+    start = plant.num_positions() + box.floating_velocities_start_in_v()
+
+    def accelerations(controller, x):
+        context = controller.CreateDefaultContext()
+        _fix_inputs(controller, context, x, commands, activations)
+        return controller.CalcDesiredAcceleration(context)
+
+    for w, u, scale in ((10.0, 2.0, 0.3), (1.5, 4.0, 0.25), (2.0, 0.5, 1.0)):
+        x = random_state(plant, rng)
+        x[start : start + 3] *= w / np.linalg.norm(x[start : start + 3])
+        x[start + 3 : start + 6] *= u / np.linalg.norm(x[start + 3 : start + 6])
+        x_seen = x.copy()
+        x_seen[start : start + 6] *= scale
+        expected = accelerations(free, x_seen)
+        np.testing.assert_allclose(accelerations(capped, x), expected, rtol=1e-10,
+                                   atol=1e-10 * np.abs(expected).max())
+        if scale < 1.0:  # the fast box does change what the tasks do
+            assert np.abs(accelerations(free, x) - expected).max() > 1e-3 * np.abs(expected).max()
+        else:
+            np.testing.assert_array_equal(accelerations(capped, x), accelerations(free, x))
+
+
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
@@ -397,6 +438,10 @@ def test_tracking_constant_task_velocity_on_test_arm():
         ({"joint_velocity_gain": -1.0}, r"joint_velocity_gain: expected a finite number >= 0"),
         ({"joint_velocity_limit_scale": 0.0},
          r"joint_velocity_limit_scale: expected a finite number > 0"),
+        ({"followed_angular_speed": 0.0},
+         r"followed_angular_speed: expected a number > 0 \(or inf\)"),
+        ({"followed_linear_speed": float("nan")},
+         r"followed_linear_speed: expected a number > 0 \(or inf\)"),
         ({"blending": "linear"}, r"blending: expected one of \('rcs', 'paper'\)"),
         ({"task_gains": {"xyz_hand_object": -2.0}}, r"task_gains\['xyz_hand_object'\]"),
         ({"task_gains": [1.0]}, r"task_gains: expected a mapping"),

@@ -139,6 +139,10 @@ def test_merged_rows_on_task_kinematics_give_the_torques_of_one_block_per_task(s
     )
     reference = _controller(plant, _tasks(plant, box, shared=False))
     x = random_state(plant, rng)
+    # The box turns faster than the followed speed, so both see it scaled down; the merged
+    # controller then evaluates Jdot v itself.
+    start = plant.num_positions() + box.floating_velocities_start_in_v()
+    x[start : start + 3] *= 10.0 / np.linalg.norm(x[start : start + 3])
     commands = [rng.normal(size=t.num_ydot) for t in tasks]
     activations = rng.uniform(0.0, 1.0, size=len(tasks))
     activations[[1, 4]] = [0.0, 1.0]

@@ -70,6 +70,11 @@ class TaskSpaceControllerConfig:
             velocities free.
         joint_velocity_limit_scale: s, the factor on the plant's velocity limits that the
             clipping above keeps (> 0).
+        followed_angular_speed: omega_f, rad/s, and
+        followed_linear_speed: v_f, m/s: the fastest motion of a free body (the object) that
+            the tasks relative to it follow. Above either, the controller sees the body's
+            velocity scaled down to it (see :class:`TaskSpaceInverseDynamics`); ``inf``
+            follows any motion.
     """
 
     task_gain: float = 20.0
@@ -83,6 +88,8 @@ class TaskSpaceControllerConfig:
     hand_joint_inertia: float = 0.01
     joint_velocity_gain: float = 0.0
     joint_velocity_limit_scale: float = 1.0
+    followed_angular_speed: float = 3.0
+    followed_linear_speed: float = 1.0
 
     def validate(self) -> None:
         """Raises ValueError naming the first field that is not as documented."""
@@ -101,6 +108,10 @@ class TaskSpaceControllerConfig:
             value = getattr(self, key)
             if not _is_number(value) or not math.isfinite(value) or value < 0:
                 _fail(key, "a finite number >= 0", value)
+        for key in ("followed_angular_speed", "followed_linear_speed"):
+            value = getattr(self, key)
+            if not _is_number(value) or math.isnan(value) or value <= 0:
+                _fail(key, "a number > 0 (or inf)", value)
         if not isinstance(self.task_gains, Mapping):
             _fail("task_gains", "a mapping from task name to gain", self.task_gains)
         for name, value in self.task_gains.items():
@@ -317,6 +328,19 @@ class TaskSpaceInverseDynamics(LeafSystem):
     where the elbow is nearly straight, drives J7 at 2.6 times. So the limits are off by
     default.
 
+    **Followed object speed.** A task relative to a free body (the book) sees the body's
+    motion through J v and Jdot v, so the arm follows whatever the body does. When the body's
+    angular speed |w| exceeds ``followed_angular_speed`` or its linear speed |v| (of its
+    origin) exceeds ``followed_linear_speed``, the controller evaluates J v and Jdot v with
+    the body's velocity [w; v] scaled by min(omega_f / |w|, v_f / |v|), a twist in the same
+    direction at the fastest speed that it follows; its pose and the robot's state are not
+    changed. The primitives still see the true task velocities. Below both bounds nothing
+    changes. In the shipped scenarios the book moves at most at 2.1 rad/s and 0.6 m/s while
+    it is pushed or carried, but a tipped book turns at up to 20 rad/s and hits the table at
+    2 m/s: followed in full, the reach then whips the arm (J7 at 30 times its velocity limit)
+    into its joint limits before the tipped book's skill is switched off. The defaults,
+    3 rad/s and 1 m/s, are those of the fastest reach (Pre-Grasp's 3 rad/s and 0.7 m/s).
+
     **Scratch context.** The system evaluates the plant on a scratch context that it holds; it
     carries no state (it is overwritten from ``plant_state`` on every evaluation) and has the
     plant's default parameters. Scalar type: float only.
@@ -461,6 +485,12 @@ class TaskSpaceInverseDynamics(LeafSystem):
                 )
             followers.add(follower.velocity_start())
             self._G[follower.velocity_start(), column[leader.velocity_start()]] = ratio
+        # The free bodies' velocity starts in v ([w_WB; v_WB], expressed in the world).
+        self._free_v = np.array(
+            sorted(plant.get_body(b).floating_velocities_start_in_v()
+                   for b in plant.GetFloatingBaseBodies()),
+            dtype=int,
+        )
         self._nu = plant.num_actuated_dofs()
         self._B = plant.MakeActuationMatrix()
         self._config = config
@@ -676,8 +706,28 @@ class TaskSpaceInverseDynamics(LeafSystem):
         x, commands, activations = self._read_inputs(context)
         return self._desired_acceleration(x, commands, activations)
 
+    def _followed_state(self, x: np.ndarray) -> tuple[np.ndarray, bool]:
+        """(x with each free body's velocity scaled down to the followed speeds, whether
+        any was scaled); see the class docstring."""
+        cfg = self._config
+        if self._free_v.size == 0:
+            return x, False
+        starts = self._nq + self._free_v
+        w = np.linalg.norm(x[starts[:, None] + np.arange(3)], axis=1)
+        u = np.linalg.norm(x[starts[:, None] + np.arange(3, 6)], axis=1)
+        with np.errstate(divide="ignore"):
+            scale = np.minimum(1.0, np.minimum(cfg.followed_angular_speed / w,
+                                               cfg.followed_linear_speed / u))
+        if (scale >= 1.0).all():
+            return x, False
+        x = x.copy()
+        for start, c in zip(starts, scale, strict=True):
+            x[start : start + 6] *= c
+        return x, True
+
     def _desired_acceleration(self, x, commands, activations) -> np.ndarray:
         plant, pc, cfg = self._plant, self._plant_context, self._config
+        x, _ = self._followed_state(x)
         plant.SetPositionsAndVelocities(pc, x)
         v = x[self._nq :]
         if self._tasks:
@@ -855,6 +905,7 @@ class MergedTaskSpaceInverseDynamics(TaskSpaceInverseDynamics):
         # The kinematics' rows that some task uses, in kinematics order, and per task row
         # its index among them.
         used = sorted(set(groups))
+        self._used_coordinates = used
         self._used_rows = (
             np.concatenate([np.arange(kinematics.rows(k).start, kinematics.rows(k).stop)
                             for k in used]) if used else np.zeros(0, dtype=int)
@@ -922,7 +973,15 @@ class MergedTaskSpaceInverseDynamics(TaskSpaceInverseDynamics):
         if not self._tasks:
             return self._solve(x, np.zeros((0, self._n_R)), np.zeros(0), np.zeros(0),
                                np.zeros(0))
-        v = x[self._nq :]
+        x_f, scaled = self._followed_state(x)
+        v = x_f[self._nq :]
+        bias = bias_all[self._used_rows]
+        if scaled:
+            # The biases Jdot v at the followed velocity (the kinematics' are at the true one).
+            plant, pc = self._plant, self._plant_context
+            plant.SetPositionsAndVelocities(pc, x_f)
+            bias = np.concatenate([self._kinematics.coordinates[k].CalcBias(plant, pc)
+                                   for k in self._used_coordinates])
         J = J_all[self._used_rows]
         J_R = J @ self._G
         n2 = np.einsum("ij,ij->i", J_R, J_R)
@@ -937,7 +996,7 @@ class MergedTaskSpaceInverseDynamics(TaskSpaceInverseDynamics):
         W_N = np.bincount(merged, weights=w_N, minlength=m)
         wt = np.bincount(merged, weights=w * a_y, minlength=m)
         T = np.divide(wt, W, out=np.zeros(m), where=W > 0.0)
-        return self._solve(x, J_R, T - bias_all[self._used_rows], W, W_N)
+        return self._solve(x, J_R, T - bias, W, W_N)
 
     def CalcDesiredAcceleration(self, context: Context) -> np.ndarray:
         x, commands, activations = self._read_inputs(context)
