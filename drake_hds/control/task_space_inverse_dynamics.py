@@ -339,7 +339,8 @@ class TaskSpaceInverseDynamics(LeafSystem):
     it is pushed or carried, but a tipped book turns at up to 20 rad/s and hits the table at
     2 m/s: followed in full, the reach then whips the arm (J7 at 30 times its velocity limit)
     into its joint limits before the tipped book's skill is switched off. The defaults,
-    3 rad/s and 1 m/s, are those of the fastest reach (Pre-Grasp's 3 rad/s and 0.7 m/s).
+    3 rad/s and 1 m/s, are about the fastest that the primitives move the hand themselves
+    (Pre-Grasp: 3 rad/s, 0.7 m/s), and above what a pushed or carried book reaches.
 
     **Scratch context.** The system evaluates the plant on a scratch context that it holds; it
     carries no state (it is overwritten from ``plant_state`` on every evaluation) and has the
