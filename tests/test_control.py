@@ -174,7 +174,9 @@ def _random_inputs(controller, rng):
 def test_torque_matches_independent_formula(seed):
     plant, _, box = make_test_plant()
     rng = np.random.default_rng(seed)
-    cfg = TaskSpaceControllerConfig(task_gains={"fingers": 7.0})
+    # Followed speeds that the random box twist exceeds in some seeds and not in others.
+    cfg = TaskSpaceControllerConfig(task_gains={"fingers": 7.0}, followed_angular_speed=3.0,
+                                    followed_linear_speed=1.5)
     controller = _controller(plant, box, cfg)
     context = controller.CreateDefaultContext()
     x = random_state(plant, rng)
@@ -394,9 +396,9 @@ def test_a_fast_free_body_is_followed_at_the_followed_speeds():
     below them nothing changes."""
     plant, _, box = make_test_plant()
     rng = np.random.default_rng(11)
-    capped = _controller(plant, box, TaskSpaceControllerConfig())
-    free = _controller(plant, box, TaskSpaceControllerConfig(
-        followed_angular_speed=float("inf"), followed_linear_speed=float("inf")))
+    capped = _controller(plant, box, TaskSpaceControllerConfig(
+        followed_angular_speed=3.0, followed_linear_speed=1.0))
+    free = _controller(plant, box, TaskSpaceControllerConfig())  # follows everything
     commands, activations = _random_inputs(capped, rng)
     start = plant.num_positions() + box.floating_velocities_start_in_v()
 

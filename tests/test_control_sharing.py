@@ -66,13 +66,17 @@ def _tasks(plant, box, shared: bool):
     ]
 
 
+#: Bounded followed speeds, so that a fast box takes the path that scales its twist.
+FOLLOWED = {"followed_angular_speed": 3.0, "followed_linear_speed": 1.0}
+
+
 def _controller(plant, tasks):
     return TaskSpaceInverseDynamics(
         plant,
         arm_joints=[plant.GetJointByName(j) for j in ARM_JOINTS],
         hand_joints=[plant.GetJointByName(j) for j in HAND_JOINTS],
         tasks=tasks,
-        config=TaskSpaceControllerConfig(task_gains={"grasp": 7.0}),
+        config=TaskSpaceControllerConfig(task_gains={"grasp": 7.0}, **FOLLOWED),
     )
 
 
@@ -135,7 +139,7 @@ def test_merged_rows_on_task_kinematics_give_the_torques_of_one_block_per_task(s
         arm_joints=[plant.GetJointByName(j) for j in ARM_JOINTS],
         hand_joints=[plant.GetJointByName(j) for j in HAND_JOINTS],
         tasks=tasks,
-        config=TaskSpaceControllerConfig(task_gains={"grasp": 7.0}),
+        config=TaskSpaceControllerConfig(task_gains={"grasp": 7.0}, **FOLLOWED),
     )
     reference = _controller(plant, _tasks(plant, box, shared=False))
     x = random_state(plant, rng)

@@ -73,8 +73,8 @@ class TaskSpaceControllerConfig:
         followed_angular_speed: omega_f, rad/s, and
         followed_linear_speed: v_f, m/s: the fastest motion of a free body (the object) that
             the tasks relative to it follow. Above either, the controller sees the body's
-            velocity scaled down to it (see :class:`TaskSpaceInverseDynamics`); ``inf``
-            follows any motion.
+            velocity scaled down to it (see :class:`TaskSpaceInverseDynamics`). ``inf``
+            (the default) follows any motion.
     """
 
     task_gain: float = 20.0
@@ -88,8 +88,8 @@ class TaskSpaceControllerConfig:
     hand_joint_inertia: float = 0.01
     joint_velocity_gain: float = 0.0
     joint_velocity_limit_scale: float = 1.0
-    followed_angular_speed: float = 3.0
-    followed_linear_speed: float = 1.0
+    followed_angular_speed: float = math.inf
+    followed_linear_speed: float = math.inf
 
     def validate(self) -> None:
         """Raises ValueError naming the first field that is not as documented."""
@@ -338,9 +338,13 @@ class TaskSpaceInverseDynamics(LeafSystem):
     changes. In the shipped scenarios the book moves at most at 2.1 rad/s and 0.6 m/s while
     it is pushed or carried, but a tipped book turns at up to 20 rad/s and hits the table at
     2 m/s: followed in full, the reach then whips the arm (J7 at 30 times its velocity limit)
-    into its joint limits before the tipped book's skill is switched off. The defaults,
-    3 rad/s and 1 m/s, are about the fastest that the primitives move the hand themselves
-    (Pre-Grasp: 3 rad/s, 0.7 m/s), and above what a pushed or carried book reaches.
+    into its joint limits before the tipped book's skill is switched off. Bounds of 3 rad/s
+    and 1 m/s, about the fastest that the primitives move the hand themselves (Pre-Grasp:
+    3 rad/s, 0.7 m/s), stop that whip, and the activation dynamics then recover the tipped
+    book more often and sooner. But the behaviour tree, which keeps Frontal on while it ramps
+    the switch, recovers it less often: its hand, no longer carried along by the falling
+    book, hits it and pushes it out of reach. So the bounds are off (``inf``) by default; the
+    README gives the numbers.
 
     **Scratch context.** The system evaluates the plant on a scratch context that it holds; it
     carries no state (it is overwritten from ``plant_state`` on every evaluation) and has the
