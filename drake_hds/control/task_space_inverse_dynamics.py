@@ -490,10 +490,13 @@ class TaskSpaceInverseDynamics(LeafSystem):
                 )
             followers.add(follower.velocity_start())
             self._G[follower.velocity_start(), column[leader.velocity_start()]] = ratio
-        # The free bodies' velocity starts in v ([w_WB; v_WB], expressed in the world).
+        # The free bodies' velocity starts in v ([w_WB; v_WB], expressed in the world), if
+        # a followed speed is bounded (else there is nothing to scale).
+        bounded = math.isfinite(config.followed_angular_speed) or math.isfinite(
+            config.followed_linear_speed)
         self._free_v = np.array(
             sorted(plant.get_body(b).floating_velocities_start_in_v()
-                   for b in plant.GetFloatingBaseBodies()),
+                   for b in plant.GetFloatingBaseBodies()) if bounded else [],
             dtype=int,
         )
         self._nu = plant.num_actuated_dofs()
