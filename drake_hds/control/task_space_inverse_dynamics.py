@@ -341,10 +341,10 @@ class TaskSpaceInverseDynamics(LeafSystem):
     into its joint limits before the tipped book's skill is switched off. Bounds of 3 rad/s
     and 1 m/s, about the fastest that the primitives move the hand themselves (Pre-Grasp:
     3 rad/s, 0.7 m/s), stop that whip, and the activation dynamics then recover the tipped
-    book more often and sooner. But the behaviour tree, which keeps Frontal on while it ramps
-    the switch, recovers it less often: its hand, no longer carried along by the falling
-    book, hits it and pushes it out of reach. So the bounds are off (``inf``) by default; the
-    README gives the numbers.
+    book more often and sooner. But the behaviour tree, which switches sooner, recovers it
+    less often: its Slide-Approach starts while the arm is still near the reach pose, not
+    carried along by the falling book, and can run the hand into the fallen book. So the
+    bounds are off (``inf``) by default; the README gives the numbers.
 
     **Scratch context.** The system evaluates the plant on a scratch context that it holds; it
     carries no state (it is overwritten from ``plant_state`` on every evaluation) and has the
