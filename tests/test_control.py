@@ -386,10 +386,6 @@ def test_tracking_constant_task_velocity_on_test_arm():
     assert np.linalg.norm(ydot - command) < 0.05 * np.linalg.norm(command)
 
 
-# --------------------------------------------------------------------------------------------
-# Bad input.
-
-
 def test_a_fast_free_body_is_followed_at_the_followed_speeds():
     """Above the followed speeds the tasks see the box's twist scaled down to them (the
     accelerations are those of a controller that follows everything, at the scaled state);
@@ -420,6 +416,10 @@ def test_a_fast_free_body_is_followed_at_the_followed_speeds():
             assert np.abs(accelerations(free, x) - expected).max() > 1e-3 * np.abs(expected).max()
         else:
             np.testing.assert_array_equal(accelerations(capped, x), accelerations(free, x))
+
+
+# --------------------------------------------------------------------------------------------
+# Bad input.
 
 
 @pytest.mark.parametrize(
