@@ -37,7 +37,9 @@ SCENARIOS = {
     "slip": ["disturbances.0.start=uniform(3.0,3.4)"],
     # The same slip 0.0-0.4 s after Lift came on: each coordinator in the same phase.
     "slip_after_lift": ["disturbances.0.start=uniform(0.0,0.4)"],
-    "obstacle": ["book_position_noise=uniform(0,0.02)"],
+    # Away from the box (5 to 45 mm behind it) and along it (the box is 30 cm wide): a random
+    # offset in every direction would start some books inside the box, an input error.
+    "obstacle": ["book_position.0=uniform(0.80,0.84)", "book_position.1=uniform(-0.45,-0.35)"],
 }
 #: The scenarios whose comparison keeps the scenario's predictor (on).
 WITH_PREDICTOR = {"obstacle"}
