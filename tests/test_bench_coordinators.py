@@ -4,8 +4,13 @@ import argparse
 
 import pytest
 from benchmark_modules import load_benchmark
+from pydrake.systems.framework import DiagramBuilder
 
+from drake_hds.errors import InputError
+from drake_hds.robot import add_robot_scene
+from drake_hds.scenario import initialize_context, load_scenario
 from drake_hds.sweep.cli import add_sweep_arguments
+from drake_hds.sweep.plan import Vary
 
 
 @pytest.fixture(scope="module")
@@ -82,3 +87,26 @@ def test_unknown_scenarios_exit_2_before_any_sweep(bench, scenarios, capsys, tmp
     assert bench.main(["--scenarios", scenarios, "--out", str(tmp_path)]) == 2
     assert "--scenarios: expected names from undisturbed, falling_book" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
+
+
+def test_obstacle_draws_never_start_the_book_inside_the_box(bench):
+    """Every corner of the box the obstacle trials draw the book's position from is a start
+    that the scenario accepts (a book more than 1 mm inside the box is an input error); one
+    step past the near side of that box is not."""
+    varies = [Vary.parse(text) for text in bench.SCENARIOS["obstacle"]]
+    assert sorted(v.key for v in varies) == ["book_position.0", "book_position.1"]
+    builder = DiagramBuilder()
+    scene = add_robot_scene(builder, scene=load_scenario("obstacle").scene)
+    context = builder.Build().CreateDefaultContext()
+
+    def start(x, y):
+        scenario = load_scenario("obstacle", [f"book_position.0={x}", f"book_position.1={y}"])
+        initialize_context(scenario, scene, context)
+
+    (x_low, x_high), (y_low, y_high) = (
+        v.numbers for v in sorted(varies, key=lambda v: v.key))
+    for x in (x_low, x_high):
+        for y in (y_low, y_high):
+            start(x, y)
+    with pytest.raises(InputError, match="inside"):
+        start(x_low - 0.01, 0.5 * (y_low + y_high))
