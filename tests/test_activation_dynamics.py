@@ -87,6 +87,40 @@ def test_derivatives_match_equations_written_out(seed):
     np.testing.assert_allclose(by_name["predicted_cost"], -params.w_c * x[5:])
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_gated_children_get_the_activation_times_the_neuron_output(seed):
+    """With gate_children the children get a_AD f(u_i); the neurons' dynamics and every
+    other output are those of the ungated network."""
+    rng = np.random.default_rng(seed)
+    inp = _random_inputs(rng, 5)
+    x = np.concatenate([rng.uniform(-3, 3, 5), rng.uniform(0, 1, 5)])
+    evaluated = []
+    for gate in (False, True):
+        system = ActivationDynamics(table_i_params(kappa=0.1, w_c=4.0, gate_children=gate))
+        context = system.CreateDefaultContext()
+        fix_inputs(system, context, **inp)
+        context.SetContinuousState(x)
+        evaluated.append((system, context))
+    (plain, plain_context), (gated, gated_context) = evaluated
+    assert not plain.HasOutputPort("gated_child_activation")
+    f = gated.GetOutputPort("child_activation").Eval(gated_context)
+    np.testing.assert_allclose(f, 1.0 / (1.0 + np.exp(-5.0 * x[:5])), rtol=1e-10)
+    np.testing.assert_allclose(
+        gated.GetOutputPort("gated_child_activation").Eval(gated_context), inp["a_AD"] * f,
+        rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(gated.EvalTimeDerivatives(gated_context).CopyToVector(),
+                                  plain.EvalTimeDerivatives(plain_context).CopyToVector())
+    for i in range(plain.num_output_ports()):
+        name = plain.get_output_port(i).get_name()
+        np.testing.assert_array_equal(gated.GetOutputPort(name).Eval(gated_context),
+                                      plain.get_output_port(i).Eval(plain_context), name)
+    # It reads the activation and the state, not the children: no loop with them.
+    port = gated.GetOutputPort("gated_child_activation").get_index()
+    a_index = gated.get_activation_input_port().get_index()
+    for i in range(gated.num_input_ports()):
+        assert gated.HasDirectFeedthrough(i, port) == (i == a_index), i
+
+
 def test_outputs_depend_on_state_only_where_declared():
     system = ActivationDynamics(table_i_params())
     for port in ("child_activation", "potential", "cost_inhibition"):
@@ -429,6 +463,7 @@ BAD_PARAMS = [
     (dict(cost_decay_time=0.0), "cost_decay_time: expected a time constant > 0 s"),
     (dict(cost_rise_time=-1.0), "cost_rise_time: expected a time constant > 0 s"),
     (dict(aggregation="max"), "aggregation: expected one of"),
+    (dict(gate_children="yes"), "gate_children: expected true or false, got 'yes'"),
 ]
 
 

@@ -9,6 +9,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from spec_edits import edited_grasp_box
 
 from drake_hds.scenario import (
     build_scenario_diagram,
@@ -31,12 +32,18 @@ def _run(scenario):
     return built, signals
 
 
-@pytest.fixture(scope="module")
-def first_second():
+@pytest.fixture(scope="module", params=["paper", "gated"])
+def first_second(request, tmp_path_factory):
+    """Both hierarchies on the undisturbed scenario's first second; ``gated``: with
+    ``gate_children`` in the three sequence skills (Frontal's primitives then get a_Frontal
+    f(u_i))."""
     # The reference hierarchy has no predictor; the comparison leaves it out of both.
-    scenario = dataclasses.replace(
-        load_scenario("undisturbed", ["predictor.enabled=false"]), duration=1.0
-    )
+    overrides = ["predictor.enabled=false"]
+    if request.param == "gated":
+        spec = edited_grasp_box(tmp_path_factory.mktemp("gated"), "    w_c: 0.0\n",
+                                "    w_c: 0.0\n    gate_children: true\n", count=3)
+        overrides.append(f"skill_spec={spec}")
+    scenario = dataclasses.replace(load_scenario("undisturbed", overrides), duration=1.0)
     return {
         kind: _run(dataclasses.replace(scenario, hierarchy=kind)) for kind in ("lean", "python")
     }
@@ -45,7 +52,7 @@ def first_second():
 def test_lean_and_python_hierarchies_give_the_same_activations(first_second):
     """On the undisturbed scenario's first second (the root activation at 0.5 s, Frontal and
     its first primitives coming on, the arm moving), every activation, g, r and p and the
-    plant state agree to 1e-9."""
+    plant state agree to 1e-9, with and without gated children."""
     (lean_built, lean), (_, python) = first_second["lean"], first_second["python"]
     np.testing.assert_array_equal(lean["t"], python["t"])
     spec = lean_built.spec
@@ -62,6 +69,13 @@ def test_lean_and_python_hierarchies_give_the_same_activations(first_second):
             key = f"{skill}.{port}"
             np.testing.assert_allclose(lean[key], python[key], rtol=0, atol=1e-9, err_msg=key)
     np.testing.assert_allclose(lean["plant.state"], python["plant.state"], rtol=0, atol=1e-9)
+    # Pre-Grasp (Frontal's first child, no other parent) gets f(u_0), or a_Frontal f(u_0).
+    f, a = lean["Frontal.child_activation"][0], lean["Frontal.activation"]
+    expected = a * f if spec.skills["Frontal"].gate_children else f
+    np.testing.assert_allclose(lean["Pre-Grasp.activation"], expected, rtol=0, atol=1e-12)
+    # The two differ (by about 1e-4: Frontal is nearly on when Pre-Grasp starts) by far more
+    # than the tolerance, so the check tells them apart.
+    assert np.abs(a * f - f).max() > 1e-6
     # Something happened: the root came on, Frontal rose and the hand moved.
     assert lean[f"{spec.root}.activation"][-1] == 1.0
     assert lean["Frontal.activation"].max() > 0.5

@@ -365,3 +365,35 @@ def test_obstacle_switches_to_top_without_touching_it(tmp_path):
     assert events["Frontal"]["off"][0] < events["Top"]["on"][0]
     assert (tmp_path / "Grasp-Box.predicted_cost.png").is_file()
     assert json.loads((tmp_path / "summary.json").read_text()) == summary
+
+
+#: An obstacle pose (book 2 cm further back and 2 cm towards the robot's centre line) where
+#: Pre-Grasp comes on just before the predicted cost switches Frontal off
+#: (benchmarks/results/coordinators_obstacle.md, trial 5).
+LATE_SWITCH = ["book_position.0=0.8132", "book_position.1=-0.3813", "duration=2.5"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("gated", [False, True], ids=["paper", "gated"])
+def test_gated_children_stop_the_reach_when_the_cost_switches_frontal_off(tmp_path, gated):
+    """At this pose Frontal is switched off 0.03 s after Pre-Grasp came on. With the paper's
+    f(u_i), Pre-Grasp's self-sustained neuron keeps it on and the hand runs into the box;
+    with gate_children in the sequence skills it goes off with Frontal, and nothing touches
+    the box."""
+    overrides = list(LATE_SWITCH)
+    if gated:
+        spec = edited_grasp_box(tmp_path, "    w_c: 0.0\n",
+                                "    w_c: 0.0\n    gate_children: true\n", count=3)
+        overrides.append(f"skill_spec={spec}")
+    summary = run_scenario(load_scenario("obstacle", overrides), out_dir=tmp_path / "out",
+                           progress=False)
+    events = summary["events"]
+    frontal_off = events["Frontal"]["off"][0]
+    assert events["Pre-Grasp"]["on"][0] < frontal_off
+    if gated:
+        assert events["Pre-Grasp"]["off"][0] <= frontal_off
+        assert summary["robot_obstacle_contact"] is None
+        assert summary["min_obstacle_distance"] > 0.05
+    else:
+        assert events["Pre-Grasp"]["off"][0] > frontal_off + 0.5
+        assert summary["robot_obstacle_contact"] is not None

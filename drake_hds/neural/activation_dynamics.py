@@ -53,6 +53,9 @@ class ActivationDynamicsParams:
             larger (Eq. 11's "otherwise" branch, which the paper applies in one step).
         aggregation: how the AD reports g, r, p to its parent, ``"sequence"`` or
             ``"competition"``; see :class:`ActivationDynamics`.
+        gate_children: false (the paper's): child i is activated by f(u_i), the neuron's
+            output; true: by a_AD f(u_i), so that the children of a skill that is switched
+            off are off with it, whatever their neurons' state. See :class:`ActivationDynamics`.
     """
 
     children: list[str] = field(default_factory=list)
@@ -70,6 +73,7 @@ class ActivationDynamicsParams:
     cost_decay_time: float = 1.0
     cost_rise_time: float = 0.01
     aggregation: str = "sequence"
+    gate_children: bool = False
 
     @property
     def num_neurons(self) -> int:
@@ -148,6 +152,11 @@ def _validate(p: ActivationDynamicsParams) -> _ValidParams:
                 f"ActivationDynamicsParams.{name}: expected a time constant > 0 s, "
                 f"got {getattr(p, name)}"
             )
+    if not isinstance(p.gate_children, bool):
+        raise ValueError(
+            f"ActivationDynamicsParams.gate_children: expected true or false, got "
+            f"{p.gate_children!r}"
+        )
     if p.aggregation not in AGGREGATIONS:
         raise ValueError(
             f"ActivationDynamicsParams.aggregation: expected one of {list(AGGREGATIONS)}, "
@@ -226,6 +235,20 @@ def ActivationDynamics_(T):
 
         These depend on the state and the child inputs, never on ``activation``.
 
+        **Gated children** (``gate_children``). In the paper the activation of child i is
+        f(u_i), and the AD's own activation a_AD enters only as the base excitation w_e a_AD
+        (Eq. 5). A neuron on its upper branch is self-sustained, so a child whose other
+        stimulus terms are near 0 stays on when its skill is switched off: with the paper's
+        h = -1.8 and w0 = 3.6 the neuron is bistable at s = 0, and losing w_e a_AD does not
+        take it below the lower fold. When a predicted cost switches Frontal off just after
+        Pre-Grasp came on, Pre-Grasp then goes on reaching for one to four seconds into the
+        obstacle that the prediction saw. With ``gate_children`` the output
+        ``gated_child_activation`` is a_AD f(u_i), which the hierarchy gives the children
+        instead of f(u_i): they switch off with the skill, and the neurons themselves are
+        unchanged (their recurrent terms still read f(u_k)). That output depends on the
+        ``activation`` input, which comes from the parent's state; it does not depend on the
+        child inputs, so wiring the children back is still no algebraic loop.
+
         .. pydrake_system::
 
             name: ActivationDynamics
@@ -237,6 +260,7 @@ def ActivationDynamics_(T):
             - predicted_cost (optional, 0 when unconnected)
             output_ports:
             - child_activation
+            - gated_child_activation (only with gate_children)
             - potential
             - cost_inhibition
             - stimulus
@@ -289,6 +313,12 @@ def ActivationDynamics_(T):
                 "child_activation", n, self._quiet(self._calc_child_activation),
                 prerequisites_of_calc=state_only,
             )
+            if p.gate_children:
+                self.DeclareVectorOutputPort(
+                    "gated_child_activation", n,
+                    self._quiet(self._calc_gated_child_activation),
+                    prerequisites_of_calc={self.xc_ticket(), self._activation.ticket()},
+                )
             self.DeclareVectorOutputPort(
                 "potential", n, self._quiet(self._calc_potential),
                 prerequisites_of_calc=state_only,
@@ -453,6 +483,11 @@ def ActivationDynamics_(T):
         def _calc_child_activation(self, context, output):
             u, _ = self._state(context)
             output.SetFromVector(sigmoid(u, self._params.beta))
+
+        def _calc_gated_child_activation(self, context, output):
+            u, _ = self._state(context)
+            a = self._activation.Eval(context)[0]
+            output.SetFromVector(a * sigmoid(u, self._params.beta))
 
         def _calc_potential(self, context, output):
             u, _ = self._state(context)

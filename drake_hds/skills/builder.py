@@ -7,7 +7,8 @@
 - per primitive with several parts: a :class:`PrimitiveSignals` (``"<mp>.signals"``) that
   reports g = max, r = min, p = max over the parts;
 - per skill: its :class:`~drake_hds.neural.ActivationDynamics` (named after the skill), a
-  demultiplexer of its ``child_activation`` (``"<skill>.child_activations"``) and three
+  demultiplexer of its ``child_activation`` (``"<skill>.child_activations"``; of its
+  ``gated_child_activation`` for a skill with ``gate_children``) and three
   multiplexers that gather its children's g, r, p (``"<skill>.child_goal_distances"``, ...);
 - per child listed by several skills: an :class:`ActivationOr` (``"<child>.activation_or"``),
   a = 1 - prod_k (1 - a_k);
@@ -633,7 +634,9 @@ def add_skill_hierarchy(
         n = len(entry.children)
         demux = builder.AddSystem(Demultiplexer(n, 1))
         demux.set_name(f"{skill_name}.child_activations")
-        builder.Connect(ad.GetOutputPort("child_activation"), demux.get_input_port(0))
+        # What the children get: f(u_i), or a_AD f(u_i) for a skill that gates them.
+        to_children = "gated_child_activation" if entry.gate_children else "child_activation"
+        builder.Connect(ad.GetOutputPort(to_children), demux.get_input_port(0))
         for kind, k, sink in (
             ("goal_distances", 0, ad.get_child_goal_distance_input_port()),
             ("responsibilities", 1, ad.get_child_responsibility_input_port()),

@@ -15,6 +15,10 @@ controller law), in a form that costs a fraction per step:
 - what the Python hierarchy does in helper systems is folded into the systems that need it:
   a primitive combines its parents' activations (probabilistic OR) and its parts' g, r, p
   (max, min, max) in its own expressions;
+- a skill with ``gate_children`` gives its children a_AD f(u_i) from a stateless
+  ``"<skill>.gated"`` system that evaluates the AD's own ``gated_child_activation``
+  expression on its activation sources and its state-only outputs (the AD's outputs stay
+  state-only);
 - the controller is :class:`~drake_hds.control.MergedTaskSpaceInverseDynamics`, which reads
   four ports and merges the rows of tasks on one coordinate; optionally it is sampled by a
   zero-order hold (``controller_period``, like the real WAM's 500 Hz loop).
@@ -420,6 +424,10 @@ def BuildSkillHierarchyDiagram(
     ad_systems: dict[str, SymbolicVectorSystem] = {}
     ad_initial: dict[str, np.ndarray] = {}
     ad_inputs: dict[str, tuple] = {}
+    # Per skill, where its children read their activations: its child_activation, or
+    # a_AD f(u_i) for a skill with gate_children.
+    to_children: dict[str, Demultiplexer] = {}
+    gated_systems: dict[str, SymbolicVectorSystem] = {}
     tree = None
     if use_tree:
         tree = builder.AddNamedSystem("behaviour_tree", BehaviourTreeCoordinator(
@@ -462,6 +470,18 @@ def BuildSkillHierarchyDiagram(
         split = _demux(builder, f"{skill_name}.child_activations", ad.get_output_port(),
                        [1] * n + [n, n])
         ad_out[skill_name] = (split, signals)
+        to_children[skill_name] = split
+        if entry.gate_children:
+            # a_AD f(u_i), from the AD's own activation sources and its state-only outputs.
+            gated = builder.AddNamedSystem(f"{skill_name}.gated", _stateless(
+                f"{skill_name}.gated", np.concatenate([a_vars, o_vars]),
+                np.array([e.Substitute(state_subs)
+                          for e in exprs.outputs["gated_child_activation"]]),
+            ))
+            gated_systems[skill_name] = gated
+            to_children[skill_name] = _demux(
+                builder, f"{skill_name}.gated_child_activations", gated.get_output_port(),
+                [1] * n)
         ad_inputs[skill_name] = (num_a, parents)
 
     # Primitives: one SVS per primitive, whose parts (one task coordinate each) share its
@@ -489,7 +509,7 @@ def BuildSkillHierarchyDiagram(
                     )
             sources = [tree.get_pair_output_port(skill, mp_name) for skill, _ in parents]
         else:
-            sources = [ad_out[skill][0].get_output_port(i) for skill, i in parents]
+            sources = [to_children[skill].get_output_port(i) for skill, i in parents]
         inputs, states, dynamics, part_commands, signals = list(a_vars), [], [], [], []
         mp_parts[mp_name] = []
         for pname, k, part, coordinate in members:
@@ -569,7 +589,7 @@ def BuildSkillHierarchyDiagram(
         split, signals = ad_out[skill_name]
         num_a, parents = ad_inputs[skill_name]
         activation_sources = (
-            [ad_out[s][0].get_output_port(i) for s, i in parents] if parents
+            [to_children[s].get_output_port(i) for s, i in parents] if parents
             else [root_pass.get_output_port(0)]
         )
         grp_sources = [p for c in entry.children for p in child_signal_ports(c)]
@@ -577,6 +597,12 @@ def BuildSkillHierarchyDiagram(
         mux = _mux(builder, f"{skill_name}.inputs", [*activation_sources, *grp_sources, cost])
         builder.Connect(mux.get_output_port(0), ad_systems[skill_name].get_input_port())
         ad_input_mux[skill_name] = mux
+        if skill_name in gated_systems:
+            builder.Connect(
+                _mux(builder, f"{skill_name}.gated.inputs",
+                     [*activation_sources, ad_systems[skill_name].get_output_port()]
+                     ).get_output_port(0),
+                gated_systems[skill_name].get_input_port())
         signals_mux = _mux(builder, f"{skill_name}.signals.inputs",
                            [ad_systems[skill_name].get_output_port(), *grp_sources])
         builder.Connect(signals_mux.get_output_port(0), signals.get_input_port())
