@@ -98,6 +98,10 @@ BAD_SPECS = [
         "bad.yaml: skills.Grasp-Box.gain: unknown key",
     ),
     (
+        ("    aggregation: competition", "    aggregation: competition\n    gate_children: maybe"),
+        "bad.yaml: skills.Grasp-Box.gate_children: expected true or false, got 'maybe'",
+    ),
+    (
         ("root: Grasp-Box", "root: Grasp-Bx"),
         "bad.yaml: root: expected one of the skills ['Frontal', 'Grasp-Box', 'Slide-and-Grasp', "
         "'Top'], got 'Grasp-Bx'",
