@@ -14,3 +14,10 @@ def edited_grasp_box(tmp_path: Path, old: str, new: str, *, count: int = 1,
     path = tmp_path / name
     path.write_text(text.replace(old, new))
     return path
+
+
+def gated_grasp_box(tmp_path: Path) -> Path:
+    """grasp_box.yaml with ``gate_children: true`` in the three sequence skills (the skills
+    with w_c = 0): their primitives get the skill's activation times their neuron's output."""
+    return edited_grasp_box(tmp_path, "    w_c: 0.0\n", "    w_c: 0.0\n    gate_children: true\n",
+                            count=3, name="grasp_box_gated.yaml")

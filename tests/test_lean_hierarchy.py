@@ -9,7 +9,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from spec_edits import edited_grasp_box
+from spec_edits import gated_grasp_box
 
 from drake_hds.scenario import (
     build_scenario_diagram,
@@ -40,9 +40,7 @@ def first_second(request, tmp_path_factory):
     # The reference hierarchy has no predictor; the comparison leaves it out of both.
     overrides = ["predictor.enabled=false"]
     if request.param == "gated":
-        spec = edited_grasp_box(tmp_path_factory.mktemp("gated"), "    w_c: 0.0\n",
-                                "    w_c: 0.0\n    gate_children: true\n", count=3)
-        overrides.append(f"skill_spec={spec}")
+        overrides.append(f"skill_spec={gated_grasp_box(tmp_path_factory.mktemp('gated'))}")
     scenario = dataclasses.replace(load_scenario("undisturbed", overrides), duration=1.0)
     return {
         kind: _run(dataclasses.replace(scenario, hierarchy=kind)) for kind in ("lean", "python")

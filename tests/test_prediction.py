@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
-from spec_edits import edited_grasp_box
+from spec_edits import edited_grasp_box, gated_grasp_box
 
 import drake_hds.prediction.predictor as predictor_module
 import drake_hds.scenario as scenario_module
@@ -367,8 +367,9 @@ def test_obstacle_switches_to_top_without_touching_it(tmp_path):
     assert json.loads((tmp_path / "summary.json").read_text()) == summary
 
 
-#: An obstacle pose (book 2 cm further back and 2 cm towards the robot's centre line) where
-#: Pre-Grasp comes on just before the predicted cost switches Frontal off
+#: An obstacle pose (the book 1.3 cm further from the box and 1.9 cm nearer the robot's
+#: centre line than the scene's) where Pre-Grasp comes on just before the predicted cost
+#: switches Frontal off
 #: (benchmarks/results/coordinators_obstacle.md, trial 5).
 LATE_SWITCH = ["book_position.0=0.8132", "book_position.1=-0.3813", "duration=2.5"]
 
@@ -376,15 +377,13 @@ LATE_SWITCH = ["book_position.0=0.8132", "book_position.1=-0.3813", "duration=2.
 @pytest.mark.slow
 @pytest.mark.parametrize("gated", [False, True], ids=["paper", "gated"])
 def test_gated_children_stop_the_reach_when_the_cost_switches_frontal_off(tmp_path, gated):
-    """At this pose Frontal is switched off 0.03 s after Pre-Grasp came on. With the paper's
+    """At this pose Frontal is switched off 0.04 s after Pre-Grasp came on. With the paper's
     f(u_i), Pre-Grasp's self-sustained neuron keeps it on and the hand runs into the box;
     with gate_children in the sequence skills it goes off with Frontal, and nothing touches
     the box."""
     overrides = list(LATE_SWITCH)
     if gated:
-        spec = edited_grasp_box(tmp_path, "    w_c: 0.0\n",
-                                "    w_c: 0.0\n    gate_children: true\n", count=3)
-        overrides.append(f"skill_spec={spec}")
+        overrides.append(f"skill_spec={gated_grasp_box(tmp_path)}")
     summary = run_scenario(load_scenario("obstacle", overrides), out_dir=tmp_path / "out",
                            progress=False)
     events = summary["events"]
