@@ -521,4 +521,7 @@ def test_calc_all_gives_y_J_and_bias_of_the_separate_calls(seed):
                                    atol=1e-13)
         np.testing.assert_allclose(bias, coordinate.CalcBias(plant, context), rtol=0,
                                    atol=1e-13)
-    assert {key[0] for key in memo} == {"heading_axes", "relative_orientation"}
+    # What the pass shared: the heading frames' axes, the relative orientations, and the
+    # position of the frame that the "across" axes face.
+    assert {key[0] for key in memo} == {"heading_axes", "relative_orientation",
+                                        "frame_position"}

@@ -246,6 +246,9 @@ class OrientationInReference(TaskCoordinate):
         self._frame_B = frame_B
         self._R_RA = R_AR.inverse()
         self._R_RA_matrix = self._R_RA.matrix()
+        # CalcAll's memo key: orientations of B in references fixed to one frame A share
+        # R_AB, J and Jdot v in A.
+        self._memo_key = ("relative_orientation", self._relative.EquivalenceKey())
 
     def EquivalenceKey(self):
         if type(self) is not OrientationInReference:
@@ -268,8 +271,7 @@ class OrientationInReference(TaskCoordinate):
         return self._R_RA_matrix @ self._relative.CalcBias(plant, plant_context)
 
     def CalcAll(self, plant, plant_context, memo=None):
-        # Orientations of B in references fixed to one frame A share R_AB, J and Jdot v in A.
-        key = ("relative_orientation", self._relative.EquivalenceKey())
+        key = self._memo_key
         if memo is None or key not in memo:
             relative = self._relative
             value = (
@@ -285,6 +287,7 @@ class OrientationInReference(TaskCoordinate):
 
 
 _EZ = np.array([0.0, 0.0, 1.0])
+_ORIGIN = np.zeros((3, 1))
 #: ``axes="heading"`` uses A's y axis where A's x axis is this close to the vertical [deg].
 HEADING_FALLBACK_DEG = 10.0
 _HEADING_FALLBACK_RHO2 = math.sin(math.radians(HEADING_FALLBACK_DEG)) ** 2
@@ -346,25 +349,37 @@ class _HeadingFrame:
             int(frame_A.index()), axes, facing, self.origin_on_top,
             tuple(np.round(p, 12).ravel()),
         )
+        # The memo keys of the axes (shared by the heading frames of A whatever the origin),
+        # with and without the Jacobians, and of the facing frame's position.
+        axes_key = ("heading_axes", self._key[:3], self._key[4])
+        self._axes_keys = {flag: (*axes_key, flag) for flag in (False, True)}
+        self._facing_key = ("frame_position", facing)
 
     def key(self) -> tuple:
         return self._key
 
-    def _x_axis(self, plant_context, X_WA, R_WA) -> tuple[np.ndarray, bool]:
+    def _x_axis(self, plant_context, X_WA, R_WA, memo) -> tuple[np.ndarray, bool]:
         """(v, turned): the axis of A whose horizontal direction gives psi, and whether psi
         is that direction's heading less 90 deg (the fallback of ``axes="heading"``)."""
         if self.axes == "heading":
             x = R_WA[:, 0]
-            if x[0] * x[0] + x[1] * x[1] >= _HEADING_FALLBACK_RHO2:
+            x0, x1 = float(x[0]), float(x[1])
+            if x0 * x0 + x1 * x1 >= _HEADING_FALLBACK_RHO2:
                 return x, False
             return R_WA[:, 1], True
-        vertical = np.abs(R_WA[2])
-        up = int(np.argmax(vertical))
+        vertical = [abs(value) for value in R_WA[2].tolist()]
+        up = vertical.index(max(vertical))  # the first of equal maxima, as np.argmax
         j, k = (i for i in range(3) if i != up)
         x = R_WA[:, j if self._extent[j] <= self._extent[k] else k]
-        d = self.frame_F.CalcPoseInWorld(plant_context).translation() - X_WA.translation()
+        p_WF = memo.get(self._facing_key) if memo is not None else None
+        if p_WF is None:
+            p_WF = self.frame_F.CalcPoseInWorld(plant_context).translation()
+            if memo is not None:
+                memo[self._facing_key] = p_WF
+        d0, d1, _ = (p_WF - X_WA.translation()).tolist()
+        x0, x1 = float(x[0]), float(x[1])
         # y = e_z x x = (-x_y, x_x, 0) towards the facing frame.
-        return (x if -x[1] * d[0] + x[0] * d[1] >= 0.0 else -x), False
+        return (x if -x1 * d0 + x0 * d1 >= 0.0 else -x), False
 
     def CalcMemo(self, plant, plant_context, memo: dict | None):
         """Calc with Jacobians, its parts kept in ``memo`` (see TaskCoordinate.CalcAll) for
@@ -376,41 +391,45 @@ class _HeadingFrame:
         return self._calc(plant, plant_context, with_jacobians, None)
 
     def _calc(self, plant, plant_context, with_jacobians: bool, memo: dict | None):
-        axes_key = ("heading_axes", self._key[:3], self._key[4], with_jacobians)
+        axes_key = self._axes_keys[with_jacobians]
         if memo is not None and axes_key in memo:
             X_WA, r, R_WAh, Jw_WA, J_psi = memo[axes_key]
         else:
-            X_WA, r, R_WAh, Jw_WA, J_psi = self._axes(plant, plant_context, with_jacobians)
+            X_WA, r, R_WAh, Jw_WA, J_psi = self._axes(plant, plant_context, with_jacobians, memo)
             if memo is not None:
                 memo[axes_key] = (X_WA, r, R_WAh, Jw_WA, J_psi)
-        i = int(np.argmax(r[2]))
-        p_WO = X_WA.translation() + (_EZ * r[2, i] if self.origin_on_top else 0.0)
+        heights = r[2].tolist()
+        i = heights.index(max(heights))  # the first of equal maxima, as np.argmax
+        p_WO = X_WA.translation().copy()
+        if self.origin_on_top:
+            p_WO[2] += heights[i]
         if not with_jacobians:
             return p_WO, R_WAh, None, None
         W = self._world
         Jv_WO = plant.CalcJacobianTranslationalVelocity(
-            plant_context, _kV, self.frame_A, np.zeros((3, 1)), W, W
+            plant_context, _kV, self.frame_A, _ORIGIN, W, W
         )
         if self.origin_on_top:
             # d/dt (R_WA p_AP)_z = w_WA . (r x e_z) for the highest point P, r x e_z =
             # (r_y, -r_x, 0).
-            Jv_WO[2] += r[1, i] * Jw_WA[0] - r[0, i] * Jw_WA[1]
+            Jv_WO[2] += float(r[1, i]) * Jw_WA[0] - float(r[0, i]) * Jw_WA[1]
         return p_WO, R_WAh, Jv_WO, J_psi
 
-    def _axes(self, plant, plant_context, with_jacobians: bool):
+    def _axes(self, plant, plant_context, with_jacobians: bool, memo: dict | None = None):
         """(X_WA, the points from A's origin in world axes (3 x k), R_WAh, Jw_WA, J_psi)."""
         X_WA = self.frame_A.CalcPoseInWorld(plant_context)
         R_WA = X_WA.rotation().matrix()
         r = R_WA @ self.p_AP_A.T
         if self.axes != "world":
-            x, turned = self._x_axis(plant_context, X_WA, R_WA)
-            rho2 = x[0] * x[0] + x[1] * x[1]
+            x, turned = self._x_axis(plant_context, X_WA, R_WA, memo)
+            x0, x1, x2 = x.tolist()
+            rho2 = x0 * x0 + x1 * x1
             if not rho2 > 1e-10:  # only a non-finite pose: the axes above are never vertical
                 raise SimulationDivergedError(
                     f"frame '{self.frame_A.name()}': its pose is not finite, so its heading "
                     f"frame is undefined"
                 )
-            c, s = x[0] / math.sqrt(rho2), x[1] / math.sqrt(rho2)
+            c, s = x0 / math.sqrt(rho2), x1 / math.sqrt(rho2)
             if turned:  # psi - 90 deg: (cos, sin) -> (sin, -cos)
                 c, s = s, -c
             R_WAh = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -423,7 +442,7 @@ class _HeadingFrame:
         Jw_WA = plant.CalcJacobianAngularVelocity(plant_context, _kV, self.frame_A, W, W)
         if x is not None:
             # psidot = w_z - x_z (x_x w_x + x_y w_y) / rho^2 for x turning with w = w_WA.
-            J_psi = Jw_WA[2] - x[2] * (x[0] * Jw_WA[0] + x[1] * Jw_WA[1]) / rho2
+            J_psi = Jw_WA[2] - x2 * (x0 * Jw_WA[0] + x1 * Jw_WA[1]) / rho2
         else:
             J_psi = None
         return X_WA, r, R_WAh, Jw_WA, J_psi
@@ -492,6 +511,13 @@ class PositionInHeadingFrame(TaskCoordinate):
         """(e_z x y) J_psi, with e_z x y = (-y_1, y_0, 0)."""
         return np.outer([-y[1], y[0], 0.0], J_psi)
 
+    @staticmethod
+    def _subtract_turn(J: np.ndarray, y: np.ndarray, J_psi: np.ndarray) -> None:
+        """J -= (e_z x y) J_psi in place, row by row (its third row is 0)."""
+        y0, y1 = float(y[0]), float(y[1])
+        J[0] -= (-y1) * J_psi
+        J[1] -= y0 * J_psi
+
     def CalcAll(self, plant, plant_context, memo=None):
         p_WO, R_WAh, Jv_WO, J_psi = self._heading.CalcMemo(plant, plant_context, memo)
         W = plant.world_frame()
@@ -502,7 +528,7 @@ class PositionInHeadingFrame(TaskCoordinate):
         )
         J = R_AhW @ (Jv_WQ - Jv_WO)
         if J_psi is not None:
-            J -= self._turn(y, J_psi)
+            self._subtract_turn(J, y, J_psi)
         a = plant.CalcBiasTranslationalAcceleration(
             plant_context, _kV, self._frame_B, self._p_BQ_B, W, W
         ).reshape(3)
@@ -965,6 +991,18 @@ class TaskKinematics(LeafSystem):
         ydot_sizes = [c.num_ydot for c in self._coordinates]
         self._row_starts = np.concatenate([[0], np.cumsum(ydot_sizes)]).astype(int)
         num_rows = int(self._row_starts[-1])
+        # Per evaluated coordinate: (coordinate, its rows of J, its y and its ydot in the
+        # task states), as slices.
+        self._layout = [
+            (
+                coordinate,
+                slice(int(self._row_starts[k]), int(self._row_starts[k + 1])),
+                slice(int(self._state_starts[k]), int(self._state_starts[k]) + coordinate.num_y),
+                slice(int(self._state_starts[k]) + coordinate.num_y,
+                      int(self._state_starts[k + 1])),
+            )
+            for k, coordinate in enumerate(self._coordinates)
+        ]
         self._plant_state = self.DeclareVectorInputPort(
             name="plant_state", size=plant.num_positions() + plant.num_velocities()
         )
@@ -1037,14 +1075,12 @@ class TaskKinematics(LeafSystem):
         v = x[plant.num_positions():]
         states, J_all, bias = abstract_value.get_mutable_value()
         memo = {}
-        for k, coordinate in enumerate(self._coordinates):
-            rows = slice(int(self._row_starts[k]), int(self._row_starts[k + 1]))
+        for coordinate, rows, y_part, ydot_part in self._layout:
             y, J, b = coordinate.CalcAll(plant, pc, memo)
             J_all[rows] = J
             bias[rows] = b
-            start, n = int(self._state_starts[k]), coordinate.num_y
-            states[start : start + n] = y
-            states[start + n : int(self._state_starts[k + 1])] = J @ v
+            states[y_part] = y
+            states[ydot_part] = J @ v
 
     def _calc_task_states(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._cache.Eval(context)[0])
