@@ -351,7 +351,8 @@ class _HeadingFrame:
         )
         # The memo keys of the axes (shared by the heading frames of A whatever the origin),
         # with and without the Jacobians, and of the facing frame's position.
-        axes_key = ("heading_axes", self._key[:3], self._key[4])
+        # The axes depend on the points only through the "across" choice of axis.
+        axes_key = ("heading_axes", self._key[:3], self._key[4] if axes == "across" else None)
         self._axes_keys = {flag: (*axes_key, flag) for flag in (False, True)}
         self._facing_key = ("frame_position", facing)
 
@@ -393,11 +394,13 @@ class _HeadingFrame:
     def _calc(self, plant, plant_context, with_jacobians: bool, memo: dict | None):
         axes_key = self._axes_keys[with_jacobians]
         if memo is not None and axes_key in memo:
-            X_WA, r, R_WAh, Jw_WA, J_psi = memo[axes_key]
+            X_WA, R_WA, R_WAh, Jw_WA, J_psi = memo[axes_key]
         else:
-            X_WA, r, R_WAh, Jw_WA, J_psi = self._axes(plant, plant_context, with_jacobians, memo)
+            X_WA, R_WA, R_WAh, Jw_WA, J_psi = self._axes(
+                plant, plant_context, with_jacobians, memo)
             if memo is not None:
-                memo[axes_key] = (X_WA, r, R_WAh, Jw_WA, J_psi)
+                memo[axes_key] = (X_WA, R_WA, R_WAh, Jw_WA, J_psi)
+        r = R_WA @ self.p_AP_A.T
         heights = r[2].tolist()
         i = heights.index(max(heights))  # the first of equal maxima, as np.argmax
         p_WO = X_WA.translation().copy()
@@ -416,10 +419,9 @@ class _HeadingFrame:
         return p_WO, R_WAh, Jv_WO, J_psi
 
     def _axes(self, plant, plant_context, with_jacobians: bool, memo: dict | None = None):
-        """(X_WA, the points from A's origin in world axes (3 x k), R_WAh, Jw_WA, J_psi)."""
+        """(X_WA, R_WA (3x3), R_WAh, Jw_WA, J_psi)."""
         X_WA = self.frame_A.CalcPoseInWorld(plant_context)
         R_WA = X_WA.rotation().matrix()
-        r = R_WA @ self.p_AP_A.T
         if self.axes != "world":
             x, turned = self._x_axis(plant_context, X_WA, R_WA, memo)
             x0, x1, x2 = x.tolist()
@@ -437,7 +439,7 @@ class _HeadingFrame:
             x, rho2 = None, 1.0
             R_WAh = np.eye(3)
         if not with_jacobians:
-            return X_WA, r, R_WAh, None, None
+            return X_WA, R_WA, R_WAh, None, None
         W = self._world
         Jw_WA = plant.CalcJacobianAngularVelocity(plant_context, _kV, self.frame_A, W, W)
         if x is not None:
@@ -445,7 +447,7 @@ class _HeadingFrame:
             J_psi = Jw_WA[2] - x2 * (x0 * Jw_WA[0] + x1 * Jw_WA[1]) / rho2
         else:
             J_psi = None
-        return X_WA, r, R_WAh, Jw_WA, J_psi
+        return X_WA, R_WA, R_WAh, Jw_WA, J_psi
 
 
 class PositionInHeadingFrame(TaskCoordinate):
@@ -614,7 +616,8 @@ class OrientationInHeadingFrame(TaskCoordinate):
 
     def _y(self, plant_context, R_WAh) -> np.ndarray:
         R_WB = self._frame_B.CalcRotationMatrixInWorld(plant_context).matrix()
-        q = RotationMatrix(self._R_RAh @ R_WAh.T @ R_WB).ToQuaternion().wxyz()
+        # A product of rotation matrices: a rotation matrix up to rounding.
+        q = RotationMatrix.MakeUnchecked(self._R_RAh @ R_WAh.T @ R_WB).ToQuaternion().wxyz()
         return -q if q[0] < 0 else q
 
     def CalcAll(self, plant, plant_context, memo=None):
