@@ -399,6 +399,10 @@ primitives:
   # which brings a book at the edge of the arm's reach within it.
   # Slide-Approach: the grasp frame 11.5 cm above the centre of the book's top, fingers
   # pre-shaped at 0.3 rad (tips 13 cm either side of the hand axis, outside the book's width).
+  # The hand turns to its approach orientation at up to 3 rad/s, ahead of the 0.25 m/s of its
+  # position: a hand that comes from beside the book (after the book fell over during another
+  # skill) with its orientation still lagging can hold a finger at table height, which then
+  # pushes the book along the table.
   Slide-Approach:
     parts:
     - name: position
@@ -421,8 +425,8 @@ primitives:
       situation: {body: book::book, signal: up_axis}
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
-        gain: 3.0
-        max_speed: 1.0
+        gain: 6.0
+        max_speed: 3.0
         goal_range: 0.15
         prediction: {time_constant: 0.05, error_scale: 0.3}
         responsibility: !SigmoidResponsibility

@@ -9,6 +9,7 @@ blending law written out.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -394,7 +395,8 @@ def test_a_fast_free_body_is_followed_at_the_followed_speeds():
     rng = np.random.default_rng(11)
     capped = _controller(plant, box, TaskSpaceControllerConfig(
         followed_angular_speed=3.0, followed_linear_speed=1.0))
-    free = _controller(plant, box, TaskSpaceControllerConfig())  # follows everything
+    free = _controller(plant, box, TaskSpaceControllerConfig(  # follows everything
+        followed_angular_speed=math.inf, followed_linear_speed=math.inf))
     commands, activations = _random_inputs(capped, rng)
     start = plant.num_positions() + box.floating_velocities_start_in_v()
 

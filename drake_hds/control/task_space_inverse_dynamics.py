@@ -74,7 +74,7 @@ class TaskSpaceControllerConfig:
         followed_linear_speed: v_f, m/s: the fastest motion of a free body (the object) that
             the tasks relative to it follow. Above either, the controller sees the body's
             velocity scaled down to it (see :class:`TaskSpaceInverseDynamics`). ``inf``
-            (the default) follows any motion.
+            follows any motion. Defaults 3 rad/s and 1 m/s.
     """
 
     task_gain: float = 20.0
@@ -88,8 +88,8 @@ class TaskSpaceControllerConfig:
     hand_joint_inertia: float = 0.01
     joint_velocity_gain: float = 0.0
     joint_velocity_limit_scale: float = 1.0
-    followed_angular_speed: float = math.inf
-    followed_linear_speed: float = math.inf
+    followed_angular_speed: float = 3.0
+    followed_linear_speed: float = 1.0
 
     def validate(self) -> None:
         """Raises ValueError naming the first field that is not as documented."""
@@ -340,11 +340,11 @@ class TaskSpaceInverseDynamics(LeafSystem):
     2 m/s: followed in full, the reach then whips the arm (J7 at 30 times its velocity limit)
     into its joint limits before the tipped book's skill is switched off. Bounds of 3 rad/s
     and 1 m/s, about the fastest that the primitives move the hand themselves (Pre-Grasp:
-    3 rad/s, 0.7 m/s), stop that whip, and the activation dynamics then recover the tipped
-    book more often and sooner. But the behaviour tree, which switches sooner, recovers it
-    less often: its Slide-Approach starts while the arm is still near the reach pose, not
-    carried along by the falling book, and can run the hand into the fallen book. So the
-    bounds are off (``inf``) by default; the README gives the numbers.
+    3 rad/s, 0.7 m/s), stop that whip; they are the defaults. (With them, a coordinator that
+    switches soon after the fall starts Slide-Approach with the arm still near the reach
+    pose; Slide-Approach therefore turns the hand faster than it moves it, so that no finger
+    hangs at table height as the hand comes from beside the book. The README gives the
+    numbers.)
 
     **Scratch context.** The system evaluates the plant on a scratch context that it holds; it
     carries no state (it is overwritten from ``plant_state`` on every evaluation) and has the
