@@ -349,9 +349,9 @@ class _HeadingFrame:
             int(frame_A.index()), axes, facing, self.origin_on_top,
             tuple(np.round(p, 12).ravel()),
         )
-        # The memo keys of the axes (shared by the heading frames of A whatever the origin),
-        # with and without the Jacobians, and of the facing frame's position.
-        # The axes depend on the points only through the "across" choice of axis.
+        # The memo keys of the axes, with and without the Jacobians, and of the facing
+        # frame's position. The axes depend on the points only through the "across" choice
+        # of axis, so heading frames of A with other points or origins share them.
         axes_key = ("heading_axes", self._key[:3], self._key[4] if axes == "across" else None)
         self._axes_keys = {flag: (*axes_key, flag) for flag in (False, True)}
         self._facing_key = ("frame_position", facing)
@@ -509,13 +509,9 @@ class PositionInHeadingFrame(TaskCoordinate):
         ).reshape(3)
 
     @staticmethod
-    def _turn(y: np.ndarray, J_psi: np.ndarray) -> np.ndarray:
-        """(e_z x y) J_psi, with e_z x y = (-y_1, y_0, 0)."""
-        return np.outer([-y[1], y[0], 0.0], J_psi)
-
-    @staticmethod
     def _subtract_turn(J: np.ndarray, y: np.ndarray, J_psi: np.ndarray) -> None:
-        """J -= (e_z x y) J_psi in place, row by row (its third row is 0)."""
+        """J -= (e_z x y) J_psi in place, with e_z x y = (-y_1, y_0, 0), row by row (its
+        third row is 0)."""
         y0, y1 = float(y[0]), float(y[1])
         J[0] -= (-y1) * J_psi
         J[1] -= y0 * J_psi
@@ -549,7 +545,7 @@ class PositionInHeadingFrame(TaskCoordinate):
         J = R_WAh.T @ (Jv_WQ - Jv_WO)
         if J_psi is not None:
             y = R_WAh.T @ (self._p_WQ(plant, plant_context) - p_WO)
-            J -= self._turn(y, J_psi)
+            self._subtract_turn(J, y, J_psi)
         return J
 
     def CalcBias(self, plant, plant_context):
