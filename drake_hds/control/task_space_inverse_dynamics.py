@@ -499,6 +499,12 @@ class TaskSpaceInverseDynamics(LeafSystem):
                    for b in plant.GetFloatingBaseBodies()) if bounded else [],
             dtype=int,
         )
+        # Their [w; v] entries in the state x, and the squared bounds, for the per-call test.
+        starts = plant.num_positions() + self._free_v
+        self._free_w_x = starts[:, None] + np.arange(3)
+        self._free_u_x = starts[:, None] + np.arange(3, 6)
+        self._followed_w2 = config.followed_angular_speed ** 2
+        self._followed_u2 = config.followed_linear_speed ** 2
         self._nu = plant.num_actuated_dofs()
         self._B = plant.MakeActuationMatrix()
         self._config = config
@@ -720,9 +726,14 @@ class TaskSpaceInverseDynamics(LeafSystem):
         cfg = self._config
         if self._free_v.size == 0:
             return x, False
+        # The common case, every free body below both bounds, without square roots.
+        w, u = x[self._free_w_x], x[self._free_u_x]
+        if (float((w * w).sum(axis=1).max()) <= self._followed_w2
+                and float((u * u).sum(axis=1).max()) <= self._followed_u2):
+            return x, False
         starts = self._nq + self._free_v
-        w = np.linalg.norm(x[starts[:, None] + np.arange(3)], axis=1)
-        u = np.linalg.norm(x[starts[:, None] + np.arange(3, 6)], axis=1)
+        w = np.linalg.norm(w, axis=1)
+        u = np.linalg.norm(u, axis=1)
         with np.errstate(divide="ignore"):
             scale = np.minimum(1.0, np.minimum(cfg.followed_angular_speed / w,
                                                cfg.followed_linear_speed / u))
