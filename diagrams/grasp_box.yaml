@@ -143,6 +143,13 @@ primitives:
   # Pre-Grasp with the hand above the book (the book slipped out of the lifted hand), the
   # hand first moves back past the spine, then down.  The reach from the ready posture and
   # the goal lie beyond the box's 3 cm influence, so they are the plain attractor's.
+  # The hand turns at up to 1.5 rad/s, so that the turn takes about as long as the reach.
+  # Turned at 3 rad/s, the wrist did the turn before the arm had moved, and J6 swung to within
+  # 0.1 rad of its lower limit on the way. At 5 of the 16 upright poses of
+  # benchmarks/bench_workspace.py the look-ahead saw J6 at its limit and inhibited Frontal
+  # (2 of those books were not lifted). At 1.5 rad/s J6 keeps 0.09 rad or more there, and
+  # all 16 are lifted by Frontal; at 2 of them (yaw +12 and +15 deg, y -0.45 and -0.50) the
+  # look-ahead now sees J2 at its limit at 1.1 s, and the lift comes at 7.0 s, not 3.2 s.
   Pre-Grasp:
     parts:
     - name: position
@@ -167,7 +174,7 @@ primitives:
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
         gain: 6.0
-        max_speed: 3.0
+        max_speed: 1.5
         goal_range: 0.5
         prediction: {time_constant: 0.05, error_scale: 0.3}
         responsibility: !SigmoidResponsibility

@@ -139,9 +139,8 @@ def test_flat_book_slide_and_grasp_completes_by_contact_forces(flat):
 
 @pytest.fixture(scope="module")
 def tipped(tmp_path_factory):
-    """diagrams/scenarios/falling_book.yaml: tipped towards +y, the book lands flat 29 cm from
-    where it stood (it slides as it falls). Towards -y it would land 1.06 m from the arm's
-    base axis, out of the arm's reach."""
+    """diagrams/scenarios/falling_book.yaml: the book stands at (0.74, -0.28); tipped towards
+    +y, it lands flat about 16 cm from there."""
     return _simulate(tmp_path_factory.mktemp("tipped"), scenario="falling_book")
 
 
@@ -167,7 +166,7 @@ def test_a_tipped_book_is_lifted_by_the_skill_grasp_box_switches_to(tipped):
     w, x, y, z = pose[:4, before_lift][:, -1]
     up_z = w * w - x * x - y * y + z * z
     assert abs(up_z) < 0.3
-    assert np.linalg.norm(pose[4:6, before_lift][:, -1] - [0.8, -0.4]) > 0.1
+    assert np.linalg.norm(pose[4:6, before_lift][:, -1] - [0.74, -0.28]) > 0.1
 
 
 def _spec_with_frontal_out_of_its_workspace(tmp_path):

@@ -1,7 +1,7 @@
 # The slip of `slip`, timed by the run rather than the clock: the finger pads lose their grip
 # (Coulomb friction 0.05) for 1.5 s from 0.2 s after Lift first came on, whenever the
-# coordinator lifts. The activation dynamics lift at 3.0 s, so for them this is `slip`'s
-# slip at 3.2 s; a behaviour tree, which lifts sooner, meets it in the same phase of its
+# coordinator lifts. The activation dynamics lift at 3.15 s, so for them this is `slip`'s
+# slip at 3.35 s; a behaviour tree, which lifts sooner, meets it in the same phase of its
 # lift, not from higher up. The summary's disturbance_time says when it happened.
 #
 # Every field not given here is the default of drake_hds.scenario.Scenario (the undisturbed
