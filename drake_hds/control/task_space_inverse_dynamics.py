@@ -339,12 +339,12 @@ class TaskSpaceInverseDynamics(LeafSystem):
     it is pushed or carried, but a tipped book turns at up to 20 rad/s and hits the table at
     2 m/s: followed in full, the reach then whips the arm (J7 at 30 times its velocity limit)
     into its joint limits before the tipped book's skill is switched off. Bounds of 3 rad/s
-    and 1 m/s, about the fastest that the primitives move the hand themselves (Pre-Grasp:
-    3 rad/s, 0.7 m/s), stop that whip; they are the defaults. (With them, a coordinator that
-    switches soon after the fall starts Slide-Approach with the arm still near the reach
-    pose; Slide-Approach therefore turns the hand faster than it moves it, so that no finger
-    hangs at table height as the hand comes from beside the book. The README gives the
-    numbers.)
+    and 1 m/s, about the fastest that the primitives move the hand themselves (Slide-Approach
+    turns it at up to 3 rad/s, Pre-Grasp moves it at up to 0.7 m/s), stop that whip; they
+    are the defaults. (With them, a coordinator that switches soon after the fall starts
+    Slide-Approach with the arm still near the reach pose; Slide-Approach therefore turns the
+    hand faster than it moves it, so that no finger hangs at table height as the hand comes
+    from beside the book. The README gives the numbers.)
 
     **Scratch context.** The system evaluates the plant on a scratch context that it holds; it
     carries no state (it is overwritten from ``plant_state`` on every evaluation) and has the
