@@ -61,10 +61,17 @@ def test_without_prediction_error_the_falling_book_is_not_recovered(tmp_path):
     nothing lifts it. (With w_p = 0 in the sequence skills alone the book is still
     recovered: the switch between skills is made by Grasp Box, whose own w_p reads
     Frontal's prediction error; the responsibility, which also drops for a flat book, is
-    not enough on its own with Grasp Box's w_r = 1.5.)"""
+    not enough on its own with Grasp Box's w_r = 1.5.)
+
+    The predictor is off here, because it is a second way to the switch: with it on, the
+    look-ahead sees Frontal, which goes on following the fallen book, drive J6 into its
+    lower limit (C = 1 from 1.45 s), Grasp Box inhibits Frontal, and Slide-and-Grasp lifts
+    the book (at 6.58 s, measured at b06e3cc). In the shipped run the prediction error
+    switches first, and C stays below 0.2."""
     result, summary, _ = _simulate(
         tmp_path / "out", "falling_book",
         f"skill_spec={_spec_without_prediction_error(tmp_path)}", "duration=6",
+        "predictor.enabled=false",
     )
     assert result.returncode == 1, result.stderr  # ran to the end, without success
     assert summary["success"] is False
