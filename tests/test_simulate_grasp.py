@@ -169,6 +169,22 @@ def test_a_tipped_book_is_lifted_by_the_skill_grasp_box_switches_to(tipped):
     assert np.linalg.norm(pose[4:6, before_lift][:, -1] - [0.74, -0.28]) > 0.1
 
 
+@pytest.mark.slow
+def test_a_book_tipped_the_other_way_is_lifted_too(tmp_path):
+    """The same push towards -y: the book lands at y = -0.435, farther out on the arm's side,
+    and the switch to Slide-and-Grasp still lifts it there."""
+    result, summary, signals = _simulate(
+        tmp_path, "disturbances.0.force=[0, -2.5, 0]", scenario="falling_book")
+    assert result.returncode == 0, result.stderr
+    assert summary["success"] is True
+    assert summary["skill"] == "Slide-and-Grasp"
+    assert first_on(summary, "Slide-and-Grasp") > summary["disturbance_time"]
+    assert 0.0 < summary["reaction_time"] <= 0.6, summary["reaction_time"]
+    t, pose = signals["t"], signals["book.pose"]
+    landed = pose[4:6, t < summary["lift_time"]][:, -1]
+    assert landed[1] < -0.38, landed  # it fell towards -y, not +y
+
+
 def _spec_with_frontal_out_of_its_workspace(tmp_path):
     """grasp_box.yaml with Pre-Grasp's workspace mixture scaled to 0.6: Frontal's
     responsibility falls below Top's 0.85, as if the book were at the edge of its reach."""

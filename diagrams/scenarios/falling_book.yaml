@@ -9,8 +9,8 @@
 # The book stands at (0.74, -0.28), 6 cm nearer the robot and 12 cm nearer its centre line
 # than in `undisturbed`, so that it can be tipped either way: pushed towards -y
 # (--set 'disturbances.0.force=[0,-2.5,0]') it lands at y = -0.435, where Slide-and-Grasp
-# still takes it. From undisturbed's stand pose, a book
-# tipped towards -y lands 1.06 m from the arm's base axis, out of reach.
+# still takes it. From undisturbed's stand pose, a book tipped towards -y lands 1.06 m from
+# the arm's base axis, out of reach.
 #
 # Every field not given here is the default of drake_hds.scenario.Scenario (the undisturbed
 # scenario's values); any can be overridden with --set.
