@@ -394,5 +394,7 @@ def test_gated_children_stop_the_reach_when_the_cost_switches_frontal_off(tmp_pa
         assert summary["robot_obstacle_contact"] is None
         assert summary["min_obstacle_distance"] > 0.05
     else:
-        assert events["Pre-Grasp"]["off"][0] > frontal_off + 0.5
+        # Still on at least 0.5 s after Frontal went off (or to the end of the run).
+        pre_grasp_off = (events["Pre-Grasp"]["off"] or [summary["sim_time"]])[0]
+        assert pre_grasp_off > frontal_off + 0.5
         assert summary["robot_obstacle_contact"] is not None
