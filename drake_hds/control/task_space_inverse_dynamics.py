@@ -731,7 +731,6 @@ class TaskSpaceInverseDynamics(LeafSystem):
         if (float((w * w).sum(axis=1).max()) <= self._followed_w2
                 and float((u * u).sum(axis=1).max()) <= self._followed_u2):
             return x, False
-        starts = self._nq + self._free_v
         w = np.linalg.norm(w, axis=1)
         u = np.linalg.norm(u, axis=1)
         with np.errstate(divide="ignore"):
@@ -740,7 +739,7 @@ class TaskSpaceInverseDynamics(LeafSystem):
         if (scale >= 1.0).all():
             return x, False
         x = x.copy()
-        for start, c in zip(starts, scale, strict=True):
+        for start, c in zip(self._free_w_x[:, 0], scale, strict=True):
             x[start : start + 6] *= c
         return x, True
 
