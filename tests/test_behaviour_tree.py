@@ -116,6 +116,42 @@ def test_a_slip_re_enters_the_close_or_the_reach(tree):
     assert d.targets == pairs("Frontal", "Pre-Grasp", "Fingers-Open")
 
 
+def test_a_slip_counts_once_the_prediction_error_has_stayed_high_for_slip_time(tree):
+    lifting = pairs("Frontal", "Fingers-Close", "Lift")
+    slipping = situation(Grasp=(0.05, 1.0, 0.0), **{"Fingers-Close": (0.2, 1.0, 0.9)})
+    # The Drake system counts the ticks and passes the primitives that have slipped long
+    # enough; none yet: the lift goes on.
+    assert tree.tick(slipping, running=lifting, slipping=[]).stage("Frontal") == "lift"
+    assert tree.tick(slipping, running=lifting,
+                     slipping=["Fingers-Close"]).stage("Frontal") == "close"
+
+
+@pytest.mark.parametrize("slip_time, ticks_in_lift", [(0.0, 0), (0.06, 3)])
+def test_the_drake_system_debounces_the_slip(slip_time, ticks_in_lift):
+    config = BehaviourTreeConfig(slip_time=slip_time)
+    system = BehaviourTreeCoordinator(SPEC, list(SPEC.primitives), config)
+    context = system.CreateDefaultContext()
+    signals = system.get_primitive_signals_input_port()
+    holding = situation(Grasp=(0.05, 1.0, 0.0), **{"Fingers-Close": (0.0, 1.0, 0.3)})
+    signals.FixValue(context, np.concatenate([holding[n] for n in SPEC.primitives]))
+    system.get_root_activation_input_port().FixValue(context, [1.0])
+    simulator = Simulator(system, context)
+    lift = system.get_pair_output_port("Frontal", "Lift")
+    simulator.AdvanceTo(0.01)  # the tick at 0: the grasp is done, the lift runs
+    assert lift.Eval(context)[0] == 1.0
+    # From the tick at 0.02 on, p is above slip_prediction_error at every tick.
+    slipping = dict(holding, **{"Fingers-Close": (0.2, 1.0, 0.9)})
+    signals.FixValue(context, np.concatenate([slipping[n] for n in SPEC.primitives]))
+    for k in range(1, 6):
+        simulator.AdvanceTo(0.02 * k + 0.01)
+        expected = 1.0 if k <= ticks_in_lift else 0.0
+        assert lift.Eval(context)[0] == expected, (slip_time, k)
+    # A p that falls back below the threshold restarts the count.
+    signals.FixValue(context, np.concatenate([holding[n] for n in SPEC.primitives]))
+    simulator.AdvanceTo(0.13)
+    assert lift.Eval(context)[0] == 1.0
+
+
 def test_a_re_closed_grasp_on_a_book_that_slid_in_the_hand_is_lifted(tree):
     # After a slip the fingers close again on the book 1.7 cm from the grasp pose (Grasp g
     # 0.29): with the book between the fingers the hand cannot get closer, so the close is
@@ -204,6 +240,8 @@ def test_the_drake_system_ticks_and_holds_its_activations_in_its_state(blend_tim
      "time >= tick_period (0.02 s), got 0.01"),
     ("behaviour_tree.slip_prediction_error=0", "behaviour_tree.slip_prediction_error: "
      "expected a number in (0, 1], got 0"),
+    ("behaviour_tree.slip_time=-0.1", "behaviour_tree.slip_time: expected a time >= 0 s, "
+     "got -0.1"),
     ("behaviour_tree.reached.Grasp=-1", "behaviour_tree.reached.Grasp: expected a goal "
      "distance > 0, got -1"),
     ("behaviour_tree.predicted_cost_threshold=1.5", "behaviour_tree.predicted_cost_threshold: "

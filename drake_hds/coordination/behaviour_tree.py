@@ -50,7 +50,11 @@ so Frontal reads::
 - A stage's postcondition ``Done`` is a threshold on its primitives' g
   (:attr:`BehaviourTreeConfig.reached`), and, for a grasp, Fingers-Close's p below
   :attr:`BehaviourTreeConfig.slip_prediction_error` (the force and, where the spec sets
-  ``load_error_scale``, the held load it expects are there). While
+  ``load_error_scale``, the held load it expects are there), debounced: a grasp is lost
+  once p has stayed at or above it for :attr:`BehaviourTreeConfig.slip_time`, as a
+  behaviour-tree user filters any noisy sensor condition. (While the hand drags a flat book
+  over the table, the held load jumps, mostly for 4 to 60 ms at a time; a tree that reads
+  p at every tick then gives up the push and restarts the grasp, again and again.) While
   the next stage runs (all its primitives were on at the previous tick), the looser
   :attr:`BehaviourTreeConfig.hold` threshold applies: the hand leaves the pre-grasp pose when
   it moves in to grasp, and a latched primitive (Slide-Push) no longer sees its goal once it
@@ -134,7 +138,8 @@ class Stage:
         done: the children whose goal distance must be below its threshold for the stage's
             postcondition (empty for the last stage, which never ends).
         slip: the children whose prediction error must also be below
-            ``slip_prediction_error`` (a grasp that holds).
+            ``slip_prediction_error``, or above it for less than ``slip_time`` (a grasp
+            that holds).
         keep: the children whose goal distance must stay below its ``hold`` threshold,
             whichever stage runs: what an earlier stage reached and this one must not lose
             (the hand at the grasp pose while the fingers close), not a goal of this stage.
@@ -222,6 +227,9 @@ class BehaviourTreeConfig:
         responsibility_margin: how much more responsible than the running skill another
             must be to take over.
         slip_prediction_error: a grasp holds while Fingers-Close's p is below this.
+        slip_time: how long [s] p must have stayed at or above ``slip_prediction_error``, at
+            consecutive ticks, before the grasp counts as lost (rounded to whole ticks); 0:
+            at the first tick.
         reached: primitive -> the goal distance g below which its part of a stage is done
             (entries given in a scenario replace the defaults one by one).
         hold: primitive -> the looser g threshold that applies while the next stage runs.
@@ -234,6 +242,7 @@ class BehaviourTreeConfig:
     responsibility_min: float = 0.5
     responsibility_margin: float = 0.1
     slip_prediction_error: float = 0.6
+    slip_time: float = 0.1
     reached: dict[str, float] = field(default_factory=_default_reached)
     hold: dict[str, float] = field(default_factory=_default_hold)
     predicted_cost_threshold: float = 0.5
@@ -259,6 +268,8 @@ class BehaviourTreeConfig:
             value = getattr(self, key)
             if not number(value) or not 0 < value <= 1:
                 fail(key, "a number in (0, 1]", value)
+        if not number(self.slip_time) or self.slip_time < 0:
+            fail("slip_time", "a time >= 0 s", self.slip_time)
         if not number(self.responsibility_margin) or not 0 <= self.responsibility_margin < 1:
             fail("responsibility_margin", "a number in [0, 1)", self.responsibility_margin)
         for key in ("reached", "hold"):
@@ -299,6 +310,7 @@ class _Inputs:
         self.running: frozenset[tuple[str, str]] = frozenset()
         self.previous_skill: str | None = None
         self.blocked: frozenset[str] = frozenset()
+        self.slipping: frozenset[str] = frozenset()
         # Written by the leaves.
         self.targets: set[tuple[str, str]] = set()
         self.skill: str | None = None
@@ -402,7 +414,7 @@ class BehaviourTree:
         return (
             all(inputs.g[n] < self._threshold(skill, k, n) for n in stage.done)
             and all(inputs.g[n] < self._lookup(config.hold, n) for n in stage.keep)
-            and all(inputs.p[n] < config.slip_prediction_error for n in stage.slip)
+            and all(n not in inputs.slipping for n in stage.slip)
         )
 
     def _chain(self, skill: str, k: int):
@@ -480,6 +492,7 @@ class BehaviourTree:
         running: Sequence[tuple[str, str]] = (),
         previous_skill: str | None = None,
         blocked: Collection[str] = (),
+        slipping: Collection[str] | None = None,
     ) -> Decision:
         """Ticks the tree once.
 
@@ -489,6 +502,9 @@ class BehaviourTree:
             running: the pairs that were targeted at the previous tick (the stages that run).
             previous_skill: the skill the Selector ran at the previous tick, or None.
             blocked: the skills that a predicted cost blocked (not eligible).
+            slipping: the primitives whose grasp counts as lost (their p has stayed at or
+                above ``slip_prediction_error`` for ``slip_time``); default: those whose
+                p is at or above it now.
         """
         inputs = self._inputs
         inputs.g = {n: float(s[0]) for n, s in signals.items()}
@@ -498,6 +514,9 @@ class BehaviourTree:
         inputs.running = frozenset(running)
         inputs.previous_skill = previous_skill
         inputs.blocked = frozenset(blocked)
+        if slipping is None:
+            slipping = [n for n, p in inputs.p.items() if p >= self.config.slip_prediction_error]
+        inputs.slipping = frozenset(slipping)
         inputs.targets, inputs.skill, inputs.stages = set(), None, {}
         self.root.tick_once()
         return Decision(
@@ -536,7 +555,9 @@ class BehaviourTreeCoordinator(LeafSystem):
     ``primitive_signals`` (3 P): every primitive's (g, r, p), in ``primitives`` order.
     ``predicted_cost`` (1): the predictor's C (optional: unconnected, C = 0).
     Discrete state: [a (M pairs); targets (M); skill a (S); skill targets (S); root (1);
-    blocked (S); no block before this time (1)], updated every ``tick_period`` from t = 0;
+    blocked (S); no block before this time (1); for each primitive, the consecutive ticks
+    its p has been at or above ``slip_prediction_error`` (P)], updated every
+    ``tick_period`` from t = 0;
     ``state`` outputs it (the predictor copies it into its own tree).
     ``predicted_cost_period``: the predictor's period [s] (see the module's docstring).
     Every output but ``<skill>.signals`` (for logging: what the skill's parent would see, as
@@ -559,12 +580,19 @@ class BehaviourTreeCoordinator(LeafSystem):
         self.config = self.tree.config
         self.primitives = list(primitives)
         tree = self.tree
-        M, S = len(tree.pairs), len(tree.skills)
+        M, S, P = len(tree.pairs), len(tree.skills), len(self.primitives)
         self._M, self._S = M, S
+        self._blocked = slice(2 * M + 2 * S + 1, 2 * M + 3 * S + 1)
+        self._not_before = 2 * M + 3 * S + 1
+        self._slip_ticks = slice(2 * M + 3 * S + 2, 2 * M + 3 * S + 2 + P)
+        size = 2 * M + 3 * S + 2 + P
+        # The ticks at which p must have been at or above its threshold, the present one
+        # included, for a grasp to count as lost.
+        self._slip_ticks_needed = 1 + round(self.config.slip_time / self.config.tick_period)
         self._signals = self.DeclareVectorInputPort("primitive_signals", 3 * len(primitives))
         self._root = self.DeclareVectorInputPort("root_activation", 1)
         self._cost = self.DeclareVectorInputPort("predicted_cost", 1)
-        self._xd = self.DeclareDiscreteState(2 * M + 3 * S + 2)
+        self._xd = self.DeclareDiscreteState(size)
         self.DeclarePeriodicDiscreteUpdateEvent(self.config.tick_period, 0.0, self._tick)
         state = {self.xd_ticket()}
         self._pair_index = {pair: i for i, pair in enumerate(tree.pairs)}
@@ -597,7 +625,7 @@ class BehaviourTreeCoordinator(LeafSystem):
                 prerequisites_of_calc={self.xd_ticket(), self._signals.ticket()},
             )
         self.DeclareVectorOutputPort(
-            "state", 2 * M + 3 * S + 2,
+            "state", size,
             lambda context, output: output.SetFromVector(self._state(context)),
             prerequisites_of_calc=state,
         )
@@ -616,7 +644,7 @@ class BehaviourTreeCoordinator(LeafSystem):
 
     def blocked_skills(self, context) -> list[str]:
         """The skills that a predicted cost has blocked."""
-        x = self._state(context)[2 * self._M + 2 * self._S + 1 : -1]
+        x = self._state(context)[self._blocked]
         return [s for s, b in zip(self.tree.skills, x, strict=True) if b > 0.5]
 
     def get_pair_output_port(self, skill: str, child: str):
@@ -669,7 +697,7 @@ class BehaviourTreeCoordinator(LeafSystem):
         x = self._state(context)
         a, targets = x[:M], x[M : 2 * M]
         skill_a, skill_targets = x[2 * M : 2 * M + S], x[2 * M + S : 2 * M + 2 * S]
-        blocked, not_before = x[2 * M + 2 * S + 1 : -1].copy(), x[-1]
+        blocked, not_before = x[self._blocked].copy(), x[self._not_before]
         running = [pair for pair, t in zip(tree.pairs, targets, strict=True) if t > 0.5]
         previous = (tree.skills[int(np.argmax(skill_targets))]
                     if S and skill_targets.max() > 0.5 else None)
@@ -682,9 +710,15 @@ class BehaviourTreeCoordinator(LeafSystem):
               and t >= not_before - 1e-9):
             blocked[tree.skills.index(previous)] = 1.0
             not_before = t + self.predicted_cost_period
+        signals = self._signal_table(context)
+        above = np.array([signals[n][2] >= config.slip_prediction_error
+                          for n in self.primitives])
+        slip_ticks = np.where(above, x[self._slip_ticks] + 1.0, 0.0)
         decision = tree.tick(
-            self._signal_table(context), root=root, running=running, previous_skill=previous,
+            signals, root=root, running=running, previous_skill=previous,
             blocked=[s for s, b in zip(tree.skills, blocked, strict=True) if b > 0.5],
+            slipping=[n for n, k in zip(self.primitives, slip_ticks, strict=True)
+                      if k >= self._slip_ticks_needed - 0.5],
         )
         new_targets = np.array([1.0 if pair in decision.targets else 0.0
                                 for pair in tree.pairs])
@@ -694,7 +728,7 @@ class BehaviourTreeCoordinator(LeafSystem):
         discrete_state.get_mutable_vector(self._xd).SetFromVector(np.concatenate([
             blend(a, new_targets, **kwargs), new_targets,
             blend(skill_a, new_skill_targets, **kwargs), new_skill_targets, [root], blocked,
-            [not_before],
+            [not_before], slip_ticks,
         ]))
         return EventStatus.Succeeded()
 
