@@ -146,7 +146,7 @@ def test_the_drake_system_debounces_the_slip(slip_time, ticks_in_lift):
         simulator.AdvanceTo(0.02 * k + 0.01)
         expected = 1.0 if k <= ticks_in_lift else 0.0
         assert lift.Eval(context)[0] == expected, (slip_time, k)
-    # A p that falls back below the threshold restarts the count.
+    # With p back below the threshold the grasp holds again, and the lift resumes.
     signals.FixValue(context, np.concatenate([holding[n] for n in SPEC.primitives]))
     simulator.AdvanceTo(0.13)
     assert lift.Eval(context)[0] == 1.0
