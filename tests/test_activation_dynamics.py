@@ -102,20 +102,20 @@ def test_gated_children_get_the_activation_times_the_neuron_output(seed):
         context.SetContinuousState(x)
         evaluated.append((system, context))
     (plain, plain_context), (gated, gated_context) = evaluated
-    assert not plain.HasOutputPort("gated_child_activation")
-    f = gated.GetOutputPort("child_activation").Eval(gated_context)
+    f = plain.GetOutputPort("child_activation").Eval(plain_context)
     np.testing.assert_allclose(f, 1.0 / (1.0 + np.exp(-5.0 * x[:5])), rtol=1e-10)
     np.testing.assert_allclose(
-        gated.GetOutputPort("gated_child_activation").Eval(gated_context), inp["a_AD"] * f,
+        gated.GetOutputPort("child_activation").Eval(gated_context), inp["a_AD"] * f,
         rtol=1e-12, atol=1e-15)
     np.testing.assert_array_equal(gated.EvalTimeDerivatives(gated_context).CopyToVector(),
                                   plain.EvalTimeDerivatives(plain_context).CopyToVector())
     for i in range(plain.num_output_ports()):
         name = plain.get_output_port(i).get_name()
-        np.testing.assert_array_equal(gated.GetOutputPort(name).Eval(gated_context),
-                                      plain.get_output_port(i).Eval(plain_context), name)
+        if name != "child_activation":
+            np.testing.assert_array_equal(gated.GetOutputPort(name).Eval(gated_context),
+                                          plain.get_output_port(i).Eval(plain_context), name)
     # It reads the activation and the state, not the children: no loop with them.
-    port = gated.GetOutputPort("gated_child_activation").get_index()
+    port = gated.GetOutputPort("child_activation").get_index()
     a_index = gated.get_activation_input_port().get_index()
     for i in range(gated.num_input_ports()):
         assert gated.HasDirectFeedthrough(i, port) == (i == a_index), i
@@ -130,8 +130,7 @@ def test_outputs_depend_on_state_only_where_declared():
             ), port
     # g, r, p go up to the parent and must not depend on the parent's activation.
     a_index = system.get_activation_input_port().get_index()
-    for port in ("goal_distance", "responsibility", "prediction_error"):
-        assert not system.HasDirectFeedthrough(a_index, system.GetOutputPort(port).get_index())
+    assert not system.HasDirectFeedthrough(a_index, system.GetOutputPort("signals").get_index())
 
 
 def test_scalar_conversion_gives_the_same_dynamics():
@@ -193,11 +192,12 @@ def _simulate_neuron(params, stimulus_segments, u0=None):
 def test_simulation_through_the_bifurcation():
     neuron = NeuronParams()
     s_lower, s_upper = bifurcation_stimuli(neuron)
+    # The stimulus is the child's goal distance (W_g = 1), which can take any value.
     params = ActivationDynamicsParams(
-        children=["n"], W_i=[[W0]], W_g=[[0.0]], tau=[0.1], w_e=1.0, w_r=0.0, w_p=0.0
+        children=["n"], W_i=[[W0]], W_g=[[1.0]], tau=[0.1], w_e=0.0, w_r=0.0, w_p=0.0
     )
     def at(s):
-        return dict(a_AD=s, g=0.0, r=1.0, p=0.0)
+        return dict(a_AD=0.0, g=s, r=1.0, p=0.0)
 
     lower, upper = [p.u for p in neuron_fixed_points(neuron, s_upper - 0.02)][::2]
     # Just below the fold the resting neuron settles on the lower fixed point ...
@@ -263,9 +263,10 @@ def test_unconnected_predicted_cost_means_zero():
     context = system.CreateDefaultContext()
     inp = dict(a_AD=1.0, g=np.full(5, 0.5), r=np.ones(5), p=np.zeros(5))
     system.get_activation_input_port().FixValue(context, [1.0])
-    system.get_child_goal_distance_input_port().FixValue(context, inp["g"])
-    system.get_child_responsibility_input_port().FixValue(context, inp["r"])
-    system.get_child_prediction_error_input_port().FixValue(context, inp["p"])
+    for i in range(5):
+        system.get_child_signals_input_port(i).FixValue(
+            context, [inp["g"][i], inp["r"][i], inp["p"][i]])
+    assert not system.get_predicted_cost_input_port().HasValue(context)
     x = np.concatenate([np.linspace(-2, 2, 5), np.full(5, 0.3)])
     context.SetContinuousState(x)
     np.testing.assert_allclose(
@@ -284,9 +285,7 @@ def test_parent_signals_aggregate_as_documented():
         u = rng.uniform(-2, 2, 5)
         context.SetContinuousState(np.concatenate([u, np.zeros(5)]))
         o = 1.0 / (1.0 + np.exp(-5.0 * u))
-        g = system.GetOutputPort("goal_distance").Eval(context)[0]
-        r = system.GetOutputPort("responsibility").Eval(context)[0]
-        p = system.GetOutputPort("prediction_error").Eval(context)[0]
+        g, r, p = system.GetOutputPort("signals").Eval(context)
         if aggregation == "sequence":
             assert g == inp["g"][-1]
             assert r == inp["r"].min()
@@ -306,10 +305,10 @@ def test_a_child_switched_off_by_its_lost_responsibility_still_reports_its_error
                p=np.array([0.9, 0, 0, 0, 0.8]), C=0.0)
     off = np.full(5, -1.8)
     context.SetContinuousState(np.concatenate([off, np.zeros(5)]))
-    assert system.GetOutputPort("prediction_error").Eval(context)[0] == pytest.approx(0.9)
+    assert system.GetOutputPort("signals").Eval(context)[2] == pytest.approx(0.9)
     fix_inputs(system, context, a_AD=1.0, g=np.ones(5), r=np.ones(5),
                p=np.array([0.9, 0, 0, 0, 0.8]), C=0.0)
-    assert system.GetOutputPort("prediction_error").Eval(context)[0] < 1e-3
+    assert system.GetOutputPort("signals").Eval(context)[2] < 1e-3
 
 
 def test_non_finite_input_stops_with_time_and_system_name():
@@ -324,20 +323,21 @@ def test_non_finite_input_stops_with_time_and_system_name():
 
 class FirstOrderProgress(LeafSystem):
     """A stand-in for MP progress: each goal distance decays while its MP is active,
-    dg_i/dt = -a_i g_i / T_i, and holds still while it is not."""
+    dg_i/dt = -a_i g_i / T_i, and holds still while it is not. Child i reports (g_i, 1, 0)
+    on its output ``<name>.signals``."""
 
-    def __init__(self, T):
+    def __init__(self, T, names):
         super().__init__()
         self._T = np.asarray(T, dtype=float)
         n = len(T)
         self.DeclareContinuousState(BasicVector(np.ones(n)))
         self._a = self.DeclareVectorInputPort("activation", n)
-        self.DeclareVectorOutputPort(
-            "goal_distance", n, lambda c, out: out.SetFromVector(
-                c.get_continuous_state_vector().CopyToVector()
-            ),
-            prerequisites_of_calc={self.xc_ticket()},
-        )
+        for i, name in enumerate(names):
+            self.DeclareVectorOutputPort(
+                f"{name}.signals", 3, lambda c, out, i=i: out.SetFromVector(
+                    [c.get_continuous_state_vector()[i], 1.0, 0.0]),
+                prerequisites_of_calc={self.xc_ticket()},
+            )
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         g = context.get_continuous_state_vector().CopyToVector()
@@ -355,14 +355,12 @@ def _on_off_times(t, y, threshold=0.5):
 def test_table_i_sequence_emerges_from_the_dynamics():
     builder = DiagramBuilder()
     ad = builder.AddNamedSystem("frontal", ActivationDynamics(table_i_params()))
-    progress = builder.AddNamedSystem("mps", FirstOrderProgress([0.3, 0.3, 0.2, 0.3, 0.3]))
+    progress = builder.AddNamedSystem(
+        "mps", FirstOrderProgress([0.3, 0.3, 0.2, 0.3, 0.3], TABLE_I_NAMES))
     builder.Connect(ad.GetOutputPort("child_activation"), progress.get_input_port())
-    builder.Connect(progress.GetOutputPort("goal_distance"),
-                    ad.get_child_goal_distance_input_port())
-    ones = builder.AddSystem(ConstantVectorSource(np.ones(5)))
-    zeros = builder.AddSystem(ConstantVectorSource(np.zeros(5)))
-    builder.Connect(ones.get_output_port(), ad.get_child_responsibility_input_port())
-    builder.Connect(zeros.get_output_port(), ad.get_child_prediction_error_input_port())
+    for name in TABLE_I_NAMES:
+        builder.Connect(progress.GetOutputPort(f"{name}.signals"),
+                        ad.get_child_signals_input_port(name))
     # The only time-based input: the skill is activated at t = 0.5 s, as in Fig. 5.
     step = builder.AddSystem(_Step(0.5))
     builder.Connect(step.get_output_port(), ad.get_activation_input_port())
@@ -481,15 +479,12 @@ def test_system_keeps_its_own_copy_of_the_parameters():
     assert system.params.W_g[1][0] == -0.8
 
 
-def test_expressions_of_the_equations_agree_with_the_float_system():
-    """ActivationDynamicsAsExpressions evaluates the system's own equations on Expression; a
-    SymbolicVectorSystem of them gives the float system's derivatives and outputs to 1e-12,
-    for composed inputs (an OR of two parents' activations, a max over two parts)."""
-    from pydrake.symbolic import Variable
-    from pydrake.symbolic import max as symbolic_max
-    from pydrake.systems.primitives import SymbolicVectorSystem
+def test_expression_instantiation_gives_the_float_system_equations():
+    """ActivationDynamics_[Expression] runs the kernels as written: its derivatives and
+    outputs, evaluated at random states and inputs, are the float system's to 1e-12."""
+    from pydrake.symbolic import Expression
 
-    from drake_hds.neural import ActivationDynamicsAsExpressions
+    from drake_hds.neural import ActivationDynamics_
 
     params = ActivationDynamicsParams(
         children=["a", "b", "c"],
@@ -497,40 +492,81 @@ def test_expressions_of_the_equations_agree_with_the_float_system():
         W_g=[[0.0, 0.0, 0.0], [-3.0, 0.0, 0.0], [0.0, -3.0, 0.0]],
         tau=[0.1, 0.2, 0.15], kappa=0.3, w_c=4.0, aggregation="competition",
     )
-    a1, a2, C = Variable("a1"), Variable("a2"), Variable("C")
-    g = [Variable(f"g{i}") for i in range(4)]  # child 0 has two parts
-    r = [Variable(f"r{i}") for i in range(3)]
-    p = [Variable(f"p{i}") for i in range(3)]
-    e = ActivationDynamicsAsExpressions(
-        params, activation=1 - (1 - a1) * (1 - a2),
-        child_goal_distance=[symbolic_max(g[0], g[1]), g[2], g[3]],
-        child_responsibility=r, child_prediction_error=p, predicted_cost=C,
-    )
-    names = ["child_activation", "potential", "cost_inhibition", "stimulus", "stimulus_terms",
-             "goal_distance", "responsibility", "prediction_error"]
-    svs = SymbolicVectorSystem(
-        state=e.state, input=np.array([a1, a2, *g, *r, *p, C]), dynamics=e.derivatives,
-        output=np.concatenate([e.outputs[k] for k in names]),
-    )
     system = ActivationDynamics(params)
+    symbolic = ActivationDynamics_[Expression](params)
+    x_vars = [Variable(f"x{i}") for i in range(6)]
+    in_vars = [Variable(f"in{i}") for i in range(11)]
+    s_context = symbolic.CreateDefaultContext()
+    s_context.SetContinuousState([Expression(v) for v in x_vars])
+    symbolic.get_activation_input_port().FixValue(s_context, [Expression(in_vars[0])])
+    for i in range(3):
+        symbolic.get_child_signals_input_port(i).FixValue(
+            s_context, [Expression(v) for v in in_vars[1 + 3 * i : 4 + 3 * i]])
+    symbolic.get_predicted_cost_input_port().FixValue(s_context, [Expression(in_vars[10])])
+    derivatives = symbolic.EvalTimeDerivatives(s_context).CopyToVector()
+    names = ["child_activation", "signals", "potential", "cost_inhibition", "stimulus",
+             "stimulus_terms"]
+    outputs = np.concatenate([symbolic.GetOutputPort(k).Eval(s_context) for k in names])
     rng = np.random.default_rng(4)
     for _ in range(20):
         x = np.concatenate([rng.normal(0, 2, 3), rng.uniform(0, 1, 3)])
-        u = rng.uniform(0, 1, 13)
-        s_context = svs.CreateDefaultContext()
-        s_context.SetContinuousState(x)
-        svs.get_input_port().FixValue(s_context, u)
+        u = rng.uniform(0, 1, 11)
+        env = {**dict(zip(x_vars, x, strict=True)), **dict(zip(in_vars, u, strict=True))}
         context = system.CreateDefaultContext()
         context.SetContinuousState(x)
-        system.get_activation_input_port().FixValue(context, [1 - (1 - u[0]) * (1 - u[1])])
-        system.get_child_goal_distance_input_port().FixValue(
-            context, [max(u[2], u[3]), u[4], u[5]])
-        system.get_child_responsibility_input_port().FixValue(context, u[6:9])
-        system.get_child_prediction_error_input_port().FixValue(context, u[9:12])
-        system.get_predicted_cost_input_port().FixValue(context, [u[12]])
+        fix_inputs(system, context, a_AD=u[0], g=u[1:10:3], r=u[2:10:3], p=u[3:10:3], C=u[10])
         np.testing.assert_allclose(
-            svs.EvalTimeDerivatives(s_context).CopyToVector(),
+            [e.Evaluate(env) for e in derivatives],
             system.EvalTimeDerivatives(context).CopyToVector(), rtol=0, atol=1e-12)
         expected = np.concatenate([system.GetOutputPort(k).Eval(context) for k in names])
-        np.testing.assert_allclose(svs.get_output_port().Eval(s_context), expected,
+        np.testing.assert_allclose([e.Evaluate(env) for e in outputs], expected,
                                    rtol=0, atol=1e-12)
+
+
+def test_a_discrete_step_is_the_exponential_euler_step_of_the_equations():
+    """With time_step h the state after one update is z + phi(lambda h) dz/dt per element,
+    lambda = 1/tau for u and the decay of the active branch of Eq. 11 for c."""
+    params = table_i_params(kappa=0.1, w_c=4.0)
+    rng = np.random.default_rng(11)
+    h = 0.02
+    system = ActivationDynamics(params)
+    discrete = ActivationDynamics(params, time_step=h)
+    assert discrete.num_continuous_states() == 0 and discrete.num_discrete_state_groups() == 1
+    for _ in range(5):
+        inp = _random_inputs(rng, 5)
+        x = np.concatenate([rng.uniform(-3, 3, 5), rng.uniform(0, 1, 5)])
+        context = system.CreateDefaultContext()
+        fix_inputs(system, context, **inp)
+        context.SetContinuousState(x)
+        xdot = system.EvalTimeDerivatives(context).CopyToVector()
+        o = 1.0 / (1.0 + np.exp(-5.0 * x[:5]))
+        tau = np.array(params.tau)
+        decay = np.where(o * inp["C"] > x[5:], 1 / params.cost_rise_time, 0.0) + 1.0
+        rates = np.concatenate([1.0 / tau, decay / params.cost_decay_time])
+        expected = x + (1.0 - np.exp(-rates * h)) / rates * xdot
+        d_context = discrete.CreateDefaultContext()
+        fix_inputs(discrete, d_context, **inp)
+        d_context.SetDiscreteState(x)
+        updated = discrete.EvalUniquePeriodicDiscreteUpdate(d_context).value()
+        np.testing.assert_allclose(updated, expected, rtol=1e-12, atol=1e-14)
+
+
+def test_discrete_steps_follow_the_continuous_solution():
+    """At 1 ms and at a look-ahead's 20 ms the discrete network follows the continuous one
+    (error-controlled RK3) through the Table I sequence's first switch."""
+    params = table_i_params(w_c=4.0)
+    inputs = dict(a_AD=1.0, g=np.array([0.0, 1.0, 0.0, 1.0, 1.0]), r=1.0, p=0.0, C=0.3)
+
+    def run(time_step):
+        system = ActivationDynamics(params, time_step=time_step)
+        simulator = Simulator(system)
+        context = simulator.get_mutable_context()
+        fix_inputs(system, context, **inputs)
+        if time_step == 0:
+            simulator.get_mutable_integrator().set_target_accuracy(1e-9)
+        simulator.AdvanceTo(1.0)
+        return system.GetStateVector(context)
+
+    reference = run(0.0)
+    np.testing.assert_allclose(run(0.001), reference, atol=2e-3)
+    np.testing.assert_allclose(run(0.02), reference, atol=5e-2)

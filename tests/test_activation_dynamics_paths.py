@@ -1,5 +1,5 @@
-"""The float time derivatives of the activation dynamics (a separate, regrouped code path)
-against the AutoDiffXd instantiation, which runs the generic neuron math of every scalar type.
+"""The float time derivatives of the activation dynamics (the compiled kernels) against the
+AutoDiffXd instantiation, which runs the same kernels uncompiled.
 """
 
 from __future__ import annotations
@@ -25,7 +25,14 @@ def _params(rng, n, kappa):
 
 
 def _fix(system, context, values, scalar):
-    for port, value in values.items():
+    """Fixes ``activation``, ``predicted_cost`` and, from ``g``, ``r``, ``p`` (N each), the
+    children's signals."""
+    ports = {"activation": values["activation"]}
+    if "predicted_cost" in values:
+        ports["predicted_cost"] = values["predicted_cost"]
+    for i, name in enumerate(system.names):
+        ports[f"{name}.signals"] = [values["g"][i], values["r"][i], values["p"][i]]
+    for port, value in ports.items():
         value = np.asarray(value, dtype=float)
         if scalar is AutoDiffXd:
             value = np.array([AutoDiffXd(v) for v in value])
@@ -45,9 +52,9 @@ def test_float_derivatives_match_the_autodiff_instantiation(kappa, with_cost):
         x = 3.0 * rng.normal(size=2 * n)
         values = {
             "activation": [rng.random()],
-            "child_goal_distance": rng.random(n),
-            "child_responsibility": rng.random(n),
-            "child_prediction_error": rng.random(n),
+            "g": rng.random(n),
+            "r": rng.random(n),
+            "p": rng.random(n),
         }
         if with_cost:
             values["predicted_cost"] = [3.0 * rng.random()]
@@ -72,10 +79,10 @@ def test_float_derivatives_raise_on_a_nonfinite_input():
         ad,
         context,
         {
-            "activation": [np.nan],
-            "child_goal_distance": [0.0, 0.0],
-            "child_responsibility": [1.0, 1.0],
-            "child_prediction_error": [0.0, 0.0],
+            "activation": [1.0],
+            "g": [0.0, np.nan],
+            "r": [1.0, 1.0],
+            "p": [0.0, 0.0],
         },
         float,
     )

@@ -127,7 +127,8 @@ def test_shared_evaluations_give_the_torques_of_separate_ones(seed):
 def test_merged_rows_on_task_kinematics_give_the_torques_of_one_block_per_task(seed):
     """MergedTaskSpaceInverseDynamics reads J and Jdot v from a TaskKinematics and merges the
     rows of tasks on one coordinate (W = sum w, T = sum w t / W): the same torques as the
-    controller with one row block per task, for activations from 0 to 1."""
+    controller with one row block per task, for activations from 0 to 1. Two tasks come
+    from one primitive's command, the others one each."""
     plant, _, box = make_test_plant()
     rng = np.random.default_rng(seed)
     tasks = _tasks(plant, box, shared=True)
@@ -138,7 +139,7 @@ def test_merged_rows_on_task_kinematics_give_the_torques_of_one_block_per_task(s
         kinematics=kinematics,
         arm_joints=[plant.GetJointByName(j) for j in ARM_JOINTS],
         hand_joints=[plant.GetJointByName(j) for j in HAND_JOINTS],
-        tasks=tasks,
+        primitives=[("first", tasks[:2]), *((t.name, [t]) for t in tasks[2:])],
         config=TaskSpaceControllerConfig(task_gains={"grasp": 7.0}, **FOLLOWED),
     )
     reference = _controller(plant, _tasks(plant, box, shared=False))
@@ -149,7 +150,7 @@ def test_merged_rows_on_task_kinematics_give_the_torques_of_one_block_per_task(s
     x[start : start + 3] *= 10.0 / np.linalg.norm(x[start : start + 3])
     commands = [rng.normal(size=t.num_ydot) for t in tasks]
     activations = rng.uniform(0.0, 1.0, size=len(tasks))
-    activations[[1, 4]] = [0.0, 1.0]
+    activations[[0, 4]] = [0.0, 1.0]
 
     k_context = kinematics.CreateDefaultContext()
     kinematics.get_plant_state_input_port().FixValue(k_context, x)
@@ -158,8 +159,11 @@ def test_merged_rows_on_task_kinematics_give_the_torques_of_one_block_per_task(s
     merged.get_task_jacobians_input_port().FixValue(
         context, kinematics.get_jacobians_output_port().Eval(k_context)
     )
-    merged.get_task_commands_input_port().FixValue(context, np.concatenate(commands))
-    merged.get_task_activations_input_port().FixValue(context, activations)
+    activations[1] = activations[0]  # one primitive, one activation
+    merged.get_command_input_port("first").FixValue(
+        context, np.concatenate([*commands[:2], [activations[0]]]))
+    for task, command, a in zip(tasks[2:], commands[2:], activations[2:], strict=True):
+        merged.get_command_input_port(task.name).FixValue(context, np.append(command, a))
 
     r_context = reference.CreateDefaultContext()
     reference.get_plant_state_input_port().FixValue(r_context, x)
@@ -193,7 +197,8 @@ def test_merged_controller_names_the_task_whose_command_is_not_finite():
     merged = MergedTaskSpaceInverseDynamics(
         plant, kinematics=kinematics,
         arm_joints=[plant.GetJointByName(j) for j in ARM_JOINTS],
-        hand_joints=[plant.GetJointByName(j) for j in HAND_JOINTS], tasks=tasks,
+        hand_joints=[plant.GetJointByName(j) for j in HAND_JOINTS],
+        primitives=[(t.name, [t]) for t in tasks],
     )
     context = merged.CreateDefaultContext()
     x = random_state(plant, np.random.default_rng(0))
@@ -203,9 +208,10 @@ def test_merged_controller_names_the_task_whose_command_is_not_finite():
     merged.get_task_jacobians_input_port().FixValue(
         context, kinematics.get_jacobians_output_port().Eval(k_context)
     )
-    commands = np.zeros(merged.get_task_commands_input_port().size())
-    commands[6] = np.nan  # the first row of the third task, "open"
-    merged.get_task_commands_input_port().FixValue(context, commands)
-    merged.get_task_activations_input_port().FixValue(context, np.full(len(tasks), 0.5))
-    with pytest.raises(SimulationDivergedError, match=r"task\(s\) \['open'\]"):
+    for task in tasks:
+        command = np.append(np.zeros(task.num_ydot), 0.5)
+        if task.name == "open":
+            command[0] = np.nan
+        merged.get_command_input_port(task.name).FixValue(context, command)
+    with pytest.raises(SimulationDivergedError, match=r"primitive\(s\) \['open'\]"):
         merged.get_actuation_output_port().Eval(context)

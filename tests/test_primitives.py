@@ -614,7 +614,12 @@ def _avoid_command(y, **avoid):
     box = AvoidBox(center=[0.0, 0.0, 0.0], half_extents=[0.09, 0.1, 0.15], **avoid)
     with_box = LinearAttractorPrimitive(LinearAttractorConfig(**kwargs, avoid=box))
     plain = LinearAttractorPrimitive(LinearAttractorConfig(**kwargs))
-    return [np.asarray(mp._command(kwargs["goal"], list(y), [])) for mp in (with_box, plain)]
+    commands = []
+    for mp in (with_box, plain):
+        context = mp.CreateDefaultContext()
+        mp.get_task_state_input_port().FixValue(context, np.concatenate([y, np.zeros(3)]))
+        commands.append(mp.get_task_command_output_port().Eval(context).copy())
+    return commands
 
 
 def test_avoided_box_turns_the_flow_around_its_face():

@@ -112,11 +112,8 @@ class Gripper:
             ydot=selector.GetOutputPort("qdot"),
             primitive=primitive,
         )
-        if isinstance(primitive, FingersClosePrimitive):
-            for sensed in primitive.extra_input_names():
-                builder.Connect(
-                    sensor.GetOutputPort(sensed), primitive.get_extra_input_port(sensed)
-                )
+        if primitive.get_grasp_input_port() is not None:
+            builder.Connect(sensor.get_grasp_output_port(), primitive.get_grasp_input_port())
         source = builder.AddSystem(ConstantVectorSource([activation]))
         builder.Connect(source.get_output_port(), primitive.get_activation_input_port())
         controller = builder.AddSystem(PadVelocityController())
@@ -261,7 +258,7 @@ def test_fingers_close_formulas_with_fixed_inputs():
     q = np.array([0.07, 0.065])
     mp.get_task_state_input_port().FixValue(context, np.concatenate([q, [0.0, 0.0]]))
     mp.get_activation_input_port().FixValue(context, [1.0])
-    mp.get_grasp_force_input_port().FixValue(context, [3.0])
+    mp.get_grasp_input_port().FixValue(context, [3.0, 0.0])  # F = 3 N (L unused)
     context.SetContinuousState([0.07, 0.065, 9.0])  # y_hat = y, F_hat = 9 N
     g_q = np.linalg.norm([0.02, 0.025]) / 0.09
     np.testing.assert_allclose(
@@ -285,13 +282,12 @@ def test_fingers_close_formulas_with_fixed_inputs():
 def test_fingers_close_prediction_error_reads_a_drop_of_the_held_load():
     config = close_config(load_error_scale=2.0)
     mp = FingersClosePrimitive(config)
-    assert mp.extra_input_names() == ["grasp_force", "held_load"]
+    assert mp.get_grasp_input_port().size() == 2
     context = mp.CreateDefaultContext()
     q = np.array([0.07, 0.065])
     mp.get_task_state_input_port().FixValue(context, np.concatenate([q, [0.0, 0.0]]))
     mp.get_activation_input_port().FixValue(context, [1.0])
-    mp.get_grasp_force_input_port().FixValue(context, [9.0])
-    mp.get_held_load_input_port().FixValue(context, [0.5])
+    mp.get_grasp_input_port().FixValue(context, [9.0, 0.5])  # F = 9 N, L = 0.5 N
     # y_hat = y, F_hat = F = 9 N (no force error), L_hat = 2 N: (2 - 0.5) / 2.
     context.SetContinuousState([0.07, 0.065, 9.0, 2.0])
     p = mp.get_prediction_error_output_port()
@@ -312,9 +308,8 @@ def test_fingers_close_prediction_error_reads_a_drop_of_the_held_load():
     )
     # L_hat starts at the measured load.
     np.testing.assert_allclose(
-        mp.InitialState(q, {"grasp_force": [9.0], "held_load": [0.5]})[2:], [9.0, 0.5]
+        mp.InitialState(np.concatenate([q, [0.0, 0.0]]), [9.0, 0.5])[2:], [9.0, 0.5]
     )
-    # (tests/test_symbolic_primitives.py checks the C++ equations against these.)
 
 
 @pytest.mark.parametrize(

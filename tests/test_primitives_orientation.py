@@ -19,7 +19,7 @@ from drake_hds.primitives import (
     OrientationAttractorPrimitive,
     connect_task_state,
 )
-from drake_hds.primitives.attractor import rotation_vector_between
+from drake_hds.primitives.laws import rotation_vector_between
 from drake_hds.primitives.task_coordinates import RelativeOrientation, TaskCoordinateSystem
 
 INERTIA = 0.4 * 1.0 * 0.1**2  # solid sphere, 1 kg, r = 0.1 m

@@ -26,6 +26,7 @@ from drake_hds.primitives.task_coordinates import (
     RelativeOrientation,
     RelativePosition,
     TaskCoordinateSystem,
+    TaskKinematics,
 )
 
 BOX_CORNERS = [
@@ -497,9 +498,9 @@ def test_across_coordinates_match_finite_differences(seed):
 
 
 @pytest.mark.parametrize("seed", [20, 21])
-def test_calc_all_gives_y_J_and_bias_of_the_separate_calls(seed):
-    """CalcAll (what TaskKinematics calls, sharing a heading frame between coordinates
-    through its memo) gives exactly CalcY, CalcJacobian and CalcBias, for every kind."""
+def test_task_kinematics_gives_each_coordinate_as_evaluated_alone(seed):
+    """TaskKinematics (one kernel call for all coordinates, on the frames they share) gives
+    every coordinate's y, ydot, J and Jdot v as its own CalcAll does, for every kind."""
     plant, _, box = make_test_plant()
     rng = np.random.default_rng(seed)
     x = random_state(plant, rng)
@@ -513,15 +514,17 @@ def test_calc_all_gives_y_J_and_bias_of_the_separate_calls(seed):
                                  R_AR=RotationMatrix(RollPitchYaw(0.1 * k, -0.2, 0.3 * k)))
           for k in range(2)),
     ]
-    memo = {}
+    kinematics = TaskKinematics(plant, coordinates)
+    kinematics_context = kinematics.CreateDefaultContext()
+    kinematics.get_plant_state_input_port().FixValue(kinematics_context, x)
+    states = kinematics.get_task_states_output_port().Eval(kinematics_context)
+    J_all, bias_all = kinematics.get_jacobians_output_port().Eval(kinematics_context)
+    nq = plant.num_positions()
     for coordinate in coordinates:
-        y, J, bias = coordinate.CalcAll(plant, context, memo)
-        np.testing.assert_allclose(y, coordinate.CalcY(plant, context), rtol=0, atol=1e-14)
-        np.testing.assert_allclose(J, coordinate.CalcJacobian(plant, context), rtol=0,
-                                   atol=1e-13)
-        np.testing.assert_allclose(bias, coordinate.CalcBias(plant, context), rtol=0,
-                                   atol=1e-13)
-    # What the pass shared: the heading frames' axes, the relative orientations, and the
-    # position of the frame that the "across" axes face.
-    assert {key[0] for key in memo} == {"heading_axes", "relative_orientation",
-                                        "frame_position"}
+        k = kinematics.coordinate_index(coordinate.name)
+        y, J, bias = coordinate.CalcAll(plant, context)
+        block = states[kinematics.task_state_slice(k)]
+        np.testing.assert_allclose(block[: coordinate.num_y], y, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(block[coordinate.num_y :], J @ x[nq:], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(J_all[kinematics.rows(k)], J, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(bias_all[kinematics.rows(k)], bias, rtol=0, atol=1e-13)

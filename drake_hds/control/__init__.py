@@ -7,8 +7,6 @@ from drake_hds.control.task_space_inverse_dynamics import (
     TaskSpaceControllerConfig,
     TaskSpaceInverseDynamics,
     blending_weights,
-    joint_limit_barrier_gradient,
-    weighted_pseudo_inverse_and_null_space,
 )
 
 __all__ = [
@@ -18,6 +16,4 @@ __all__ = [
     "TaskSpaceControllerConfig",
     "TaskSpaceInverseDynamics",
     "blending_weights",
-    "joint_limit_barrier_gradient",
-    "weighted_pseudo_inverse_and_null_space",
 ]

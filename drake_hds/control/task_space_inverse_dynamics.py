@@ -14,21 +14,20 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Joint, MultibodyForces
 from pydrake.systems.framework import (
-    BasicVector,
     Context,
     DiagramBuilder,
     InputPort,
     LeafSystem,
     OutputPort,
-    ValueProducer,
 )
 
+from drake_hds.control import kernels
 from drake_hds.errors import SimulationDivergedError
-from drake_hds.primitives.task_coordinates import TaskCoordinate
+from drake_hds.instrument import callback
+from drake_hds.primitives.task_coordinates import CoordinateEvaluator, TaskCoordinate
 
 #: Blending laws for the row weights of W_y; see :func:`blending_weights`.
 BLENDINGS = ("rcs", "paper")
@@ -145,7 +144,8 @@ def blending_weights(
     lambda0 / |J_i|^2). The first part makes the weight rise geometrically from 0.01 lambda0
     to 1, the second makes an isolated row's share w |J_i|^2 / (w |J_i|^2 + lambda0) of the
     task rise about linearly with a while the first part is small. At a = 0 both parts are 0,
-    as in Rcs, which drops rows of activation 0.
+    as in Rcs, which drops rows of activation 0. (The controller's kernel,
+    :func:`drake_hds.control.kernels.blending_weight`, evaluates the same per row.)
 
     Args:
         activation: (m,) per-row activations.
@@ -153,64 +153,12 @@ def blending_weights(
         lambda0: the regularization that the weights are scaled for.
         blending: ``"rcs"`` or ``"paper"``.
     """
-    a = np.asarray(activation, dtype=float)
-    if blending == "paper":
-        return a.copy()
-    if blending != "rcs":
+    if blending not in BLENDINGS:
         raise ValueError(f"blending: expected one of {BLENDINGS}, got {blending!r}")
-    n2 = np.maximum(np.asarray(row_norm_sq, dtype=float), 1e-12)
-    return a * (0.01 * lambda0) ** (1.0 - a) + lambda0 * a / n2
-
-
-#: Depth (fraction of the margin) beyond which the joint-limit barrier continues linearly.
-LIMIT_BARRIER_CAP = 0.95
-
-
-def joint_limit_barrier_gradient(s: np.ndarray) -> np.ndarray:
-    """Gradient (per unit margin) of the joint-limit potential at depth s into the zone.
-
-    s = penetration / margin (s <= 0 outside the zone). For 0 < s <= s_c = LIMIT_BARRIER_CAP
-    the gradient is s / (1 - s), the derivative of the barrier potential -ln(1 - s) - s: it is
-    0 with zero slope at the zone's edge (torques stay continuous) and grows without bound
-    towards the limit. Beyond s_c it continues linearly with the slope there, so that a joint
-    that reaches its limit anyway still sees a finite, explicit-integration-safe stiffness.
-    """
-    s = np.asarray(s, dtype=float)
-    c = LIMIT_BARRIER_CAP
-    inside = np.minimum(np.maximum(s, 0.0), c)
-    grad = inside / (1.0 - inside)
-    return grad + np.maximum(s - c, 0.0) / (1.0 - c) ** 2
-
-
-def weighted_pseudo_inverse_and_null_space(
-    J: np.ndarray,
-    w: np.ndarray,
-    lambda_: float,
-    w_N: np.ndarray,
-    lambda_N: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """J# = (J^T W J + lambda I)^-1 J^T W and N = I - J#_N J, from SVDs.
-
-    J#_N is the same pseudo-inverse with weights ``w_N`` and regularization ``lambda_N``.
-    With S = W^(1/2) J = U diag(s) V^T: J# = V diag(s / (s^2 + lambda)) U^T W^(1/2) and
-    J#_N J = V_N diag(s_N^2 / (s_N^2 + lambda_N)) V_N^T, which stays accurate where the
-    normal equations with a tiny lambda_N would not.
-
-    Args:
-        J: (m, n) task Jacobian. w, w_N: (m,) row weights >= 0.
-    Returns:
-        (J# of shape (n, m), N of shape (n, n)).
-    """
-    m, n = J.shape
-    if m == 0:
-        return np.zeros((n, 0)), np.eye(n)
-    sw = np.sqrt(w)
-    U, s, Vt = np.linalg.svd(sw[:, None] * J, full_matrices=False)
-    J_pinv = (Vt.T * (s / (s * s + lambda_))) @ (U.T * sw[None, :])
-    _, s_N, Vt_N = np.linalg.svd(np.sqrt(w_N)[:, None] * J, full_matrices=False)
-    r = s_N * s_N / (s_N * s_N + lambda_N)
-    N = np.eye(n) - (Vt_N.T * r) @ Vt_N
-    return J_pinv, N
+    code = kernels.PAPER if blending == "paper" else kernels.RCS
+    return np.array([kernels.blending_weight(float(a), float(n2), float(lambda0), code)
+                     for a, n2 in zip(np.asarray(activation, dtype=float),
+                                      np.asarray(row_norm_sq, dtype=float), strict=True)])
 
 
 class TaskSpaceInverseDynamics(LeafSystem):
@@ -273,10 +221,11 @@ class TaskSpaceInverseDynamics(LeafSystem):
     width m (``joint_limit_margin``) inside each position limit l, u and 0 between:
     grad_j = m s / (1 - s) with s = (q_j - (u_j - m)) / m near the upper limit (and with the
     opposite sign near the lower one), continued linearly beyond s = 0.95
-    (:func:`joint_limit_barrier_gradient`). A joint entering the zone meets a push back that
-    starts at zero and grows steeply towards the limit. With m = 0.3 rad a constant drive
-    tau is balanced statically 0.05 rad inside the limit when tau = M_jj k_l 5 m; a drive
-    that has built up speed before the zone overshoots further, so the usable drive is
+    (:func:`drake_hds.control.kernels.limit_barrier_gradient`). A joint entering the zone
+    meets a push back that starts at zero and grows steeply towards the limit. With m = 0.3
+    rad a constant drive tau is balanced statically 0.05 rad inside the limit when
+    tau = M_jj k_l 5 m; a drive that has built up speed before the zone overshoots further,
+    so the usable drive is
     smaller (on the WAM, from rest: 8 N m on J4, 20 N m on J2, 0.1 N m on J7 stop at least
     0.05 rad inside; 0.2 N m on J7 does not). The push is an acceleration, scaled by M:
     light distal joints get little torque. Limits that are infinite are ignored. xi is
@@ -346,9 +295,14 @@ class TaskSpaceInverseDynamics(LeafSystem):
     hand faster than it moves it, so that no finger hangs at table height as the hand comes
     from beside the book. The README gives the numbers.)
 
-    **Scratch context.** The system evaluates the plant on a scratch context that it holds; it
-    carries no state (it is overwritten from ``plant_state`` on every evaluation) and has the
-    plant's default parameters. Scalar type: float only.
+    **Evaluation.** The acceleration is one compiled kernel
+    (:func:`drake_hds.control.kernels.desired_acceleration`: the merged rows, the two SVDs, the
+    null-space term and the velocity clip); the torques are the plant's inverse dynamics. Each
+    output computes what it needs from the inputs in one callback (``actuation``: the
+    acceleration and the torques), so the per-step path costs one callback. The system
+    evaluates the plant on a scratch context that it holds; it carries no state (it is
+    overwritten from ``plant_state`` on every evaluation) and has the plant's default
+    parameters. Scalar type: float only.
     """
 
     def __init__(
@@ -540,50 +494,32 @@ class TaskSpaceInverseDynamics(LeafSystem):
 
         self._plant_state = self.DeclareVectorInputPort(name="plant_state", size=self._nq + nv)
         self._declare_task_inputs(tasks)
+        self._blending = kernels.PAPER if config.blending == "paper" else kernels.RCS
         n_R = self._n_R
-        self._acceleration_cache = self.DeclareCacheEntry(
-            description="the controlled joints' desired accelerations vdot_R",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(np.zeros(n_R)),
-                calc=lambda context, value: value.set_value(
-                    self.CalcDesiredAcceleration(context)),
-            ),
-            prerequisites_of_calc={self.all_input_ports_ticket()},
-        )
-        self._torque_cache = self.DeclareCacheEntry(
-            description="saturated and unsaturated torques",
-            value_producer=self._make_value_producer(),
-            prerequisites_of_calc={self._acceleration_cache.ticket()},
-        )
-        tickets = {self._torque_cache.ticket()}
-        self._actuation = self.DeclareVectorOutputPort(
-            name="actuation",
-            size=self._nu,
-            calc=self._calc_actuation,
-            prerequisites_of_calc=tickets,
-        )
-        self._generalized_force = self.DeclareVectorOutputPort(
-            name="generalized_force",
-            size=nv,
-            calc=self._calc_generalized_force,
-            prerequisites_of_calc=tickets,
-        )
-        self._saturation = self.DeclareVectorOutputPort(
-            name="saturation",
-            size=self._nu,
-            calc=self._calc_saturation,
-            prerequisites_of_calc=tickets,
-        )
-        self._acceleration = self.DeclareVectorOutputPort(
-            name="acceleration",
-            size=n_R,
-            calc=lambda context, output: output.SetFromVector(
-                self._acceleration_cache.Eval(context)),
-            prerequisites_of_calc={self._acceleration_cache.ticket()},
-        )
+
+        def output(name, size, calc):
+            return self.DeclareVectorOutputPort(
+                name, size, callback(self, name, calc),
+                prerequisites_of_calc={self.all_input_ports_ticket()})
+
+        self._actuation = output("actuation", self._nu, lambda context, out: out.SetFromVector(
+            self.CalcTorques(context)[0]))
+        self._generalized_force = output(
+            "generalized_force", nv,
+            lambda context, out: out.SetFromVector(self._B @ self.CalcTorques(context)[0]))
+
+        def saturation(context, out):
+            u_sat, u = self.CalcTorques(context)
+            out.SetFromVector(u - u_sat)
+
+        self._saturation = output("saturation", self._nu, saturation)
+        self._acceleration = output("acceleration", n_R, lambda context, out: out.SetFromVector(
+            self.CalcDesiredAcceleration(context)))
 
     def _declare_task_inputs(self, tasks: list[TaskCoordinate]) -> None:
-        """Declares a command and an activation input per task, and the stacked buffers."""
+        """Declares a command and an activation input per task; evaluates the tasks'
+        coordinates itself, equivalent ones once (their rows merge, see
+        MergedTaskSpaceInverseDynamics)."""
         self._command_ports: dict[str, InputPort] = {}
         self._activation_ports: dict[str, InputPort] = {}
         for task in tasks:
@@ -593,35 +529,22 @@ class TaskSpaceInverseDynamics(LeafSystem):
             self._activation_ports[task.name] = self.DeclareVectorInputPort(
                 name=f"{task.name}.activation", size=1
             )
-        # Per task: (task, rows of the stacked task vectors, rows of an equivalent task
-        # evaluated before it or None, command port, activation port). Equivalent
-        # coordinates (same EquivalenceKey) share one evaluation of J and Jdot v.
-        self._task_rows = []
-        first_rows = {}
-        row = 0
+        unique, index = [], {}
+        rows = []
         for task in tasks:
-            rows = slice(row, row + task.num_ydot)
             key = task.EquivalenceKey()
-            same_as = first_rows.get(key) if key is not None else None
-            if key is not None and same_as is None:
-                first_rows[key] = rows
-            self._task_rows.append(
-                (
-                    task,
-                    rows,
-                    same_as,
-                    self._command_ports[task.name],
-                    self._activation_ports[task.name],
-                )
-            )
-            row += task.num_ydot
-        self._num_rows = row
+            k = index.get(key) if key is not None else None
+            if k is None:
+                k = len(unique)
+                unique.append(task)
+                if key is not None:
+                    index[key] = k
+            rows.append(k)
+        self._evaluator = CoordinateEvaluator(self._plant, unique) if unique else None
+        starts = np.concatenate([[0], np.cumsum([t.num_ydot for t in unique])]).astype(int)
+        self._merged_row = (np.concatenate([np.arange(starts[k], starts[k + 1]) for k in rows])
+                            if rows else np.zeros(0, dtype=int)).astype(np.int64)
         self._row_sizes = np.array([t.num_ydot for t in tasks], dtype=int)
-        # Scratch buffers for the stacked J (rows x nv), Jdot v and ydot_des; overwritten on
-        # every evaluation, never returned.
-        self._J_all = np.zeros((row, self._nv))
-        self._bias_all = np.zeros(row)
-        self._ydot_des_all = np.zeros(row)
 
     # ----------------------------------------------------------------------------------------
     # Accessors.
@@ -673,18 +596,6 @@ class TaskSpaceInverseDynamics(LeafSystem):
     # ----------------------------------------------------------------------------------------
     # Computation.
 
-    def _make_value_producer(self) -> ValueProducer:
-        def allocate():
-            return AbstractValue.Make((np.zeros(self._nu), np.zeros(self._nu)))
-
-        def calc(context, abstract_value):
-            vdot_R = self._acceleration_cache.Eval(context)
-            x = self._plant_state.Eval(context)
-            self._plant.SetPositionsAndVelocities(self._plant_context, x)
-            abstract_value.set_value(self._torques(context, vdot_R))
-
-        return ValueProducer(allocate=allocate, calc=calc)
-
     def _fail_input(self, context: Context, port: InputPort, what: str, value) -> None:
         raise ValueError(
             f"TaskSpaceInverseDynamics '{self.get_name()}' at t = {context.get_time():.6g} s: "
@@ -701,24 +612,37 @@ class TaskSpaceInverseDynamics(LeafSystem):
         return x
 
     def _read_inputs(self, context: Context):
-        """(x, ydot_des per task, activation per task as a float), checked."""
+        """(x, ydot_des of every task row, activation of every task row), checked."""
         x = self._read_plant_state(context)
         commands, activations = [], []
-        for _, _, _, command_port, activation_port in self._task_rows:
+        for task in self._tasks:
+            command_port = self._command_ports[task.name]
+            activation_port = self._activation_ports[task.name]
             ydot_des = command_port.Eval(context)
             if not np.isfinite(ydot_des).all():
                 self._fail_input(context, command_port, "must be finite", ydot_des)
-            commands.append(ydot_des)
             a = float(activation_port.Eval(context)[0])
             if not (0.0 <= a <= 1.0):
                 self._fail_input(context, activation_port, "must be in [0, 1]", [a])
-            activations.append(a)
-        return x, commands, activations
+            commands.append(ydot_des)
+            activations.append(np.full(task.num_ydot, a))
+        if not self._tasks:
+            return x, np.zeros(0), np.zeros(0)
+        return x, np.concatenate(commands), np.concatenate(activations)
+
+    def _jacobians_and_biases(self, context, x_f: np.ndarray, scaled: bool):
+        """(J, Jdot v) of the used coordinates' rows: at the followed state x_f (J does not
+        depend on v)."""
+        if self._evaluator is None:
+            return np.zeros((0, self._nv)), np.zeros(0)
+        self._plant.SetPositionsAndVelocities(self._plant_context, x_f)
+        _, J, bias = self._evaluator.Evaluate(self._plant_context)
+        return J, bias
 
     def CalcDesiredAcceleration(self, context: Context) -> np.ndarray:
         """vdot_R = J# (a_y - Jdot v) - N xi for the controlled velocities (arm, hand)."""
         x, commands, activations = self._read_inputs(context)
-        return self._desired_acceleration(x, commands, activations)
+        return self._accelerate(context, x, commands, activations)
 
     def _followed_state(self, x: np.ndarray) -> tuple[np.ndarray, bool]:
         """(x with each free body's velocity scaled down to the followed speeds, whether
@@ -743,75 +667,27 @@ class TaskSpaceInverseDynamics(LeafSystem):
             x[start : start + 6] *= c
         return x, True
 
-    def _desired_acceleration(self, x, commands, activations) -> np.ndarray:
-        plant, pc, cfg = self._plant, self._plant_context, self._config
-        x, _ = self._followed_state(x)
-        plant.SetPositionsAndVelocities(pc, x)
-        v = x[self._nq :]
-        if self._tasks:
-            J_all, bias, ydot_des = self._J_all, self._bias_all, self._ydot_des_all
-            for (task, rows, same_as, _, _), command in zip(
-                self._task_rows, commands, strict=True
-            ):
-                if same_as is None:
-                    J_all[rows] = task.CalcJacobian(plant, pc)
-                    bias[rows] = task.CalcBias(plant, pc)
-                else:
-                    J_all[rows] = J_all[same_as]
-                    bias[rows] = bias[same_as]
-                ydot_des[rows] = command
-            J_R = J_all @ self._G
-            a_y = -self._row_gain * (J_all @ v - ydot_des)
-            a = np.repeat(activations, self._row_sizes)
-        else:
-            J_R = np.zeros((0, self._n_R))
-            bias = a_y = a = np.zeros(0)
-        n2 = np.einsum("ij,ij->i", J_R, J_R)
-        w = blending_weights(a, n2, cfg.regularization, cfg.blending)
-        w_N = blending_weights(a, n2, cfg.null_space_regularization, cfg.blending)
-        return self._solve(x, J_R, a_y - bias, w, w_N)
-
-    def _solve(self, x, J_R, target, w, w_N) -> np.ndarray:
-        """vdot_R = J# target - N xi, for the robot's task Jacobian J_R, the task rows'
-        targets a_y - Jdot v and their weights w (for J#) and w_N (for N)."""
+    def _accelerate(self, context, x, commands, activations) -> np.ndarray:
+        """vdot_R from the plant state and every task row's command and activation."""
         cfg = self._config
-        q_R, v_R = x[self._q_R], x[self._nq + self._v_R]
-        J_pinv, N = weighted_pseudo_inverse_and_null_space(
-            J_R, w, cfg.regularization, w_N, cfg.null_space_regularization
-        )
-        xi = cfg.joint_damping * v_R + cfg.joint_limit_gain * self._limit_gradient(q_R)
-        return self._limit_velocity(v_R, J_pinv @ target - N @ xi)
-
-    def _limit_velocity(self, v_R: np.ndarray, vdot_R: np.ndarray) -> np.ndarray:
-        """vdot_R with each arm joint's acceleration clipped to k_v (s v_min - v) ..
-        k_v (s v_max - v) (see the class docstring); the hand's is left as it is. An infinite
-        limit gives an infinite bound, which leaves that joint free."""
-        k_v = self._config.joint_velocity_gain
-        if k_v == 0.0:
-            return vdot_R
-        arm = slice(0, self._n_arm)
-        scale = self._config.joint_velocity_limit_scale
-        low = k_v * (scale * self._v_lower[arm] - v_R[arm])
-        high = k_v * (scale * self._v_upper[arm] - v_R[arm])
-        vdot_R[arm] = np.clip(vdot_R[arm], low, high)
-        return vdot_R
-
-    def _limit_gradient(self, q_R: np.ndarray) -> np.ndarray:
-        m = self._config.joint_limit_margin
-        upper, lower = self._upper_index, self._lower_index
-        s = np.concatenate(
-            [(q_R[upper] - self._upper_zone_start) / m, (self._lower_zone_start - q_R[lower]) / m]
-        )
-        g = joint_limit_barrier_gradient(s) * m
-        grad = np.zeros(self._n_R)
-        grad[upper] += g[: upper.size]
-        grad[lower] -= g[upper.size :]
-        return grad
+        x_f, scaled = self._followed_state(x)
+        J, bias = self._jacobians_and_biases(context, x_f, scaled)
+        nq = self._nq
+        vdot = np.empty(self._n_R)
+        kernels.desired_acceleration(
+            J, bias, self._G, x_f[nq:], self._merged_row, self._row_gain, commands,
+            activations, cfg.regularization, cfg.null_space_regularization, self._blending,
+            cfg.joint_damping, cfg.joint_limit_gain, cfg.joint_limit_margin, x[self._q_R],
+            x[nq + self._v_R], self._q_lower, self._q_upper, self._n_arm,
+            cfg.joint_velocity_gain, cfg.joint_velocity_limit_scale, self._v_lower,
+            self._v_upper, vdot)
+        return vdot
 
     def CalcTorques(self, context: Context) -> tuple[np.ndarray, np.ndarray]:
         """Returns (u_saturated, u_commanded), both in the order of the plant's actuation."""
         x, commands, activations = self._read_inputs(context)
-        vdot_R = self._desired_acceleration(x, commands, activations)
+        vdot_R = self._accelerate(context, x, commands, activations)
+        self._plant.SetPositionsAndVelocities(self._plant_context, x)
         return self._torques(context, vdot_R)
 
     def _torques(self, context: Context, vdot_R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -836,20 +712,10 @@ class TaskSpaceInverseDynamics(LeafSystem):
         u_sat[self._u_R] = np.minimum(np.maximum(T_R, -self._effort_limit), self._effort_limit)
         return u_sat, u
 
-    def _calc_actuation(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._torque_cache.Eval(context)[0])
-
-    def _calc_generalized_force(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._B @ self._torque_cache.Eval(context)[0])
-
-    def _calc_saturation(self, context: Context, output: BasicVector) -> None:
-        u_sat, u = self._torque_cache.Eval(context)
-        output.SetFromVector(u - u_sat)
-
 
 class MergedTaskSpaceInverseDynamics(TaskSpaceInverseDynamics):
-    """:class:`TaskSpaceInverseDynamics` on a :class:`TaskKinematics`, with the rows of tasks
-    that share a coordinate merged, and four input ports instead of two per task.
+    """:class:`TaskSpaceInverseDynamics` on a :class:`TaskKinematics`, with one command input
+    per movement primitive and the rows of tasks that share a coordinate merged.
 
     .. pydrake_system::
 
@@ -857,8 +723,7 @@ class MergedTaskSpaceInverseDynamics(TaskSpaceInverseDynamics):
         input_ports:
         - plant_state
         - task_jacobians
-        - task_commands
-        - task_activations
+        - <primitive>.command (one per primitive)
         output_ports:
         - actuation
         - generalized_force
@@ -867,18 +732,19 @@ class MergedTaskSpaceInverseDynamics(TaskSpaceInverseDynamics):
 
     Ports: ``plant_state`` as for the base; ``task_jacobians`` is the ``jacobians`` output of
     the :class:`~drake_hds.primitives.task_coordinates.TaskKinematics` that evaluates every
-    task's coordinate (the system evaluates no Jacobian itself); ``task_commands`` stacks
-    ydot_des of the tasks in the order of ``tasks`` (sum of their num_ydot);
-    ``task_activations`` holds one activation per task, in the same order.
+    task's coordinate (the system evaluates no Jacobian itself, but where a followed speed
+    scales the object's velocity: then the biases at that velocity,
+    :meth:`~drake_hds.primitives.task_coordinates.TaskKinematics.CalcBiases`);
+    ``<primitive>.command`` is a movement primitive's ``command`` output, [ydot_des of each of
+    its parts (its tasks, in order); a].
 
     **Merged rows.** Tasks on one coordinate (the same rows J of the kinematics: Pre-Grasp and
     Grasp on the hand position in the book frame) enter the weighted least squares of J#
     once, with the summed weight W = sum_k w_k and the weighted mean target
     T = sum_k w_k t_k / W (t_k = a_y,k - Jdot v, w_k from :func:`blending_weights` of its
     activation; the same for the null space's weights). Since
-    sum_k w_k |J x - t_k|^2 = W |J x - T|^2 + const, J# and N are those of the base system with
-    one row block per task: the torques agree to rounding (tested), at the cost of one row
-    block per coordinate instead of one per task.
+    sum_k w_k |J x - t_k|^2 = W |J x - T|^2 + const, J# and N are those of one row block per
+    task: the torques agree to rounding (tested), at the cost of one row block per coordinate.
     """
 
     def __init__(
@@ -889,19 +755,22 @@ class MergedTaskSpaceInverseDynamics(TaskSpaceInverseDynamics):
         arm_joints: Sequence[Joint],
         hand_joints: Sequence[Joint] = (),
         couplings: Sequence[tuple[Joint, Joint, float]] = (),
-        tasks: Sequence[TaskCoordinate],
+        primitives: Sequence[tuple[str, Sequence[TaskCoordinate]]],
         config: TaskSpaceControllerConfig | None = None,
     ):
         """As :class:`TaskSpaceInverseDynamics`, with ``kinematics`` the TaskKinematics that
-        evaluates the tasks (each task must be one of its coordinates, by name).
+        evaluates the tasks (each must be one of its coordinates, by name) and ``primitives``
+        the (name, its parts' task coordinates) of each movement primitive whose ``command``
+        drives them.
 
         Raises:
             ValueError: naming the argument that is not as expected.
         """
         self._kinematics = kinematics
+        self._primitives = [(name, list(parts)) for name, parts in primitives]
         super().__init__(
             plant, arm_joints=arm_joints, hand_joints=hand_joints, couplings=couplings,
-            tasks=tasks, config=config,
+            tasks=[t for _, parts in self._primitives for t in parts], config=config,
         )
 
     def _declare_task_inputs(self, tasks: list[TaskCoordinate]) -> None:
@@ -923,108 +792,79 @@ class MergedTaskSpaceInverseDynamics(TaskSpaceInverseDynamics):
         # The kinematics' rows that some task uses, in kinematics order, and per task row
         # its index among them.
         used = sorted(set(groups))
-        self._used_coordinates = used
         self._used_rows = (
             np.concatenate([np.arange(kinematics.rows(k).start, kinematics.rows(k).stop)
                             for k in used]) if used else np.zeros(0, dtype=int)
         )
         position = {int(r): i for i, r in enumerate(self._used_rows)}
         task_rows = np.concatenate(rows) if rows else np.zeros(0, dtype=int)
-        self._merged_row = np.array([position[int(r)] for r in task_rows], dtype=int)
-        self._task_row = task_rows
+        self._merged_row = np.array([position[int(r)] for r in task_rows], dtype=np.int64)
         self._row_sizes = np.array([t.num_ydot for t in tasks], dtype=int)
-        self._num_merged = len(self._used_rows)
         self._jacobians = self.DeclareAbstractInputPort(
             "task_jacobians", kinematics.get_jacobians_output_port().Allocate()
         )
-        self._commands = self.DeclareVectorInputPort(
-            "task_commands", int(self._row_sizes.sum())
-        )
-        self._activations = self.DeclareVectorInputPort("task_activations", len(tasks))
+        # Per primitive: its command input and the task rows it fills.
+        self._command_inputs = []
+        row = 0
+        for name, parts in self._primitives:
+            size = sum(t.num_ydot for t in parts)
+            port = self.DeclareVectorInputPort(f"{name}.command", size + 1)
+            self._command_inputs.append((port, slice(row, row + size)))
+            row += size
+        self._num_task_rows = row
 
     def get_task_jacobians_input_port(self) -> InputPort:
         return self._jacobians
 
-    def get_task_commands_input_port(self) -> InputPort:
-        return self._commands
-
-    def get_task_activations_input_port(self) -> InputPort:
-        return self._activations
+    def get_command_input_port(self, primitive: str) -> InputPort:
+        """The ``command`` input of the primitive named ``primitive``."""
+        return self.GetInputPort(f"{primitive}.command")
 
     def get_task_command_input_port(self, task_name: str) -> InputPort:
         raise ValueError(
-            "MergedTaskSpaceInverseDynamics: the commands come stacked on 'task_commands'"
+            "MergedTaskSpaceInverseDynamics: the commands come on each primitive's "
+            "'<primitive>.command' input"
         )
 
     def get_activation_input_port(self, task_name: str) -> InputPort:
         raise ValueError(
-            "MergedTaskSpaceInverseDynamics: the activations come stacked on "
-            "'task_activations'"
+            "MergedTaskSpaceInverseDynamics: the activations come on each primitive's "
+            "'<primitive>.command' input"
         )
 
     def _read_inputs(self, context: Context):
         x = self._read_plant_state(context)
-        commands = self._commands.Eval(context)
-        activations = self._activations.Eval(context)
+        commands = np.empty(self._num_task_rows)
+        activations = np.empty(self._num_task_rows)
+        for port, rows in self._command_inputs:
+            value = port.Eval(context)
+            commands[rows] = value[:-1]
+            activations[rows] = value[-1]
         if not (np.isfinite(commands).all() and np.isfinite(activations).all()):
-            rows = np.repeat(np.arange(len(self._tasks)), self._row_sizes)
-            bad = sorted(
-                {self._tasks[int(i)].name for i in rows[~np.isfinite(commands)]}
-                | {self._tasks[int(i)].name for i in np.flatnonzero(~np.isfinite(activations))}
-            )
+            bad = [name for (name, _), (port, rows) in zip(
+                self._primitives, self._command_inputs, strict=True)
+                if not np.isfinite(port.Eval(context)).all()]
             raise SimulationDivergedError(
-                f"t = {context.get_time():.6g} s, system '{self.get_name()}': the command or "
-                f"activation of task(s) {bad} is not finite (their movement primitive or "
-                f"activation dynamics diverged)"
+                f"t = {context.get_time():.6g} s, system '{self.get_name()}': the command of "
+                f"primitive(s) {bad} is not finite (the primitive or its activation dynamics "
+                f"diverged)"
             )
         if activations.size and (activations.min() < 0.0 or activations.max() > 1.0):
             k = int(np.flatnonzero((activations < 0.0) | (activations > 1.0))[0])
-            self._fail_input(
-                context, self._activations,
-                f"must be in [0, 1] (task {self._tasks[k].name!r})", [activations[k]],
-            )
+            name = next(name for (name, _), (_, rows) in zip(
+                self._primitives, self._command_inputs, strict=True)
+                if rows.start <= k < rows.stop)
+            self._fail_input(context, self.get_command_input_port(name),
+                             "has an activation outside [0, 1]", [activations[k]])
         return x, commands, activations
 
-    def _merged_acceleration(self, context: Context, x, commands, activations) -> np.ndarray:
-        cfg = self._config
+    def _jacobians_and_biases(self, context, x_f: np.ndarray, scaled: bool):
         J_all, bias_all = self._jacobians.Eval(context)
-        if not self._tasks:
-            return self._solve(x, np.zeros((0, self._n_R)), np.zeros(0), np.zeros(0),
-                               np.zeros(0))
-        x_f, scaled = self._followed_state(x)
-        v = x_f[self._nq :]
-        bias = bias_all[self._used_rows]
+        used = self._used_rows
         if scaled:
             # The biases Jdot v at the followed velocity (the kinematics' are at the true one).
-            plant, pc = self._plant, self._plant_context
-            plant.SetPositionsAndVelocities(pc, x_f)
-            bias = np.concatenate([self._kinematics.coordinates[k].CalcBias(plant, pc)
-                                   for k in self._used_coordinates])
-        J = J_all[self._used_rows]
-        J_R = J @ self._G
-        n2 = np.einsum("ij,ij->i", J_R, J_R)
-        merged = self._merged_row
-        a = np.repeat(activations, self._row_sizes)
-        n2_rows = n2[merged]
-        w = blending_weights(a, n2_rows, cfg.regularization, cfg.blending)
-        w_N = blending_weights(a, n2_rows, cfg.null_space_regularization, cfg.blending)
-        a_y = -self._row_gain * ((J @ v)[merged] - commands)
-        m = self._num_merged
-        W = np.bincount(merged, weights=w, minlength=m)
-        W_N = np.bincount(merged, weights=w_N, minlength=m)
-        wt = np.bincount(merged, weights=w * a_y, minlength=m)
-        T = np.divide(wt, W, out=np.zeros(m), where=W > 0.0)
-        return self._solve(x, J_R, T - bias, W, W_N)
-
-    def CalcDesiredAcceleration(self, context: Context) -> np.ndarray:
-        x, commands, activations = self._read_inputs(context)
-        return self._merged_acceleration(context, x, commands, activations)
-
-    def CalcTorques(self, context: Context) -> tuple[np.ndarray, np.ndarray]:
-        x, commands, activations = self._read_inputs(context)
-        vdot_R = self._merged_acceleration(context, x, commands, activations)
-        self._plant.SetPositionsAndVelocities(self._plant_context, x)
-        return self._torques(context, vdot_R)
+            return J_all[used], self._kinematics.CalcBiases(x_f)[used]
+        return J_all[used], bias_all[used]
 
 
 def AddTaskSpaceController(

@@ -5,8 +5,6 @@ from drake_hds.neural.activation_dynamics import (
     AGGREGATIONS,
     ActivationDynamics,
     ActivationDynamics_,
-    ActivationDynamicsAsExpressions,
-    ActivationDynamicsExpressions,
     ActivationDynamicsParams,
 )
 from drake_hds.neural.neuron import STIMULUS_TERM_NAMES, neuron_rate, sigmoid
@@ -21,8 +19,6 @@ from drake_hds.neural.skill_analysis import (
 __all__ = [
     "AGGREGATIONS",
     "ActivationDynamics",
-    "ActivationDynamicsAsExpressions",
-    "ActivationDynamicsExpressions",
     "ActivationDynamicsParams",
     "ActivationDynamics_",
     "CompetitionAnalysis",

@@ -3,23 +3,19 @@
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.symbolic import Expression, Variable
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from drake_hds import kernel as km
 from drake_hds.errors import SimulationDivergedError
-from drake_hds.neural.neuron import (
-    STIMULUS_TERM_NAMES,
-    elementwise_max,
-    neuron_rate,
-    reduce_max,
-    reduce_min,
-    sigmoid,
-    stimulus_terms,
-)
+from drake_hds.instrument import callback
+from drake_hds.interface import SIGNALS, ActivationInput, activation_or, check_activation_inputs
+from drake_hds.neural import kernels
+from drake_hds.neural.neuron import STIMULUS_TERM_NAMES
 
 #: How an AD reports its own goal distance, responsibility and prediction error to its parent.
 AGGREGATIONS = ("sequence", "competition")
@@ -189,31 +185,62 @@ def _validate(p: ActivationDynamicsParams) -> _ValidParams:
     return _ValidParams(source=p, n=n, W_i=W_i, W_i_offdiag=W_i_offdiag, W_g=W_g, tau=tau)
 
 
+def _check_time_step(where: str, time_step) -> float:
+    if isinstance(time_step, bool) or not isinstance(time_step, (int, float)) or not (
+        math.isfinite(time_step) and time_step >= 0
+    ):
+        raise ValueError(f"{where}.time_step: expected a step >= 0 s (0: continuous), "
+                         f"got {time_step!r}")
+    return float(time_step)
+
+
 @TemplateSystem.define("ActivationDynamics_")
 def ActivationDynamics_(T):
     class Impl(LeafSystem_[T]):
         """A recurrent network of N bistable neurons that activates N children (paper Eq. 3-12).
 
-        Each neuron i has a potential u_i and a cost inhibition c_i (continuous state,
-        ``[u; c]``)::
+        Each neuron i has a potential u_i and a cost inhibition c_i (state ``[u; c]``)::
 
             tau_i du_i/dt = -u_i - kappa u_i^3 + h + w0 f(u_i) + s_i            (Eq. 3, 12)
             f(u) = 1 / (1 + exp(-beta u))                                        (Eq. 4)
-            s_i = w_e a_AD + sum_{k!=i} W_i[i,k] f(u_k) + sum_j W_g[i,j] g_j
+            s_i = w_e a + sum_{k!=i} W_i[i,k] f(u_k) + sum_j W_g[i,j] g_j
                   - w_r (1 - r_i) - w_p p_i - w_c c_i                            (Eq. 5-10)
             dc_i/dt = max(f(u_i) C - c_i, 0) / cost_rise_time - c_i / cost_decay_time  (Eq. 11)
 
-        The last line is the continuous-time form of Eq. 11: while the target f(u_i) C is above
-        c_i, c_i rises to it quickly; otherwise c_i decays exponentially with time constant
-        ``cost_decay_time`` (a per-step factor alpha at step dt is
-        ``cost_decay_time = -dt / ln(alpha)``), which sustains the inhibition after C drops.
-        Under a constant target the rise and decay balance at
-        ``c = f(u) C decay / (decay + rise)``, i.e. within 1% of the target for the defaults.
+        (:mod:`drake_hds.neural.kernels` holds these equations, compiled for float and run as
+        written for AutoDiffXd and Expression.) The last line is the continuous-time form of
+        Eq. 11: while the target f(u_i) C is above c_i, c_i rises to it quickly; otherwise c_i
+        decays exponentially with time constant ``cost_decay_time`` (a per-step decay factor
+        alpha at step dt is ``cost_decay_time = -dt / ln(alpha)``), which sustains the
+        inhibition after C drops. Under a constant target the rise and decay balance at
+        ``c = f(u) C decay / (decay + rise)``, within 1% of the target for the defaults.
 
-        The outputs to the children depend on the state only, so wiring a child's g, r, p back
-        into this system is not an algebraic loop.
+        **Time.** With ``time_step`` 0 the state is continuous and the system's derivatives
+        are the equations above, for any integrator, ``Linearize`` and the fixed-point
+        analysis. With ``time_step`` h > 0 (like a discrete MultibodyPlant) the state is
+        discrete and advances by one exponential-Euler step of h at every multiple of h: each
+        u_i with its leak 1/tau_i and each c_i with the decay of its branch of Eq. 11 taken
+        exactly, the rest of the rates explicit
+        (:func:`~drake_hds.interface.exponential_step_factor`). As h -> 0 this is explicit
+        Euler; unlike it, it stays accurate at a look-ahead's 20 ms step against the 10 ms
+        cost rise. Advancing with the plant's step, the update reads the same context (the
+        same plant state, the same cached inputs) as the outputs that the controller read
+        for that step, so each output is computed once per step.
 
-        Signals reported to the parent, with the same meaning as an MP's (each in [0, 1]):
+        **Activation.** a is the probabilistic OR of the parents' activations
+        (:func:`~drake_hds.interface.activation_or`); each parent's is read from its input
+        port as :class:`~drake_hds.interface.ActivationInput` says (by default one input
+        ``activation`` of size 1).
+
+        **Outputs.** ``child_activation`` is what the children get: f(u_i) (the paper's), or
+        with ``gate_children`` a f(u_i), so that the children of a skill that is switched
+        off are off with it, whatever their neurons' state (a neuron on its upper branch is
+        self-sustained: with h = -1.8 and w0 = 3.6 it is bistable at s = 0, and losing w_e a
+        does not take it below the lower fold). It depends on the state only (gated: and on
+        the activation inputs, which come from the parent's state), so wiring the children's
+        signals back is no algebraic loop. ``signals`` is (g, r, p) as the parent sees them,
+        with the same meaning as an MP's (each in [0, 1]); it depends on the state and the
+        children's signals, never on the activation:
 
         - ``aggregation = "sequence"``: g is the goal distance of the last child (the sequence
           has reached its goal when its final primitive has); r is the smallest child
@@ -222,59 +249,42 @@ def ActivationDynamics_(T):
           max_i max(f(u_i), 1 - r_i) p_i.
         - ``aggregation = "competition"``: g is the activation-weighted mean of the children's
           goal distances; r is the largest child responsibility (some option is feasible); p
-          is max_i max(f(u_i), 1 - r_i) p_i as above.
+          as above.
 
         Why 1 - r_i as well as f(u_i): the event that makes a child's prediction error rise
-        often takes away its responsibility too (the book that falls during Frontal's reach is
-        no longer upright, so Pre-Grasp is no longer responsible). The child's own w_r then
-        switches it off within about tau, while the parent's w_p needs p for about as long to
-        inhibit this AD; weighted by f(u_i) alone, the error would vanish with the child and
-        the AD would stay on with no child running. An inactive child that is still
-        responsible (a later step of the sequence) does not count, and an inactive child's p
-        decays by itself (its prediction follows the measured motion while a = 0).
-
-        These depend on the state and the child inputs, never on ``activation``.
-
-        **Gated children** (``gate_children``). In the paper the activation of child i is
-        f(u_i), and the AD's own activation a_AD enters only as the base excitation w_e a_AD
-        (Eq. 5). A neuron on its upper branch is self-sustained, so a child whose other
-        stimulus terms are near 0 stays on when its skill is switched off: with the paper's
-        h = -1.8 and w0 = 3.6 the neuron is bistable at s = 0, and losing w_e a_AD does not
-        take it below the lower fold. When a predicted cost switches Frontal off just after
-        Pre-Grasp came on, Pre-Grasp then goes on reaching for one to four seconds into the
-        obstacle that the prediction saw. With ``gate_children`` the output
-        ``gated_child_activation`` is a_AD f(u_i), which the hierarchy gives the children
-        instead of f(u_i): they switch off with the skill, and the neurons themselves are
-        unchanged (their recurrent terms still read f(u_k)). That output depends on the
-        ``activation`` input, which comes from the parent's state; it does not depend on the
-        child inputs, so wiring the children back is still no algebraic loop.
+        often takes away its responsibility too (the book that falls during Frontal's reach
+        is no longer upright, so Pre-Grasp is no longer responsible). The child's own w_r
+        then switches it off within about tau, while the parent's w_p needs p for about as
+        long to inhibit this AD; weighted by f(u_i) alone, the error would vanish with the
+        child and the AD would stay on with no child running.
 
         .. pydrake_system::
 
             name: ActivationDynamics
             input_ports:
-            - activation
-            - child_goal_distance
-            - child_responsibility
-            - child_prediction_error
+            - activation (one per parent, see ActivationInput)
+            - <child>.signals (one per child)
             - predicted_cost (optional, 0 when unconnected)
             output_ports:
             - child_activation
-            - gated_child_activation (only with gate_children)
+            - signals
+            - activation
             - potential
             - cost_inhibition
             - stimulus
             - stimulus_terms
-            - goal_distance
-            - responsibility
-            - prediction_error
+            - state
 
-        Port sizes: ``activation``, ``predicted_cost``, ``goal_distance``, ``responsibility``
-        and ``prediction_error`` have size 1; ``stimulus_terms`` has size 6 N, term-major in
-        the order of :data:`STIMULUS_TERM_NAMES`; all others have size N.
+        Port sizes: ``<child>.signals`` and ``signals`` 3 (g, r, p); ``predicted_cost`` and
+        ``activation`` 1; ``stimulus_terms`` 6 N, term-major in the order of
+        :data:`STIMULUS_TERM_NAMES`; ``state`` 2 N ([u; c]); all others N. Nothing in the
+        hierarchy reads ``activation``, ``potential``, ``cost_inhibition``, ``stimulus`` and
+        ``stimulus_terms`` but the loggers.
         """
 
-        def _construct(self, params: ActivationDynamicsParams, converter=None):
+        def _construct(self, params: ActivationDynamicsParams, *,
+                       parents: Sequence[ActivationInput] | None = None,
+                       time_step: float = 0.0, converter=None):
             LeafSystem_[T].__init__(self, converter)
             valid = params.validated()
             # Keep our own copy: later changes to the caller's dataclass have no effect.
@@ -286,66 +296,78 @@ def ActivationDynamics_(T):
                 tau=list(params.tau),
             )
             self._valid = valid
+            self._parents = check_activation_inputs(
+                "ActivationDynamics.parents", parents if parents is not None
+                else [ActivationInput()])
+            self._time_step = _check_time_step("ActivationDynamics", time_step)
             n = valid.n
             self._n = n
-            self._is_float = T is float
             p = self._params
+            self._is_float = T is float
+            # Kernel data: float arrays for the compiled kernels, object arrays of Python
+            # floats for the generic ones.
+            as_data = (lambda a: np.ascontiguousarray(a, dtype=float)) if self._is_float else (
+                lambda a: np.asarray(a, dtype=float).astype(object))
+            self._W_i, self._W_g = as_data(valid.W_i), as_data(valid.W_g)
+            self._inv_tau = as_data(1.0 / valid.tau)
+            self._k = as_data([p.h, p.beta, p.kappa, p.w_e, p.w_r, p.w_p, p.w_c,
+                               1.0 / p.cost_rise_time, 1.0 / p.cost_decay_time])
+            self._aggregation = (kernels.SEQUENCE if p.aggregation == "sequence"
+                                 else kernels.COMPETITION)
+            self._gate = bool(p.gate_children)
+            self._rates = km.for_scalar(kernels.rates, T)
+            self._step = km.for_scalar(kernels.step, T)
+            self._child_activations = km.for_scalar(kernels.child_activations, T)
+            self._signals = km.for_scalar(kernels.signals, T)
+            self._stimulus_terms = km.for_scalar(kernels.stimulus_terms, T)
+
             initial = np.concatenate([np.full(n, p.h), np.zeros(n)])
-            self.DeclareContinuousState(BasicVector_[T](initial))
+            if self._time_step > 0:
+                self._state_index = self.DeclareDiscreteState(BasicVector_[T](initial))
+                self.DeclarePeriodicDiscreteUpdateEvent(
+                    period_sec=self._time_step, offset_sec=0.0,
+                    update=callback(self, "update", self._update))
+                state = {self.xd_ticket()}
+            else:
+                self._state_index = None
+                self.DeclareContinuousState(BasicVector_[T](initial))
+                self._calc_derivatives = callback(self, "derivatives", self._derivatives)
+                state = {self.xc_ticket()}
 
-            self._activation = self.DeclareVectorInputPort("activation", 1)
-            self._child_goal_distance = self.DeclareVectorInputPort("child_goal_distance", n)
-            self._child_responsibility = self.DeclareVectorInputPort("child_responsibility", n)
-            self._child_prediction_error = self.DeclareVectorInputPort(
-                "child_prediction_error", n
-            )
+            self._activation_ports = [
+                self.DeclareVectorInputPort(parent.name, parent.size) for parent in self._parents
+            ]
+            self._child_ports = [
+                self.DeclareVectorInputPort(f"{child}.signals", 3) for child in p.children
+            ]
             self._predicted_cost = self.DeclareVectorInputPort("predicted_cost", 1)
+            activation = {port.ticket() for port in self._activation_ports}
+            children = {port.ticket() for port in self._child_ports}
+            everything = state | activation | children | {self._predicted_cost.ticket()}
 
-            self._calc_time_derivatives = self._quiet(self._calc_time_derivatives_impl)
-            state_only = {self.xc_ticket()}
-            child_inputs = {
-                self.xc_ticket(),
-                self._child_goal_distance.ticket(),
-                self._child_responsibility.ticket(),
-                self._child_prediction_error.ticket(),
-            }
-            self.DeclareVectorOutputPort(
-                "child_activation", n, self._quiet(self._calc_child_activation),
-                prerequisites_of_calc=state_only,
-            )
-            if p.gate_children:
-                self.DeclareVectorOutputPort(
-                    "gated_child_activation", n,
-                    self._quiet(self._calc_gated_child_activation),
-                    prerequisites_of_calc={self.xc_ticket(), self._activation.ticket()},
-                )
-            self.DeclareVectorOutputPort(
-                "potential", n, self._quiet(self._calc_potential),
-                prerequisites_of_calc=state_only,
-            )
-            self.DeclareVectorOutputPort(
-                "cost_inhibition", n, self._quiet(self._calc_cost_inhibition),
-                prerequisites_of_calc=state_only,
-            )
-            self.DeclareVectorOutputPort("stimulus", n, self._quiet(self._calc_stimulus))
-            self.DeclareVectorOutputPort(
-                "stimulus_terms", 6 * n, self._quiet(self._calc_stimulus_terms)
-            )
-            self.DeclareVectorOutputPort(
-                "goal_distance", 1, self._quiet(self._calc_goal_distance),
-                prerequisites_of_calc=child_inputs,
-            )
-            self.DeclareVectorOutputPort(
-                "responsibility", 1, self._quiet(self._calc_responsibility),
-                prerequisites_of_calc=child_inputs,
-            )
-            self.DeclareVectorOutputPort(
-                "prediction_error", 1, self._quiet(self._calc_prediction_error),
-                prerequisites_of_calc=child_inputs,
-            )
+            def output(name, size, calc, prerequisites):
+                return self.DeclareVectorOutputPort(
+                    name, size, callback(self, name, calc), prerequisites_of_calc=prerequisites)
+
+            self._child_activation = output(
+                "child_activation", n, self._calc_child_activation,
+                state | activation if self._gate else state)
+            self._signals_port = output("signals", 3, self._calc_signals, state | children)
+            output("activation", 1, self._calc_activation, activation)
+            output("potential", n, lambda context, out: out.SetFromVector(
+                self._state(context)[:n]), state)
+            output("cost_inhibition", n, lambda context, out: out.SetFromVector(
+                self._state(context)[n:]), state)
+            output("stimulus", n, self._calc_stimulus, everything)
+            output("stimulus_terms", 6 * n, self._calc_stimulus_terms, everything)
+            self._state_port = output("state", 2 * n, lambda context, out: out.SetFromVector(
+                self._state(context)), state)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._params, converter=converter)
+            Impl._construct(self, other._params, parents=other._parents,
+                            time_step=other._time_step, converter=converter)
+
+        # --- accessors ------------------------------------------------------------------
 
         @property
         def params(self) -> ActivationDynamicsParams:
@@ -361,169 +383,140 @@ def ActivationDynamics_(T):
             """The children, in neuron order."""
             return list(self._params.children)
 
-        def get_activation_input_port(self):
-            return self._activation
+        @property
+        def time_step(self) -> float:
+            """0 (continuous state) or the period of the discrete update [s]."""
+            return self._time_step
 
-        def get_child_goal_distance_input_port(self):
-            return self._child_goal_distance
+        @property
+        def parents(self) -> tuple[ActivationInput, ...]:
+            return self._parents
 
-        def get_child_responsibility_input_port(self):
-            return self._child_responsibility
+        def get_activation_input_port(self, k: int = 0):
+            """The k-th parent's activation input (the only one, by default)."""
+            return self._activation_ports[k]
 
-        def get_child_prediction_error_input_port(self):
-            return self._child_prediction_error
+        def get_child_signals_input_port(self, child: int | str):
+            """The (g, r, p) input of a child, by neuron index or name."""
+            if isinstance(child, str):
+                child = self._params.children.index(child)
+            return self._child_ports[child]
 
         def get_predicted_cost_input_port(self):
             return self._predicted_cost
 
-        # --- evaluation helpers -----------------------------------------------------------
+        def get_child_activation_output_port(self):
+            return self._child_activation
+
+        def get_signals_output_port(self):
+            return self._signals_port
+
+        def get_state_output_port(self):
+            return self._state_port
+
+        def GetStateVector(self, context) -> np.ndarray:
+            """[u; c] in ``context`` (this system's own)."""
+            return np.array(self._state(context))
+
+        def SetStateVector(self, context, x) -> None:
+            """Sets [u; c] in ``context`` (this system's own)."""
+            if self._state_index is None:
+                context.SetContinuousState(x)
+            else:
+                context.SetDiscreteState(self._state_index, x)
+
+        # --- evaluation -----------------------------------------------------------------
 
         def _state(self, context):
-            x = context.get_continuous_state_vector().CopyToVector()
-            return x[: self._n], x[self._n :]
+            if self._state_index is None:
+                return context.get_continuous_state_vector().CopyToVector()
+            vector = context.get_discrete_state(self._state_index)
+            # A float vector is read in place; object arrays must be copied.
+            return vector.get_value() if self._is_float else vector.CopyToVector()
 
-        def _terms(self, context):
-            u, c = self._state(context)
-            v, p = self._valid, self._params
-            return stimulus_terms(
-                o=sigmoid(u, p.beta),
-                a_AD=self._activation.Eval(context)[0],
-                g=self._child_goal_distance.Eval(context),
-                r=self._child_responsibility.Eval(context),
-                p=self._child_prediction_error.Eval(context),
-                c=c,
-                W_i_offdiag=v.W_i_offdiag,
-                W_g=v.W_g,
-                w_e=p.w_e,
-                w_r=p.w_r,
-                w_p=p.w_p,
-                w_c=p.w_c,
-            )
+        def _activation(self, context):
+            return activation_or([port.Eval(context)[parent.index] for port, parent
+                                  in zip(self._activation_ports, self._parents, strict=True)])
+
+        def _children(self, context) -> np.ndarray:
+            return np.array([port.Eval(context) for port in self._child_ports])
 
         def _cost(self, context):
-            if self._predicted_cost.HasValue(context):
-                return self._predicted_cost.Eval(context)[0]
-            return 0.0
+            port = self._predicted_cost
+            return port.Eval(context)[0] if port.HasValue(context) else 0.0
 
-        # --- dynamics ---------------------------------------------------------------------
+        def _scratch(self, count: int = 1):
+            return [km.scalar_array(T, self._n) for _ in range(count)]
 
-        def _quiet(self, calc):
-            """``calc`` itself for float; for AutoDiffXd and Expression, ``calc`` with numpy's
-            floating-point error reports off: numpy inspects the floating-point flags after
-            every object-array operation and reports spurious errors for those elements."""
-            if self._is_float:
-                return calc
-
-            def quiet_calc(*args):
-                with np.errstate(all="ignore"):
-                    calc(*args)
-
-            return quiet_calc
-
-        def DoCalcTimeDerivatives(self, context, derivatives):
-            self._calc_time_derivatives(context, derivatives)
-
-        def _calc_time_derivatives_impl(self, context, derivatives):
-            if self._is_float:
-                self._calc_time_derivatives_float(context, derivatives)
-                return
-            p = self._params
-            u, c = self._state(context)
-            s = self._terms(context).total()
-            du = neuron_rate(u, s, h=p.h, w0=p.w0, beta=p.beta, kappa=p.kappa) / self._valid.tau
-            target = sigmoid(u, p.beta) * self._cost(context)
-            dc = (
-                elementwise_max(target - c, 0.0) / p.cost_rise_time
-                - c / p.cost_decay_time
-            )
-            xdot = np.concatenate([du, dc])
-            if self._is_float and not np.all(np.isfinite(xdot)):
+        def _check(self, context, x, what: str) -> None:
+            if self._is_float and not np.isfinite(x).all():
                 raise SimulationDivergedError(
-                    f"t = {context.get_time():.6g} s: non-finite time derivative in activation "
-                    f"dynamics '{self.get_name()}' (check its inputs: activation, child g, r, p, "
-                    f"predicted_cost)"
+                    f"t = {context.get_time():.6g} s: non-finite {what} in activation "
+                    f"dynamics '{self.get_name()}' (check its inputs: activation, its "
+                    f"children's g, r, p, predicted_cost)"
                 )
+
+        def _derivatives(self, context, derivatives):
+            n = self._n
+            x = self._state(context)
+            o, du, dc = self._scratch(3)
+            self._rates(x[:n], x[n:], self._activation(context), self._children(context),
+                        self._cost(context), self._W_i, self._W_g, self._inv_tau, self._k,
+                        o, du, dc)
+            xdot = np.concatenate([du, dc])
+            self._check(context, xdot, "time derivative")
             derivatives.get_mutable_vector().SetFromVector(xdot)
 
-        def _calc_time_derivatives_float(self, context, derivatives):
-            """The same equations as for the other scalar types, on float arrays only.
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            # A Diagram asks every subsystem, also one whose state is discrete.
+            if self._state_index is None:
+                self._calc_derivatives(context, derivatives)
 
-            Regrouped: W_i (with w0 on its diagonal) gives the recurrent stimulus and the
-            self-excitation in one product, and the constants h - w_r are summed once.
-            """
-            p, v, n = self._params, self._valid, self._n
-            x = context.get_continuous_state_vector().CopyToVector()
-            u, c = x[:n], x[n:]
-            o = 0.5 + 0.5 * np.tanh((0.5 * p.beta) * u)
-            rate = (
-                v.W_i @ o
-                + v.W_g @ self._child_goal_distance.Eval(context)
-                + p.w_r * self._child_responsibility.Eval(context)
-                - p.w_p * self._child_prediction_error.Eval(context)
-                - p.w_c * c
-                - u
-                + (p.h - p.w_r + p.w_e * self._activation.Eval(context)[0])
-            )
-            if p.kappa:
-                rate -= p.kappa * u**3
-            du = rate / v.tau
-            target = o * self._cost(context)
-            dc = np.maximum(target - c, 0.0) / p.cost_rise_time - c / p.cost_decay_time
-            xdot = np.concatenate([du, dc])
-            if not np.isfinite(xdot).all():
-                raise SimulationDivergedError(
-                    f"t = {context.get_time():.6g} s: non-finite time derivative in activation "
-                    f"dynamics '{self.get_name()}' (check its inputs: activation, child g, r, p, "
-                    f"predicted_cost)"
-                )
-            derivatives.SetFromVector(xdot)
-
-        # --- outputs ----------------------------------------------------------------------
+        def _update(self, context, discrete_state):
+            n = self._n
+            x = self._state(context)
+            o, du, dc, u_next, c_next = self._scratch(5)
+            self._step(x[:n], x[n:], self._activation(context), self._children(context),
+                       self._cost(context), self._W_i, self._W_g, self._inv_tau, self._k,
+                       self._time_step, o, du, dc, u_next, c_next)
+            x_next = np.concatenate([u_next, c_next])
+            self._check(context, x_next, "state update")
+            discrete_state.set_value(self._state_index, x_next)
 
         def _calc_child_activation(self, context, output):
-            u, _ = self._state(context)
-            output.SetFromVector(sigmoid(u, self._params.beta))
+            x = self._state(context)
+            a = self._activation(context) if self._gate else 1.0
+            out = km.scalar_array(T, self._n)
+            self._child_activations(x[: self._n], self._params.beta, self._gate, a, out)
+            output.SetFromVector(out)
 
-        def _calc_gated_child_activation(self, context, output):
-            u, _ = self._state(context)
-            a = self._activation.Eval(context)[0]
-            output.SetFromVector(a * sigmoid(u, self._params.beta))
+        def _calc_signals(self, context, output):
+            out = km.scalar_array(T, 3)
+            self._signals(self._state(context)[: self._n], self._children(context),
+                          self._params.beta, self._aggregation, out)
+            output.SetFromVector(out)
 
-        def _calc_potential(self, context, output):
-            u, _ = self._state(context)
-            output.SetFromVector(u)
+        def _calc_activation(self, context, output):
+            output.SetFromVector([self._activation(context)])
 
-        def _calc_cost_inhibition(self, context, output):
-            _, c = self._state(context)
-            output.SetFromVector(c)
+        def _terms(self, context):
+            n = self._n
+            x = self._state(context)
+            terms = km.scalar_array(T, (6, n))
+            self._stimulus_terms(x[:n], x[n:], self._activation(context),
+                                 self._children(context), self._W_i, self._W_g, self._k,
+                                 km.scalar_array(T, n), terms)
+            return terms
 
         def _calc_stimulus(self, context, output):
-            output.SetFromVector(self._terms(context).total())
+            terms = self._terms(context)
+            # numpy's object-array reductions report spurious floating-point flags that
+            # Drake's symbolic code leaves set.
+            with np.errstate(all="ignore"):
+                output.SetFromVector(terms.sum(axis=0))
 
         def _calc_stimulus_terms(self, context, output):
-            output.SetFromVector(np.concatenate(self._terms(context)))
-
-        def _calc_goal_distance(self, context, output):
-            g = self._child_goal_distance.Eval(context)
-            if self._params.aggregation == "sequence":
-                output.SetFromVector([g[-1]])
-                return
-            u, _ = self._state(context)
-            o = sigmoid(u, self._params.beta)
-            output.SetFromVector([(o @ g) / (o.sum() + 1e-12)])
-
-        def _calc_responsibility(self, context, output):
-            r = self._child_responsibility.Eval(context)
-            if self._params.aggregation == "sequence":
-                output.SetFromVector([reduce_min(r)])
-            else:
-                output.SetFromVector([reduce_max(r)])
-
-        def _calc_prediction_error(self, context, output):
-            u, _ = self._state(context)
-            o = sigmoid(u, self._params.beta)
-            weight = elementwise_max(o, 1.0 - self._child_responsibility.Eval(context))
-            output.SetFromVector([reduce_max(weight * self._child_prediction_error.Eval(context))])
+            output.SetFromVector(self._terms(context).reshape(-1))
 
     return Impl
 
@@ -532,80 +525,11 @@ def ActivationDynamics_(T):
 ActivationDynamics = ActivationDynamics_[None]
 
 
-@dataclass(frozen=True)
-class ActivationDynamicsExpressions:
-    """The equations of one :class:`ActivationDynamics`, as symbolic expressions.
-
-    Attributes:
-        state: the state variables [u; c] (2 N), in the order of the system's state.
-        derivatives: d/dt [u; c] (2 N), in the state variables and the inputs' expressions.
-        outputs: output port name -> its expressions, for every output port of the system
-            (``child_activation``, ``potential``, ``cost_inhibition``, ``stimulus``,
-            ``stimulus_terms``, ``goal_distance``, ``responsibility``, ``prediction_error``).
-    """
-
-    state: np.ndarray
-    derivatives: np.ndarray
-    outputs: dict
-
-
-def ActivationDynamicsAsExpressions(
-    params: ActivationDynamicsParams,
-    *,
-    activation,
-    child_goal_distance,
-    child_responsibility,
-    child_prediction_error,
-    predicted_cost=0.0,
-    name: str = "ad",
-) -> ActivationDynamicsExpressions:
-    """Evaluates the :class:`ActivationDynamics` system's own equations on Expression.
-
-    The inputs are expressions (or numbers) in variables that the caller chose, for instance
-    the input variables of a SymbolicVectorSystem, and can combine several signals (a
-    probabilistic OR of several parents' activations, the max over a child primitive's
-    parts). The ``ActivationDynamics_[Expression]`` instantiation computes the derivatives
-    and outputs, so the expressions are the float system's equations, term for term.
-    """
-    system = ActivationDynamics_[Expression](params)
-    n = system.num_neurons
-    context = system.CreateDefaultContext()
-    u = np.array([Variable(f"{name}.u[{i}]") for i in range(n)])
-    c = np.array([Variable(f"{name}.c[{i}]") for i in range(n)])
-    state = np.concatenate([u, c])
-    context.SetContinuousState([Expression(x) for x in state])
-
-    def as_expressions(values, size):
-        values = np.atleast_1d(np.asarray(values, dtype=object))
-        if values.shape != (size,):
-            raise ValueError(f"ActivationDynamicsAsExpressions: expected {size} values, "
-                             f"got {values.shape}")
-        return np.array(
-            [v if isinstance(v, Expression) else Expression(v) for v in values], dtype=object
-        )
-
-    system.get_activation_input_port().FixValue(context, as_expressions(activation, 1))
-    system.get_child_goal_distance_input_port().FixValue(
-        context, as_expressions(child_goal_distance, n))
-    system.get_child_responsibility_input_port().FixValue(
-        context, as_expressions(child_responsibility, n))
-    system.get_child_prediction_error_input_port().FixValue(
-        context, as_expressions(child_prediction_error, n))
-    system.get_predicted_cost_input_port().FixValue(context, as_expressions(predicted_cost, 1))
-    with np.errstate(all="ignore"):
-        derivatives = system.EvalTimeDerivatives(context).CopyToVector()
-        outputs = {
-            system.get_output_port(i).get_name(): system.get_output_port(i).Eval(context)
-            for i in range(system.num_output_ports())
-        }
-    return ActivationDynamicsExpressions(state=state, derivatives=derivatives, outputs=outputs)
-
 __all__ = [
     "AGGREGATIONS",
     "ActivationDynamics",
-    "ActivationDynamicsAsExpressions",
-    "ActivationDynamicsExpressions",
     "ActivationDynamicsParams",
     "ActivationDynamics_",
     "STIMULUS_TERM_NAMES",
+    "SIGNALS",
 ]

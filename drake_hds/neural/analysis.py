@@ -82,22 +82,22 @@ class FixedPoint:
 
 
 def neuron_system(neuron: NeuronParams) -> ActivationDynamics:
-    """A one-neuron ActivationDynamics whose stimulus is its ``activation`` input.
+    """A one-neuron ActivationDynamics whose stimulus is its child's goal distance.
 
-    Base excitation weight 1 and all other stimulus weights 0, so ``s = a_AD``: the stimulus
-    is set by fixing the ``activation`` input (any real value, not only [0, 1]).
+    W_g = 1 and every other stimulus weight 0, so ``s = g``: the stimulus is set by fixing the
+    child's signals to (s, 1, 0) (any real value, not only [0, 1]; see :func:`fix_inputs`).
     """
     system = ActivationDynamics(
         ActivationDynamicsParams(
             children=["neuron"],
             W_i=[[neuron.w0]],
-            W_g=[[0.0]],
+            W_g=[[1.0]],
             tau=[neuron.tau],
             h=neuron.h,
             w0=neuron.w0,
             beta=neuron.beta,
             kappa=neuron.kappa,
-            w_e=1.0,
+            w_e=0.0,
             w_r=0.0,
             w_p=0.0,
             w_c=0.0,
@@ -108,13 +108,29 @@ def neuron_system(neuron: NeuronParams) -> ActivationDynamics:
 
 
 def fix_inputs(system: ActivationDynamics, context, *, a_AD, g, r, p, C=0.0) -> None:
-    """Fixes every input of ``system`` in ``context`` (g, r, p broadcast to length N)."""
+    """Fixes every input of ``system`` in ``context``: every parent's activation to a_AD
+    (the activation is their OR), the children's (g, r, p) (each broadcast to length N) and
+    the predicted cost C."""
     n = system.num_neurons
-    system.get_activation_input_port().FixValue(context, [float(a_AD)])
-    system.get_child_goal_distance_input_port().FixValue(context, np.broadcast_to(g, n))
-    system.get_child_responsibility_input_port().FixValue(context, np.broadcast_to(r, n))
-    system.get_child_prediction_error_input_port().FixValue(context, np.broadcast_to(p, n))
+    for k, parent in enumerate(system.parents):
+        value = np.zeros(parent.size)
+        value[parent.index] = float(a_AD) if k == 0 else 0.0
+        system.get_activation_input_port(k).FixValue(context, value)
+    grp = np.stack([np.broadcast_to(v, n) for v in (g, r, p)], axis=1).astype(float)
+    for i in range(n):
+        system.get_child_signals_input_port(i).FixValue(context, grp[i])
     system.get_predicted_cost_input_port().FixValue(context, [float(C)])
+
+
+def fixed_inputs(system: ActivationDynamics, context) -> dict:
+    """The inputs fixed in ``context``: a_AD (the activation), g, r, p (N each) and C."""
+    grp = np.array([system.get_child_signals_input_port(i).Eval(context)
+                    for i in range(system.num_neurons)])
+    return dict(
+        a_AD=float(system.GetOutputPort("activation").Eval(context)[0]),
+        g=grp[:, 0], r=grp[:, 1], p=grp[:, 2],
+        C=float(system.get_predicted_cost_input_port().Eval(context)[0]),
+    )
 
 
 class _StateJacobian:
@@ -325,11 +341,9 @@ def _default_box(system: ActivationDynamics, context) -> tuple[float, float]:
     """A box that contains every fixed point's potentials, from bounds on the stimulus."""
     v = system._valid
     p = system.params
-    a = abs(system.get_activation_input_port().Eval(context)[0])
-    g = np.abs(system.get_child_goal_distance_input_port().Eval(context))
-    r = system.get_child_responsibility_input_port().Eval(context)
-    e = np.abs(system.get_child_prediction_error_input_port().Eval(context))
-    C = abs(system.get_predicted_cost_input_port().Eval(context)[0])
+    inputs = fixed_inputs(system, context)
+    a, g, r = abs(inputs["a_AD"]), np.abs(inputs["g"]), inputs["r"]
+    e, C = np.abs(inputs["p"]), abs(inputs["C"])
     s_max = (
         p.w_e * a
         + np.abs(v.W_i_offdiag).sum(axis=1).max()

@@ -1,8 +1,9 @@
-"""Neuron math of the activation dynamics (paper Eq. 3-10), written once for every scalar type.
+"""One neuron of the activation dynamics (paper Eq. 3-4), elementwise on numpy arrays, for the
+analysis of its fixed points and bifurcations (:mod:`drake_hds.neural.analysis`) and figures.
 
 Every function here takes numpy arrays (or scalars) whose elements are ``float``,
-``AutoDiffXd`` or ``symbolic.Expression``, and returns values of the same type, so the same
-code serves simulation, linearisation (autodiff) and symbolic analysis.
+``AutoDiffXd`` or ``symbolic.Expression``, and returns values of the same type. The network
+the simulation runs is :mod:`drake_hds.neural.kernels`, with the same equations.
 
 The neuron potential ``u`` follows (Eq. 3)::
 
@@ -26,15 +27,11 @@ neuron term ``w0 f(u_i)``, and never in the recurrent stimulus.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 from pydrake.symbolic import Expression, Variable
-from pydrake.symbolic import max as _symbolic_max
-from pydrake.symbolic import min as _symbolic_min
 from pydrake.symbolic import tanh as _symbolic_tanh
 
-#: Order of the stimulus terms in :class:`StimulusTerms` and on the ``stimulus_terms`` port.
+#: Order of the stimulus terms on an ActivationDynamics' ``stimulus_terms`` port.
 STIMULUS_TERM_NAMES = (
     "base_excitation",
     "recurrent",
@@ -90,107 +87,9 @@ def neuron_rate_derivative(u, *, w0, beta, kappa):
     return -1.0 - 3.0 * kappa * u**2 + w0 * sigmoid_derivative(u, beta)
 
 
-class StimulusTerms(NamedTuple):
-    """The stimulus of Eq. 5-10, one array of length N per term (signed as they enter s)."""
-
-    base_excitation: np.ndarray
-    recurrent: np.ndarray
-    goal_distance: np.ndarray
-    responsibility: np.ndarray
-    prediction_error: np.ndarray
-    predicted_cost: np.ndarray
-
-    def total(self):
-        """s = the sum of all terms."""
-        return (
-            self.base_excitation
-            + self.recurrent
-            + self.goal_distance
-            + self.responsibility
-            + self.prediction_error
-            + self.predicted_cost
-        )
-
-
-def stimulus_terms(
-    *,
-    o,
-    a_AD,
-    g,
-    r,
-    p,
-    c,
-    W_i_offdiag: np.ndarray,
-    W_g: np.ndarray,
-    w_e: float,
-    w_r: float,
-    w_p: float,
-    w_c: float,
-) -> StimulusTerms:
-    """The stimulus terms of Eq. 5-10 for N neurons.
-
-    Args:
-        o: (N,) neuron outputs f(u).
-        a_AD: scalar activation of the controlling (parent) activation dynamics.
-        g, r, p: (N,) goal distances, responsibilities and prediction errors of the children.
-        c: (N,) decaying predicted-cost inhibitions (Eq. 11).
-        W_i_offdiag: (N, N) recurrent weights with a zero diagonal (self-excitation is separate).
-        W_g: (N, N) goal-distance weights; row i is the neuron that receives.
-        w_e, w_r, w_p, w_c: the scalar weights of Eq. 5, 8, 9, 10.
-    """
-    n = len(o)
-    return StimulusTerms(
-        base_excitation=np.full(n, w_e) * a_AD,
-        recurrent=W_i_offdiag @ o,
-        goal_distance=W_g @ g,
-        responsibility=-w_r * (1.0 - np.asarray(r)),
-        prediction_error=-w_p * np.asarray(p),
-        predicted_cost=-w_c * np.asarray(c),
-    )
-
-
 def _is_symbolic(values) -> bool:
     if isinstance(values, (Expression, Variable)):
         return True
     if not isinstance(values, np.ndarray) or values.dtype != object:
         return False
-    flat = values.ravel()
-    return any(isinstance(v, (Expression, Variable)) for v in flat)
-
-
-def elementwise_max(a, b):
-    """max(a, b) elementwise for float, AutoDiffXd and Expression elements."""
-    a, b = np.broadcast_arrays(np.asarray(a), np.asarray(b))
-    if a.dtype != object and b.dtype != object:
-        return np.maximum(a, b)
-    pairs = zip(a.ravel(), b.ravel(), strict=True)
-    if _is_symbolic(a) or _is_symbolic(b):
-        values = [_symbolic_max(x, y) for x, y in pairs]
-    else:
-        values = [x if x >= y else y for x, y in pairs]
-    return np.array(values).reshape(a.shape)
-
-
-def _reduce(values, symbolic_op, keep_first):
-    values = np.asarray(values)
-    symbolic = _is_symbolic(values)
-    result = values[0]
-    for v in values[1:]:
-        result = symbolic_op(result, v) if symbolic else (result if keep_first(result, v) else v)
-    return result
-
-
-def reduce_max(values):
-    """The largest element of a 1-D array, for every scalar type."""
-    values = np.asarray(values)
-    if values.dtype != object:
-        return values.max()
-    return _reduce(values, _symbolic_max, lambda a, b: a >= b)
-
-
-def reduce_min(values):
-    """The smallest element of a 1-D array, for every scalar type."""
-    values = np.asarray(values)
-    if values.dtype != object:
-        return values.min()
-    return _reduce(values, _symbolic_min, lambda a, b: a <= b)
+    return any(isinstance(v, (Expression, Variable)) for v in values.ravel())

@@ -1,24 +1,24 @@
 """Movement primitives with the extended interface (paper Section II), and their task coordinates.
 
-- :class:`MovementPrimitive`: the interface (activation in; task command, g, r, p, y_hat out);
-  :meth:`MovementPrimitive.MakeSymbolicSystem` gives the same equations as a C++
-  SymbolicVectorSystem (:class:`SymbolicPrimitive`), and :func:`activation_or` is the OR of
-  the activations of several parents.
-- :class:`LinearAttractorPrimitive`: saturated linear attractor (the paper's experiments), and
-  :class:`OrientationAttractorPrimitive` for orientations (quaternion y, angular-velocity ydot).
-- :class:`DmpPrimitive` and :func:`fit_dmp`: discrete dynamic movement primitive.
-- :class:`FingersOpenPrimitive`, :class:`FingersClosePrimitive`, :class:`GraspForceSensor`.
+- :class:`MovementPrimitive`: the interface (activation in; command, g, r, p out), one
+  LeafSystem of one or more parts, each a law of :mod:`drake_hds.primitives.laws` whose
+  equations are the kernels of :mod:`drake_hds.primitives.kernels` (compiled for float, run
+  as written for AutoDiffXd and Expression).
+- Single-part primitives from a config: :func:`LinearAttractorPrimitive` (the paper's
+  experiments), :func:`OrientationAttractorPrimitive` (quaternion y, angular-velocity ydot),
+  :func:`DmpPrimitive` (with :func:`fit_dmp`), :func:`FingersOpenPrimitive`,
+  :func:`FingersClosePrimitive`; and the :class:`GraspForceSensor` Fingers Close reads.
 - Task coordinates (:mod:`drake_hds.primitives.task_coordinates`): :class:`RelativePosition`,
   :class:`RelativeOrientation`, :class:`OrientationInReference`, the object-heading forms
   :class:`PositionInHeadingFrame` and :class:`OrientationInHeadingFrame`,
-  :class:`JointPositions`, :class:`HeightAboveSurface`, :class:`HeightAboveTable`, and
-  :class:`TaskCoordinateSystem` with outputs ``y`` and ``ydot``.
+  :class:`JointPositions`, :class:`HeightAboveSurface`, :class:`HeightAboveTable`; every
+  coordinate of a hierarchy at once in :class:`TaskKinematics`, one in
+  :class:`TaskCoordinateSystem`.
 - Configs: :class:`LinearAttractorConfig` (with an optional :class:`AvoidBox`),
   :class:`DmpConfig`, :class:`FingersConfig`, :class:`PredictionConfig` and the
   responsibility models.
 """
 
-from drake_hds.primitives.attractor import LinearAttractorPrimitive, OrientationAttractorPrimitive
 from drake_hds.primitives.config import (
     AvoidBox,
     ConstantResponsibility,
@@ -31,17 +31,24 @@ from drake_hds.primitives.config import (
     ResponsibilityConfig,
     SigmoidResponsibility,
 )
-from drake_hds.primitives.dmp import DmpPrimitive, fit_dmp
-from drake_hds.primitives.hand import (
-    FingersClosePrimitive,
-    FingersOpenPrimitive,
-    GraspForceSensor,
+from drake_hds.primitives.dmp import fit_dmp
+from drake_hds.primitives.hand import GraspForceSensor
+from drake_hds.primitives.laws import (
+    DmpLaw,
+    FingersCloseLaw,
+    LinearAttractorLaw,
+    OrientationAttractorLaw,
+    PartLaw,
 )
 from drake_hds.primitives.movement_primitive import (
+    DmpPrimitive,
+    FingersClosePrimitive,
+    FingersOpenPrimitive,
+    InputLayout,
+    LinearAttractorPrimitive,
     MovementPrimitive,
-    PrimitiveEquations,
-    SymbolicPrimitive,
-    activation_or,
+    MovementPrimitive_,
+    OrientationAttractorPrimitive,
     connect_task_state,
 )
 from drake_hds.primitives.task_coordinates import (
@@ -55,13 +62,16 @@ from drake_hds.primitives.task_coordinates import (
     RelativePosition,
     TaskCoordinate,
     TaskCoordinateSystem,
+    TaskKinematics,
 )
 
 __all__ = [
     "AvoidBox",
     "ConstantResponsibility",
     "DmpConfig",
+    "DmpLaw",
     "DmpPrimitive",
+    "FingersCloseLaw",
     "FingersClosePrimitive",
     "FingersConfig",
     "FingersOpenPrimitive",
@@ -69,25 +79,28 @@ __all__ = [
     "GraspForceSensor",
     "HeightAboveSurface",
     "HeightAboveTable",
+    "InputLayout",
     "JointPositions",
     "LinearAttractorConfig",
+    "LinearAttractorLaw",
     "LinearAttractorPrimitive",
     "MovementPrimitive",
+    "MovementPrimitive_",
     "OrientationAttractorConfig",
+    "OrientationAttractorLaw",
     "OrientationAttractorPrimitive",
     "OrientationInHeadingFrame",
     "OrientationInReference",
+    "PartLaw",
     "PositionInHeadingFrame",
     "PredictionConfig",
     "RelativeOrientation",
     "RelativePosition",
     "ResponsibilityConfig",
     "SigmoidResponsibility",
-    "PrimitiveEquations",
-    "SymbolicPrimitive",
     "TaskCoordinate",
     "TaskCoordinateSystem",
-    "activation_or",
+    "TaskKinematics",
     "connect_task_state",
     "fit_dmp",
 ]

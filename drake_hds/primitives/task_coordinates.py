@@ -9,8 +9,13 @@ for a MultibodyPlant and a context of that plant,
 - ``Jdot v`` (``num_ydot``): the bias acceleration, ydotdot = J vdot + Jdot v,
 
 which is what the task-space inverse dynamics (paper Eq. 2) needs. The classes hold no state
-and no Context of their own; they are evaluated on the plant and a context the caller owns.
-:class:`TaskCoordinateSystem` wraps one of them as a LeafSystem with outputs ``y`` and ``ydot``.
+and no Context of their own. :class:`TaskKinematics` evaluates every coordinate of a
+hierarchy once per plant state: the plant gives the pose, spatial velocity Jacobian and bias
+acceleration of each frame that moves (a few calls per frame), and one compiled kernel
+(:mod:`drake_hds.primitives.kinematics_kernels`) computes every coordinate from them. A
+coordinate's own ``CalcY``, ``CalcJacobian``, ``CalcBias`` and ``CalcAll`` run the same kernel
+for it alone. :class:`TaskCoordinateSystem` wraps one coordinate as a LeafSystem with outputs
+``y``, ``ydot`` and ``task_state``.
 
 Jacobians are taken with respect to the plant's generalized velocities v (not qdot), over all
 velocities of the plant, including those of free objects: a coordinate relative to the book
@@ -22,6 +27,7 @@ from __future__ import annotations
 import abc
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
@@ -29,9 +35,11 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable, Joint, RigidBody
-from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from drake_hds.errors import SimulationDivergedError
+from drake_hds.instrument import callback
+from drake_hds.primitives import kinematics_kernels as kk
 
 _kV = JacobianWrtVariable.kV
 
@@ -58,6 +66,28 @@ def _check_plant(where: str, plant) -> MultibodyPlant:
     return plant
 
 
+def _check_point(where: str, key: str, p) -> np.ndarray:
+    p = np.asarray(p, dtype=float).reshape(-1)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise ValueError(f"{where}.{key}: expected 3 finite numbers, got {p!r}")
+    return p
+
+
+@dataclass
+class _Row:
+    """A coordinate's row of the kernel's table (see kinematics_kernels)."""
+
+    kind: int
+    frames: tuple = ()  # (B, A) or (B, A, F) Frames; () for joints
+    axes: int = kk.HEADING
+    on_top: bool = False
+    p_BQ: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    joints: tuple = ((), ())  # q and v indices
+    surface_height: float = 0.0  # LOWEST_POINT
+
+
 class TaskCoordinate(abc.ABC):
     """A task coordinate y with its Jacobian J (ydot = J v) and bias Jdot v.
 
@@ -71,46 +101,54 @@ class TaskCoordinate(abc.ABC):
     num_y: int
     num_ydot: int
 
-    @abc.abstractmethod
+    def _row(self) -> _Row | None:
+        """This coordinate's row of the compiled table, or None for a coordinate that
+        overrides CalcY, CalcJacobian and CalcBias itself."""
+        return None
+
+    def _evaluator(self, plant) -> CoordinateEvaluator:
+        evaluator = getattr(self, "_own_evaluator", None)
+        if evaluator is None or evaluator.plant is not plant:
+            evaluator = CoordinateEvaluator(plant, [self])
+            self._own_evaluator = evaluator
+        return evaluator
+
+    def CalcAll(
+        self, plant: MultibodyPlant, plant_context: Context
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(y, J, Jdot v) in one call."""
+        states, J, bias = self._evaluator(plant).Evaluate(plant_context)
+        return states[: self.num_y].copy(), J.copy(), bias.copy()
+
     def CalcY(self, plant: MultibodyPlant, plant_context: Context) -> np.ndarray:
         """Returns y, shape (num_y,)."""
+        return self.CalcAll(plant, plant_context)[0]
 
-    @abc.abstractmethod
     def CalcJacobian(self, plant: MultibodyPlant, plant_context: Context) -> np.ndarray:
         """Returns J, shape (num_ydot, plant.num_velocities()), with ydot = J v."""
+        return self.CalcAll(plant, plant_context)[1]
 
-    @abc.abstractmethod
     def CalcBias(self, plant: MultibodyPlant, plant_context: Context) -> np.ndarray:
         """Returns Jdot v, shape (num_ydot,): the task acceleration when vdot = 0."""
+        return self.CalcAll(plant, plant_context)[2]
 
     def CalcYdot(self, plant: MultibodyPlant, plant_context: Context) -> np.ndarray:
         """Returns ydot = J v, shape (num_ydot,)."""
         return self.CalcJacobian(plant, plant_context) @ plant.GetVelocities(plant_context)
 
-    def CalcAll(
-        self, plant: MultibodyPlant, plant_context: Context, memo: dict | None = None
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(y, J, Jdot v) in one call; the same values as CalcY, CalcJacobian and CalcBias.
-
-        ``memo`` is a dict that the caller empties whenever the plant state changes; a
-        coordinate may keep there what other coordinates of the same pass can reuse (an
-        object's heading frame, say), under keys of its own.
-        """
-        return (
-            self.CalcY(plant, plant_context),
-            self.CalcJacobian(plant, plant_context),
-            self.CalcBias(plant, plant_context),
-        )
-
     def EquivalenceKey(self):
         """A hashable value that two coordinates share only if they always give the same y, J
         and Jdot v (same class, plant, frames and points), or None: never shared.
 
-        A consumer of several coordinates (the task-space controller) evaluates equivalent
-        ones once. Each class here returns a key for its own exact type only, so that a
-        subclass with further parameters is never taken for its base.
+        A consumer of several coordinates (the task kinematics) evaluates equivalent ones
+        once. Each class here returns a key for its own exact type only, so that a subclass
+        with further parameters is never taken for its base.
         """
         return None
+
+
+def _frame_key(frame: Frame | None):
+    return None if frame is None else int(frame.index())
 
 
 class RelativePosition(TaskCoordinate):
@@ -119,6 +157,8 @@ class RelativePosition(TaskCoordinate):
     With A the object's (book's) body frame and B the hand frame this is the paper's
     "XYZ Hand-Object" coordinate p_OH_O. ydot = v_AQ_A is Q's velocity in A (the time
     derivative of the components of p_AQ in A), so num_ydot = num_y = 3. Units: m, m/s.
+    Jdot v is Q's acceleration measured in A at vdot = 0, with the terms of A's rotation
+    (MultibodyPlant's CalcBiasTranslationalAcceleration(B, p_BQ, A, A)).
     """
 
     def __init__(
@@ -135,38 +175,18 @@ class RelativePosition(TaskCoordinate):
         self._plant = _check_plant(where, plant)
         self._frame_A = _check_frame(where, "frame_A", plant, frame_A)
         self._frame_B = _check_frame(where, "frame_B", plant, frame_B)
-        p = np.asarray(p_BQ_B, dtype=float).reshape(-1)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
-            raise ValueError(f"{where}.p_BQ_B: expected 3 finite numbers, got {p_BQ_B!r}")
-        self._p_BQ_B = p.reshape(3, 1)
+        self._p_BQ_B = _check_point(where, "p_BQ_B", p_BQ_B)
         self.num_y = 3
         self.num_ydot = 3
 
     def EquivalenceKey(self):
         if type(self) is not RelativePosition:
             return None
-        return (
-            RelativePosition,
-            id(self._plant),
-            int(self._frame_A.index()),
-            int(self._frame_B.index()),
-            tuple(self._p_BQ_B.ravel().tolist()),
-        )
+        return (RelativePosition, id(self._plant), _frame_key(self._frame_A),
+                _frame_key(self._frame_B), tuple(self._p_BQ_B.tolist()))
 
-    def CalcY(self, plant, plant_context):
-        return plant.CalcPointsPositions(
-            plant_context, self._frame_B, self._p_BQ_B, self._frame_A
-        ).reshape(3)
-
-    def CalcJacobian(self, plant, plant_context):
-        return plant.CalcJacobianTranslationalVelocity(
-            plant_context, _kV, self._frame_B, self._p_BQ_B, self._frame_A, self._frame_A
-        )
-
-    def CalcBias(self, plant, plant_context):
-        return plant.CalcBiasTranslationalAcceleration(
-            plant_context, _kV, self._frame_B, self._p_BQ_B, self._frame_A, self._frame_A
-        ).reshape(3)
+    def _row(self):
+        return _Row(kk.RELATIVE_POSITION, (self._frame_B, self._frame_A), p_BQ=self._p_BQ_B)
 
 
 class RelativeOrientation(TaskCoordinate):
@@ -186,33 +206,19 @@ class RelativeOrientation(TaskCoordinate):
         self._plant = _check_plant(where, plant)
         self._frame_A = _check_frame(where, "frame_A", plant, frame_A)
         self._frame_B = _check_frame(where, "frame_B", plant, frame_B)
+        self._R_RA = np.eye(3)
         self.num_y = 4
         self.num_ydot = 3
 
     def EquivalenceKey(self):
         if type(self) is not RelativeOrientation:
             return None
-        return (
-            RelativeOrientation,
-            id(self._plant),
-            int(self._frame_A.index()),
-            int(self._frame_B.index()),
-        )
+        return (RelativeOrientation, id(self._plant), _frame_key(self._frame_A),
+                _frame_key(self._frame_B))
 
-    def CalcY(self, plant, plant_context):
-        R_AB = self._frame_B.CalcRotationMatrix(plant_context, self._frame_A)
-        q = R_AB.ToQuaternion().wxyz()
-        return -q if q[0] < 0 else q
-
-    def CalcJacobian(self, plant, plant_context):
-        return plant.CalcJacobianAngularVelocity(
-            plant_context, _kV, self._frame_B, self._frame_A, self._frame_A
-        )
-
-    def CalcBias(self, plant, plant_context):
-        return plant.CalcBiasSpatialAcceleration(
-            plant_context, _kV, self._frame_B, np.zeros(3), self._frame_A, self._frame_A
-        ).rotational()
+    def _row(self):
+        return _Row(kk.RELATIVE_ORIENTATION, (self._frame_B, self._frame_A),
+                    rotation=self._R_RA)
 
     @staticmethod
     def RotationError(y: Sequence[float], y_goal: Sequence[float]) -> np.ndarray:
@@ -228,7 +234,7 @@ class RelativeOrientation(TaskCoordinate):
         return aa.angle() * aa.axis()
 
 
-class OrientationInReference(TaskCoordinate):
+class OrientationInReference(RelativeOrientation):
     """A :class:`RelativeOrientation` of frame B measured in a reference frame R fixed to A.
 
     y = quaternion (w, x, y, z) of R_RB = R_RA R_AB with w >= 0 (4), ydot = w_AB_R = R_RA w_AB_A
@@ -238,59 +244,20 @@ class OrientationInReference(TaskCoordinate):
     """
 
     def __init__(self, plant, *, name: str, frame_A: Frame, frame_B: Frame, R_AR: RotationMatrix):
-        self._relative = RelativeOrientation(plant, name=name, frame_A=frame_A, frame_B=frame_B)
-        self.name = name
-        self.num_y = 4
-        self.num_ydot = 3
-        self._frame_A = frame_A
-        self._frame_B = frame_B
-        self._R_RA = R_AR.inverse()
-        self._R_RA_matrix = self._R_RA.matrix()
-        # CalcAll's memo key: orientations of B in references fixed to one frame A share
-        # R_AB, J and Jdot v in A.
-        self._memo_key = ("relative_orientation", self._relative.EquivalenceKey())
+        super().__init__(plant, name=name, frame_A=frame_A, frame_B=frame_B)
+        self._R_RA = R_AR.inverse().matrix()
 
     def EquivalenceKey(self):
         if type(self) is not OrientationInReference:
             return None
-        return (
-            OrientationInReference,
-            self._relative.EquivalenceKey(),
-            tuple(np.round(self._R_RA_matrix, 12).ravel()),
-        )
-
-    def CalcY(self, plant, plant_context):
-        R_AB = self._frame_B.CalcRotationMatrix(plant_context, self._frame_A)
-        q = (self._R_RA @ R_AB).ToQuaternion().wxyz()
-        return -q if q[0] < 0 else q
-
-    def CalcJacobian(self, plant, plant_context):
-        return self._R_RA_matrix @ self._relative.CalcJacobian(plant, plant_context)
-
-    def CalcBias(self, plant, plant_context):
-        return self._R_RA_matrix @ self._relative.CalcBias(plant, plant_context)
-
-    def CalcAll(self, plant, plant_context, memo=None):
-        key = self._memo_key
-        if memo is None or key not in memo:
-            relative = self._relative
-            value = (
-                self._frame_B.CalcRotationMatrix(plant_context, self._frame_A),
-                relative.CalcJacobian(plant, plant_context),
-                relative.CalcBias(plant, plant_context),
-            )
-            if memo is not None:
-                memo[key] = value
-        R_AB, J_A, bias_A = memo[key] if memo is not None else value
-        q = (self._R_RA @ R_AB).ToQuaternion().wxyz()
-        return -q if q[0] < 0 else q, self._R_RA_matrix @ J_A, self._R_RA_matrix @ bias_A
+        return (OrientationInReference, id(self._plant), _frame_key(self._frame_A),
+                _frame_key(self._frame_B), tuple(np.round(self._R_RA, 12).ravel()))
 
 
-_EZ = np.array([0.0, 0.0, 1.0])
-_ORIGIN = np.zeros((3, 1))
 #: ``axes="heading"`` uses A's y axis where A's x axis is this close to the vertical [deg].
 HEADING_FALLBACK_DEG = 10.0
 _HEADING_FALLBACK_RHO2 = math.sin(math.radians(HEADING_FALLBACK_DEG)) ** 2
+_AXES = {"heading": kk.HEADING, "across": kk.ACROSS, "world": kk.WORLD}
 
 
 class _HeadingFrame:
@@ -321,20 +288,15 @@ class _HeadingFrame:
     of a heading for every orientation must have somewhere).
     """
 
-    def __init__(
-        self,
-        plant: MultibodyPlant,
-        frame_A: Frame,
-        axes: str,
-        p_AP_A,
-        frame_F: Frame = None,
-        origin_on_top: bool = True,
-    ):
-        if axes not in ("heading", "across", "world"):
+    def __init__(self, frame_A: Frame, axes: str, p_AP_A, frame_F: Frame | None = None,
+                 origin_on_top: bool = True):
+        if axes not in _AXES:
             raise ValueError(f"axes: expected 'heading', 'across' or 'world', got {axes!r}")
         p = np.asarray(p_AP_A, dtype=float).reshape(-1, 3)
         if p.shape[0] == 0 or not np.all(np.isfinite(p)):
             raise ValueError(f"p_AP_A: expected a non-empty list of 3-vectors, got {p_AP_A!r}")
+        if p.shape[0] > kk.MAX_POINTS:
+            raise ValueError(f"p_AP_A: expected at most {kk.MAX_POINTS} points, got {len(p)}")
         if axes == "across" and (frame_F is None or p.shape[0] < 2):
             raise ValueError("axes: 'across' needs the object's box corners and a frame facing")
         self.frame_A = frame_A
@@ -342,112 +304,13 @@ class _HeadingFrame:
         self.p_AP_A = p
         self.frame_F = frame_F
         self.origin_on_top = bool(origin_on_top)
-        self._extent = np.ptp(p, axis=0)
-        self._world = plant.world_frame()
-        facing = None if frame_F is None else int(frame_F.index())
-        self._key = (
-            int(frame_A.index()), axes, facing, self.origin_on_top,
-            tuple(np.round(p, 12).ravel()),
-        )
-        # The memo keys of the axes, with and without the Jacobians, and of the facing
-        # frame's position. The axes depend on the points only through the "across" choice
-        # of axis, so heading frames of A with other points or origins share them.
-        axes_key = ("heading_axes", self._key[:3], self._key[4] if axes == "across" else None)
-        self._axes_keys = {flag: (*axes_key, flag) for flag in (False, True)}
-        self._facing_key = ("frame_position", facing)
+        self.key = (int(frame_A.index()), axes, _frame_key(frame_F), self.origin_on_top,
+                    tuple(np.round(p, 12).ravel()))
 
-    def key(self) -> tuple:
-        return self._key
-
-    def _x_axis(self, plant_context, X_WA, R_WA, memo) -> tuple[np.ndarray, bool]:
-        """(v, turned): the axis of A whose horizontal direction gives psi, and whether psi
-        is that direction's heading less 90 deg (the fallback of ``axes="heading"``)."""
-        if self.axes == "heading":
-            x = R_WA[:, 0]
-            x0, x1 = float(x[0]), float(x[1])
-            if x0 * x0 + x1 * x1 >= _HEADING_FALLBACK_RHO2:
-                return x, False
-            return R_WA[:, 1], True
-        vertical = [abs(value) for value in R_WA[2].tolist()]
-        up = vertical.index(max(vertical))  # the first of equal maxima, as np.argmax
-        j, k = (i for i in range(3) if i != up)
-        x = R_WA[:, j if self._extent[j] <= self._extent[k] else k]
-        p_WF = memo.get(self._facing_key) if memo is not None else None
-        if p_WF is None:
-            p_WF = self.frame_F.CalcPoseInWorld(plant_context).translation()
-            if memo is not None:
-                memo[self._facing_key] = p_WF
-        d0, d1, _ = (p_WF - X_WA.translation()).tolist()
-        x0, x1 = float(x[0]), float(x[1])
-        # y = e_z x x = (-x_y, x_x, 0) towards the facing frame.
-        return (x if -x1 * d0 + x0 * d1 >= 0.0 else -x), False
-
-    def CalcMemo(self, plant, plant_context, memo: dict | None):
-        """Calc with Jacobians, its parts kept in ``memo`` (see TaskCoordinate.CalcAll) for
-        other coordinates on the same heading frame (the axes whatever the origin)."""
-        return self._calc(plant, plant_context, True, memo)
-
-    def Calc(self, plant, plant_context, with_jacobians: bool):
-        """(p_WO, R_WAh (3x3), J_v_WO (3 x nv) or None, J_psi (1 x nv) or None)."""
-        return self._calc(plant, plant_context, with_jacobians, None)
-
-    def _calc(self, plant, plant_context, with_jacobians: bool, memo: dict | None):
-        axes_key = self._axes_keys[with_jacobians]
-        if memo is not None and axes_key in memo:
-            X_WA, R_WA, R_WAh, Jw_WA, J_psi = memo[axes_key]
-        else:
-            X_WA, R_WA, R_WAh, Jw_WA, J_psi = self._axes(
-                plant, plant_context, with_jacobians, memo)
-            if memo is not None:
-                memo[axes_key] = (X_WA, R_WA, R_WAh, Jw_WA, J_psi)
-        r = R_WA @ self.p_AP_A.T
-        heights = r[2].tolist()
-        i = heights.index(max(heights))  # the first of equal maxima, as np.argmax
-        p_WO = X_WA.translation().copy()
-        if self.origin_on_top:
-            p_WO[2] += heights[i]
-        if not with_jacobians:
-            return p_WO, R_WAh, None, None
-        W = self._world
-        Jv_WO = plant.CalcJacobianTranslationalVelocity(
-            plant_context, _kV, self.frame_A, _ORIGIN, W, W
-        )
-        if self.origin_on_top:
-            # d/dt (R_WA p_AP)_z = w_WA . (r x e_z) for the highest point P, r x e_z =
-            # (r_y, -r_x, 0).
-            Jv_WO[2] += float(r[1, i]) * Jw_WA[0] - float(r[0, i]) * Jw_WA[1]
-        return p_WO, R_WAh, Jv_WO, J_psi
-
-    def _axes(self, plant, plant_context, with_jacobians: bool, memo: dict | None = None):
-        """(X_WA, R_WA (3x3), R_WAh, Jw_WA, J_psi)."""
-        X_WA = self.frame_A.CalcPoseInWorld(plant_context)
-        R_WA = X_WA.rotation().matrix()
-        if self.axes != "world":
-            x, turned = self._x_axis(plant_context, X_WA, R_WA, memo)
-            x0, x1, x2 = x.tolist()
-            rho2 = x0 * x0 + x1 * x1
-            if not rho2 > 1e-10:  # only a non-finite pose: the axes above are never vertical
-                raise SimulationDivergedError(
-                    f"frame '{self.frame_A.name()}': its pose is not finite, so its heading "
-                    f"frame is undefined"
-                )
-            c, s = x0 / math.sqrt(rho2), x1 / math.sqrt(rho2)
-            if turned:  # psi - 90 deg: (cos, sin) -> (sin, -cos)
-                c, s = s, -c
-            R_WAh = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        else:
-            x, rho2 = None, 1.0
-            R_WAh = np.eye(3)
-        if not with_jacobians:
-            return X_WA, R_WA, R_WAh, None, None
-        W = self._world
-        Jw_WA = plant.CalcJacobianAngularVelocity(plant_context, _kV, self.frame_A, W, W)
-        if x is not None:
-            # psidot = w_z - x_z (x_x w_x + x_y w_y) / rho^2 for x turning with w = w_WA.
-            J_psi = Jw_WA[2] - x2 * (x0 * Jw_WA[0] + x1 * Jw_WA[1]) / rho2
-        else:
-            J_psi = None
-        return X_WA, R_WA, R_WAh, Jw_WA, J_psi
+    def row(self, kind: int, frame_B: Frame, **kwargs) -> _Row:
+        frames = (frame_B, self.frame_A) + ((self.frame_F,) if self.frame_F is not None else ())
+        return _Row(kind, frames, axes=_AXES[self.axes], on_top=self.origin_on_top,
+                    points=self.p_AP_A, **kwargs)
 
 
 class PositionInHeadingFrame(TaskCoordinate):
@@ -455,7 +318,7 @@ class PositionInHeadingFrame(TaskCoordinate):
 
     y = R_AhW (p_WQ - p_WO) (3, m), with the heading frame Ah and the anchor O of
     :class:`_HeadingFrame`: the hand's position "in front of", "beside" and "above" the
-    object, which keeps its meaning when the object tips over or turns on the table.
+    object, which keeps its meaning when the object tips over or turns.
 
     ydot = R_AhW (v_WQ - v_WO) - psidot (e_z x y), so J = R_AhW (J_WQ - J_WO) - (e_z x y) J_psi.
     Jdot v is R_AhW (Jdot v)_WQ: exact while the object is at rest, the controller's case
@@ -481,12 +344,11 @@ class PositionInHeadingFrame(TaskCoordinate):
         self._plant = _check_plant(where, plant)
         _check_frame(where, "frame_A", plant, frame_A)
         self._frame_B = _check_frame(where, "frame_B", plant, frame_B)
-        p = np.asarray(p_BQ_B, dtype=float).reshape(-1)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
-            raise ValueError(f"{where}.p_BQ_B: expected 3 finite numbers, got {p_BQ_B!r}")
-        self._p_BQ_B = p.reshape(3, 1)
+        if frame_F is not None:
+            _check_frame(where, "frame_F", plant, frame_F)
+        self._p_BQ_B = _check_point(where, "p_BQ_B", p_BQ_B)
         try:
-            self._heading = _HeadingFrame(plant, frame_A, axes, p_AP_A, frame_F, origin_on_top)
+            self._heading = _HeadingFrame(frame_A, axes, p_AP_A, frame_F, origin_on_top)
         except ValueError as e:
             raise ValueError(f"{where}.{e}") from None
         self.num_y = 3
@@ -495,66 +357,11 @@ class PositionInHeadingFrame(TaskCoordinate):
     def EquivalenceKey(self):
         if type(self) is not PositionInHeadingFrame:
             return None
-        return (
-            PositionInHeadingFrame,
-            id(self._plant),
-            self._heading.key(),
-            int(self._frame_B.index()),
-            tuple(self._p_BQ_B.ravel().tolist()),
-        )
+        return (PositionInHeadingFrame, id(self._plant), self._heading.key,
+                _frame_key(self._frame_B), tuple(self._p_BQ_B.tolist()))
 
-    def _p_WQ(self, plant, plant_context) -> np.ndarray:
-        return plant.CalcPointsPositions(
-            plant_context, self._frame_B, self._p_BQ_B, plant.world_frame()
-        ).reshape(3)
-
-    @staticmethod
-    def _subtract_turn(J: np.ndarray, y: np.ndarray, J_psi: np.ndarray) -> None:
-        """J -= (e_z x y) J_psi in place, with e_z x y = (-y_1, y_0, 0), row by row (its
-        third row is 0)."""
-        y0, y1 = float(y[0]), float(y[1])
-        J[0] -= (-y1) * J_psi
-        J[1] -= y0 * J_psi
-
-    def CalcAll(self, plant, plant_context, memo=None):
-        p_WO, R_WAh, Jv_WO, J_psi = self._heading.CalcMemo(plant, plant_context, memo)
-        W = plant.world_frame()
-        R_AhW = R_WAh.T
-        y = R_AhW @ (self._p_WQ(plant, plant_context) - p_WO)
-        Jv_WQ = plant.CalcJacobianTranslationalVelocity(
-            plant_context, _kV, self._frame_B, self._p_BQ_B, W, W
-        )
-        J = R_AhW @ (Jv_WQ - Jv_WO)
-        if J_psi is not None:
-            self._subtract_turn(J, y, J_psi)
-        a = plant.CalcBiasTranslationalAcceleration(
-            plant_context, _kV, self._frame_B, self._p_BQ_B, W, W
-        ).reshape(3)
-        return y, J, R_AhW @ a
-
-    def CalcY(self, plant, plant_context):
-        p_WO, R_WAh, _, _ = self._heading.Calc(plant, plant_context, False)
-        return R_WAh.T @ (self._p_WQ(plant, plant_context) - p_WO)
-
-    def CalcJacobian(self, plant, plant_context):
-        p_WO, R_WAh, Jv_WO, J_psi = self._heading.Calc(plant, plant_context, True)
-        W = plant.world_frame()
-        Jv_WQ = plant.CalcJacobianTranslationalVelocity(
-            plant_context, _kV, self._frame_B, self._p_BQ_B, W, W
-        )
-        J = R_WAh.T @ (Jv_WQ - Jv_WO)
-        if J_psi is not None:
-            y = R_WAh.T @ (self._p_WQ(plant, plant_context) - p_WO)
-            self._subtract_turn(J, y, J_psi)
-        return J
-
-    def CalcBias(self, plant, plant_context):
-        _, R_WAh, _, _ = self._heading.Calc(plant, plant_context, False)
-        W = plant.world_frame()
-        a = plant.CalcBiasTranslationalAcceleration(
-            plant_context, _kV, self._frame_B, self._p_BQ_B, W, W
-        ).reshape(3)
-        return R_WAh.T @ a
+    def _row(self):
+        return self._heading.row(kk.HEADING_POSITION, self._frame_B, p_BQ=self._p_BQ_B)
 
 
 class OrientationInHeadingFrame(TaskCoordinate):
@@ -585,10 +392,12 @@ class OrientationInHeadingFrame(TaskCoordinate):
         self._plant = _check_plant(where, plant)
         _check_frame(where, "frame_A", plant, frame_A)
         self._frame_B = _check_frame(where, "frame_B", plant, frame_B)
+        if frame_F is not None:
+            _check_frame(where, "frame_F", plant, frame_F)
         if axes == "world":
             raise ValueError(f"{where}.axes: expected 'heading' or 'across', got 'world'")
         try:
-            self._heading = _HeadingFrame(plant, frame_A, axes, p_AP_A, frame_F, False)
+            self._heading = _HeadingFrame(frame_A, axes, p_AP_A, frame_F, False)
         except ValueError as e:
             raise ValueError(f"{where}.{e}") from None
         self._R_RAh = R_AhR.inverse().matrix()
@@ -598,49 +407,11 @@ class OrientationInHeadingFrame(TaskCoordinate):
     def EquivalenceKey(self):
         if type(self) is not OrientationInHeadingFrame:
             return None
-        return (
-            OrientationInHeadingFrame,
-            id(self._plant),
-            self._heading.key(),
-            int(self._frame_B.index()),
-            tuple(np.round(self._R_RAh, 12).ravel()),
-        )
+        return (OrientationInHeadingFrame, id(self._plant), self._heading.key,
+                _frame_key(self._frame_B), tuple(np.round(self._R_RAh, 12).ravel()))
 
-    def CalcY(self, plant, plant_context):
-        _, R_WAh, _, _ = self._heading.Calc(plant, plant_context, False)
-        return self._y(plant_context, R_WAh)
-
-    def _y(self, plant_context, R_WAh) -> np.ndarray:
-        R_WB = self._frame_B.CalcRotationMatrixInWorld(plant_context).matrix()
-        # A product of rotation matrices: a rotation matrix up to rounding.
-        q = RotationMatrix.MakeUnchecked(self._R_RAh @ R_WAh.T @ R_WB).ToQuaternion().wxyz()
-        return -q if q[0] < 0 else q
-
-    def CalcAll(self, plant, plant_context, memo=None):
-        _, R_WAh, _, J_psi = self._heading.CalcMemo(plant, plant_context, memo)
-        W = plant.world_frame()
-        R_AhW = R_WAh.T
-        Jw_WB = plant.CalcJacobianAngularVelocity(plant_context, _kV, self._frame_B, W, W)
-        J = R_AhW @ Jw_WB
-        J[2] -= J_psi
-        a = plant.CalcBiasSpatialAcceleration(
-            plant_context, _kV, self._frame_B, np.zeros(3), W, W
-        ).rotational()
-        return self._y(plant_context, R_WAh), self._R_RAh @ J, self._R_RAh @ (R_AhW @ a)
-
-    def CalcJacobian(self, plant, plant_context):
-        _, R_WAh, _, J_psi = self._heading.Calc(plant, plant_context, True)
-        W = plant.world_frame()
-        Jw_WB = plant.CalcJacobianAngularVelocity(plant_context, _kV, self._frame_B, W, W)
-        return self._R_RAh @ (R_WAh.T @ Jw_WB - np.outer(_EZ, J_psi))
-
-    def CalcBias(self, plant, plant_context):
-        _, R_WAh, _, _ = self._heading.Calc(plant, plant_context, False)
-        W = plant.world_frame()
-        a = plant.CalcBiasSpatialAcceleration(
-            plant_context, _kV, self._frame_B, np.zeros(3), W, W
-        ).rotational()
-        return self._R_RAh @ (R_WAh.T @ a)
+    def _row(self):
+        return self._heading.row(kk.HEADING_ORIENTATION, self._frame_B, rotation=self._R_RAh)
 
 
 class JointPositions(TaskCoordinate):
@@ -657,6 +428,9 @@ class JointPositions(TaskCoordinate):
         joints = list(joints)
         if not joints:
             raise ValueError(f"{where}.joints: expected at least one joint, got none")
+        if len(joints) > kk.MAX_JOINTS:
+            raise ValueError(f"{where}.joints: expected at most {kk.MAX_JOINTS} joints, "
+                             f"got {len(joints)}")
         q_index, v_index = [], []
         for joint in joints:
             if not isinstance(joint, Joint) or joint.GetParentPlant() is not plant:
@@ -675,22 +449,15 @@ class JointPositions(TaskCoordinate):
         self._q_index = np.array(q_index, dtype=int)
         self.num_y = len(joints)
         self.num_ydot = len(joints)
-        self._J = np.zeros((self.num_ydot, plant.num_velocities()))
-        self._J[np.arange(self.num_ydot), self.velocity_indices] = 1.0
 
     def EquivalenceKey(self):
         if type(self) is not JointPositions:
             return None
         return (JointPositions, id(self._plant), tuple(self.velocity_indices.tolist()))
 
-    def CalcY(self, plant, plant_context):
-        return plant.GetPositions(plant_context)[self._q_index]
-
-    def CalcJacobian(self, plant, plant_context):
-        return self._J.copy()
-
-    def CalcBias(self, plant, plant_context):
-        return np.zeros(self.num_ydot)
+    def _row(self):
+        return _Row(kk.JOINT_POSITIONS, joints=(tuple(self._q_index.tolist()),
+                                                tuple(self.velocity_indices.tolist())))
 
 
 class HeightAboveTable(TaskCoordinate):
@@ -726,8 +493,11 @@ class HeightAboveTable(TaskCoordinate):
                 f"{where}.p_BQ_B: expected a non-empty list of 3-vectors of finite numbers, "
                 f"got {p_BQ_B!r}"
             )
+        if p.shape[0] > kk.MAX_POINTS:
+            raise ValueError(f"{where}.p_BQ_B: expected at most {kk.MAX_POINTS} points, "
+                             f"got {p.shape[0]}")
         self._frame_B = body.body_frame()
-        self._p_BQ_B = np.asfortranarray(p.T)
+        self._p_BQ_B = p
         self._table_top_height = h
         self.num_y = 1
         self.num_ydot = 1
@@ -740,34 +510,12 @@ class HeightAboveTable(TaskCoordinate):
             id(self._plant),
             int(self._frame_B.index()),
             self._table_top_height,
-            tuple(self._p_BQ_B.T.ravel().tolist()),
+            tuple(self._p_BQ_B.ravel().tolist()),
         )
 
-    def _lowest(self, plant, plant_context) -> tuple[int, float]:
-        z = plant.CalcPointsPositions(
-            plant_context, self._frame_B, self._p_BQ_B, plant.world_frame()
-        )[2]
-        i = int(np.argmin(z))
-        return i, float(z[i])
-
-    def CalcY(self, plant, plant_context):
-        return np.array([self._lowest(plant, plant_context)[1] - self._table_top_height])
-
-    def CalcJacobian(self, plant, plant_context):
-        i, _ = self._lowest(plant, plant_context)
-        W = plant.world_frame()
-        Jv = plant.CalcJacobianTranslationalVelocity(
-            plant_context, _kV, self._frame_B, self._p_BQ_B[:, i : i + 1], W, W
-        )
-        return Jv[2:3, :]
-
-    def CalcBias(self, plant, plant_context):
-        i, _ = self._lowest(plant, plant_context)
-        W = plant.world_frame()
-        a = plant.CalcBiasTranslationalAcceleration(
-            plant_context, _kV, self._frame_B, self._p_BQ_B[:, i : i + 1], W, W
-        )
-        return a[2:3, 0]
+    def _row(self):
+        return _Row(kk.LOWEST_POINT, (self._frame_B, self._frame_B), points=self._p_BQ_B,
+                    surface_height=self._table_top_height)
 
 
 class HeightAboveSurface(TaskCoordinate):
@@ -796,18 +544,110 @@ class HeightAboveSurface(TaskCoordinate):
             return None
         return (HeightAboveSurface, self._position.EquivalenceKey())
 
-    def CalcY(self, plant, plant_context):
-        return self._position.CalcY(plant, plant_context)[2:3]
+    def _row(self):
+        row = self._position._row()
+        row.kind = kk.HEIGHT
+        return row
 
-    def CalcJacobian(self, plant, plant_context):
-        return self._position.CalcJacobian(plant, plant_context)[2:3]
 
-    def CalcBias(self, plant, plant_context):
-        return self._position.CalcBias(plant, plant_context)[2:3]
+class CoordinateEvaluator:
+    """Every coordinate of a list on one plant, in one kernel call (what TaskKinematics and
+    the controller's own task evaluation run).
+
+    The frames that the coordinates name are gathered once; those of anchored bodies (the
+    table, the robot's base) have a constant pose and no velocity, the others are read from
+    the plant at each evaluation: pose, spatial velocity Jacobian and bias acceleration.
+    """
+
+    def __init__(self, plant: MultibodyPlant, coordinates: Sequence[TaskCoordinate]):
+        self.plant = plant
+        nv = plant.num_velocities()
+        rows = []
+        for coordinate in coordinates:
+            row = coordinate._row()
+            if row is None:
+                raise ValueError(
+                    f"TaskKinematics.coordinates: {type(coordinate).__name__} "
+                    f"'{coordinate.name}' is not evaluated by the task kinematics")
+            rows.append(row)
+        frames: dict[int, Frame] = {}
+        for row in rows:
+            for frame in row.frames:
+                frames.setdefault(int(frame.index()), frame)
+        self._frames = list(frames.values())
+        position = {key: i for i, key in enumerate(frames)}
+        K = len(self._frames)
+        self._R = np.zeros((max(K, 1), 3, 3))
+        self._p = np.zeros((max(K, 1), 3))
+        self._J = np.zeros((max(K, 1), 6, nv))
+        self._b = np.zeros((max(K, 1), 6))
+        context = plant.CreateDefaultContext()
+        world = plant.world_frame()
+        self._moving = []
+        for i, frame in enumerate(self._frames):
+            if plant.IsAnchored(frame.body()):
+                X = frame.CalcPoseInWorld(context)
+                self._R[i], self._p[i] = X.rotation().matrix(), X.translation()
+            else:
+                self._moving.append((i, frame))
+        self._world = world
+        C = len(rows)
+        self._kinds = np.array([row.kind for row in rows], dtype=np.int64)
+        self._ints = np.zeros((C, kk.NUM_INTS), dtype=np.int64)
+        self._floats = np.zeros((C, kk.NUM_FLOATS))
+        self._points = np.zeros((C, kk.MAX_POINTS, 3))
+        self._joints = np.zeros((C, 2, kk.MAX_JOINTS), dtype=np.int64)
+        self.state_sizes = [c.num_y + c.num_ydot for c in coordinates]
+        self.row_sizes = [c.num_ydot for c in coordinates]
+        state_start = row_start = 0
+        for c, row in enumerate(rows):
+            ints = self._ints[c]
+            ints[kk.B:kk.F + 1] = -1
+            for slot, frame in zip((kk.B, kk.A, kk.F), row.frames, strict=False):
+                ints[slot] = position[int(frame.index())]
+            ints[kk.AXES] = row.axes
+            ints[kk.ON_TOP] = int(row.on_top)
+            ints[kk.NUM_POINTS] = len(row.points)
+            ints[kk.NUM_JOINTS] = len(row.joints[0])
+            ints[kk.STATE], ints[kk.ROW] = state_start, row_start
+            floats = self._floats[c]
+            floats[kk.P_BQ:kk.P_BQ + 3] = row.p_BQ
+            floats[kk.ROTATION:kk.ROTATION + 9] = np.asarray(row.rotation).ravel()
+            if len(row.points):
+                floats[kk.EXTENT:kk.EXTENT + 3] = np.ptp(row.points, axis=0)
+                self._points[c, : len(row.points)] = row.points
+            floats[kk.FALLBACK] = (row.surface_height if row.kind == kk.LOWEST_POINT
+                                   else _HEADING_FALLBACK_RHO2)
+            for i, (iq, iv) in enumerate(zip(*row.joints, strict=True)):
+                self._joints[c, 0, i], self._joints[c, 1, i] = iq, iv
+            state_start += self.state_sizes[c]
+            row_start += self.row_sizes[c]
+        self.states = np.zeros(state_start)
+        self.J = np.zeros((row_start, nv))
+        self.bias = np.zeros(row_start)
+        self._zero = np.zeros(3)
+
+    def Evaluate(self, plant_context: Context):
+        """(task states, J, Jdot v) at the plant state in ``plant_context``: arrays of this
+        evaluator, overwritten by the next call."""
+        plant, world, zero = self.plant, self._world, self._zero
+        for i, frame in self._moving:
+            X = frame.CalcPoseInWorld(plant_context).GetAsMatrix34()
+            self._R[i] = X[:, :3]
+            self._p[i] = X[:, 3]
+            self._J[i] = plant.CalcJacobianSpatialVelocity(
+                plant_context, _kV, frame, zero, world, world)
+            self._b[i] = plant.CalcBiasSpatialAcceleration(
+                plant_context, _kV, frame, zero, world, world).get_coeffs()
+        kk.evaluate(self._kinds, self._ints, self._floats, self._points, self._joints,
+                    self._R, self._p, self._J, self._b, plant.GetPositions(plant_context),
+                    plant.GetVelocities(plant_context), self.states, self.J, self.bias)
+        return self.states, self.J, self.bias
 
 
 class TaskCoordinateSystem(LeafSystem):
-    """Evaluates a :class:`TaskCoordinate` on the plant state: outputs y and ydot = J v.
+    """Evaluates one :class:`TaskCoordinate` on the plant state: outputs y, ydot = J v and
+    [y; ydot].
 
     .. pydrake_system::
 
@@ -822,14 +662,10 @@ class TaskCoordinateSystem(LeafSystem):
     ``plant_state`` is the plant's full state [q; v] (size nq + nv), for instance the plant's
     ``state`` output port. ``y`` has size num_y and ``ydot`` size num_ydot; ``task_state`` is
     [y; ydot] (num_y + num_ydot), what a movement primitive's ``task_state`` input takes
-    (:func:`~drake_hds.primitives.movement_primitive.connect_task_state` uses it). All three
-    depend on the input only (no state of their own, not the time), so an MP wired to them
-    forms no algebraic loop with a discrete plant, whose state output has no direct
-    feedthrough, and its caches stay valid while the plant state does not change.
-
-    The system evaluates the coordinate on a scratch context of the plant that it holds: that
-    context carries no state of its own (it is overwritten with the input on every
-    evaluation), and it has the plant's default parameters.
+    (:func:`connect_task_state`). All three depend on the input only (no state of their own,
+    not the time), so an MP wired to them forms no algebraic loop with a discrete plant. The
+    system evaluates the coordinate on a scratch context of the plant that it holds (it
+    carries no state of its own and has the plant's default parameters).
     """
 
     def __init__(self, plant: MultibodyPlant, coordinate: TaskCoordinate):
@@ -842,41 +678,20 @@ class TaskCoordinateSystem(LeafSystem):
         self._plant = plant
         self._coordinate = coordinate
         self._plant_context = plant.CreateDefaultContext()
-        self._nx = plant.num_positions() + plant.num_velocities()
         self.set_name(f"{coordinate.name}.task_coordinate")
-        self._plant_state = self.DeclareVectorInputPort(name="plant_state", size=self._nx)
-        # y and ydot from one update of the scratch context per plant state.
-        self._y_ydot_cache = self.DeclareCacheEntry(
-            description="y and ydot",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(
-                    (np.zeros(coordinate.num_y), np.zeros(coordinate.num_ydot))
-                ),
-                calc=self._calc_y_ydot,
-            ),
-            prerequisites_of_calc={self._plant_state.ticket()},
-        )
-        tickets = {self._y_ydot_cache.ticket()}
-        self._y = self.DeclareVectorOutputPort(
-            name="y",
-            size=coordinate.num_y,
-            calc=self._calc_y,
-            prerequisites_of_calc=tickets,
-        )
-        self._ydot = self.DeclareVectorOutputPort(
-            name="ydot",
-            size=coordinate.num_ydot,
-            calc=self._calc_ydot,
-            prerequisites_of_calc=tickets,
-        )
-        # Computed on its own, not from the cache: an MP reads only this port, so each
-        # evaluation is one callback.
+        self._plant_state = self.DeclareVectorInputPort(
+            name="plant_state", size=plant.num_positions() + plant.num_velocities())
+        n, m = coordinate.num_y, coordinate.num_ydot
         self._task_state = self.DeclareVectorOutputPort(
-            name="task_state",
-            size=coordinate.num_y + coordinate.num_ydot,
-            calc=self._calc_task_state,
-            prerequisites_of_calc={self._plant_state.ticket()},
-        )
+            "task_state", n + m, self._calc_task_state,
+            prerequisites_of_calc={self._plant_state.ticket()})
+        state = {self._task_state.cache_entry().ticket()}
+        self._y = self.DeclareVectorOutputPort(
+            "y", n, lambda c, out: out.SetFromVector(self._task_state.Eval(c)[:n]),
+            prerequisites_of_calc=state)
+        self._ydot = self.DeclareVectorOutputPort(
+            "ydot", m, lambda c, out: out.SetFromVector(self._task_state.Eval(c)[n:]),
+            prerequisites_of_calc=state)
 
     @property
     def coordinate(self) -> TaskCoordinate:
@@ -894,7 +709,7 @@ class TaskCoordinateSystem(LeafSystem):
     def get_task_state_output_port(self):
         return self._task_state
 
-    def _update_plant_context(self, context: Context) -> None:
+    def _calc_task_state(self, context: Context, output: BasicVector) -> None:
         x = self._plant_state.Eval(context)
         if not np.isfinite(x).all():
             raise SimulationDivergedError(
@@ -902,28 +717,8 @@ class TaskCoordinateSystem(LeafSystem):
                 f"input is not finite"
             )
         self._plant.SetPositionsAndVelocities(self._plant_context, x)
-
-    def _calc_y_ydot(self, context: Context, abstract_value) -> None:
-        self._update_plant_context(context)
-        plant, plant_context, coordinate = self._plant, self._plant_context, self._coordinate
-        abstract_value.set_value(
-            (coordinate.CalcY(plant, plant_context), coordinate.CalcYdot(plant, plant_context))
-        )
-
-    def _calc_y(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._y_ydot_cache.Eval(context)[0])
-
-    def _calc_ydot(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._y_ydot_cache.Eval(context)[1])
-
-    def _calc_task_state(self, context: Context, output: BasicVector) -> None:
-        self._update_plant_context(context)
-        plant, plant_context, coordinate = self._plant, self._plant_context, self._coordinate
-        output.SetFromVector(
-            np.concatenate(
-                [coordinate.CalcY(plant, plant_context), coordinate.CalcYdot(plant, plant_context)]
-            )
-        )
+        y, J, _ = self._coordinate.CalcAll(self._plant, self._plant_context)
+        output.SetFromVector(np.concatenate([y, J @ x[self._plant.num_positions():]]))
 
 
 class TaskKinematics(LeafSystem):
@@ -943,17 +738,19 @@ class TaskKinematics(LeafSystem):
     K evaluated coordinates, in order:
 
     - ``task_states`` (sum_k num_y_k + num_ydot_k): [y_0; ydot_0; y_1; ydot_1; ...], with
-      ydot = J v; :meth:`task_state_slice` gives coordinate k's part. It is what the
-      movement primitives read (a Demultiplexer with :attr:`task_state_sizes` splits it).
+      ydot = J v; :meth:`task_state_slice` gives coordinate k's part. Every movement
+      primitive reads the whole vector, each part its own block of it.
     - ``jacobians`` (abstract): the tuple (J, Jdot v) of the stacked Jacobians
       (sum_k num_ydot_k x nv) and biases (sum_k num_ydot_k), rows in the same order;
       :meth:`rows` gives coordinate k's rows. It is what the task-space controller reads.
 
-    Both come from one pass over the coordinates on a scratch context of the plant that the
-    system holds (one SetPositionsAndVelocities per plant state), cached on the plant state
-    input: with a discrete plant they are computed once per plant step, and neither depends
-    on the time or on any state of the hierarchy. The arrays of ``jacobians`` are the cache's
-    own; a consumer must not modify them.
+    Both come from one evaluation per plant state (a cache entry on the plant state input):
+    the plant's pose, Jacobian and bias of each moving frame that the coordinates name, on a
+    scratch context of the plant that the system holds, and one call of the compiled kernel
+    for all coordinates. With a discrete plant they are computed once per plant step; neither
+    depends on the time or on any state of the hierarchy. The arrays of ``jacobians`` are the
+    cache's own; a consumer must not modify them. :meth:`CalcBiases` gives the biases at
+    another plant state (the controller's followed velocity).
     """
 
     def __init__(self, plant: MultibodyPlant, coordinates: Sequence[TaskCoordinate]):
@@ -962,7 +759,8 @@ class TaskKinematics(LeafSystem):
         self.set_name("task_kinematics")
         self._plant = plant
         self._plant_context = plant.CreateDefaultContext()
-        self._nv = plant.num_velocities()
+        self._nq = plant.num_positions()
+        nv = plant.num_velocities()
         self._coordinates: list[TaskCoordinate] = []
         self._index: dict[str, int] = {}
         first: dict[object, int] = {}
@@ -985,47 +783,43 @@ class TaskKinematics(LeafSystem):
             self._index[coordinate.name] = k
             if key is not None:
                 first[key] = k
-        self._state_sizes = [c.num_y + c.num_ydot for c in self._coordinates]
+        self._evaluator = CoordinateEvaluator(plant, self._coordinates)
+        self._state_sizes = self._evaluator.state_sizes
         self._state_starts = np.concatenate([[0], np.cumsum(self._state_sizes)]).astype(int)
-        ydot_sizes = [c.num_ydot for c in self._coordinates]
-        self._row_starts = np.concatenate([[0], np.cumsum(ydot_sizes)]).astype(int)
+        self._row_starts = np.concatenate(
+            [[0], np.cumsum(self._evaluator.row_sizes)]).astype(int)
         num_rows = int(self._row_starts[-1])
-        # Per evaluated coordinate: (coordinate, its rows of J, its y and its ydot in the
-        # task states), as slices.
-        self._layout = [
-            (
-                coordinate,
-                slice(int(self._row_starts[k]), int(self._row_starts[k + 1])),
-                slice(int(self._state_starts[k]), int(self._state_starts[k]) + coordinate.num_y),
-                slice(int(self._state_starts[k]) + coordinate.num_y,
-                      int(self._state_starts[k + 1])),
-            )
-            for k, coordinate in enumerate(self._coordinates)
-        ]
         self._plant_state = self.DeclareVectorInputPort(
-            name="plant_state", size=plant.num_positions() + plant.num_velocities()
+            name="plant_state", size=plant.num_positions() + nv
         )
         self._cache = self.DeclareCacheEntry(
             description="task states, Jacobians and biases",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(
-                    (np.zeros(int(self._state_starts[-1])), np.zeros((num_rows, self._nv)),
-                     np.zeros(num_rows))
-                ),
-                calc=self._calc_all,
-            ),
+            value_producer=self._value_producer(num_rows, nv),
             prerequisites_of_calc={self._plant_state.ticket()},
         )
         tickets = {self._cache.ticket()}
         self._task_states = self.DeclareVectorOutputPort(
-            "task_states", int(self._state_starts[-1]), self._calc_task_states,
+            "task_states", int(self._state_starts[-1]),
+            callback(self, "task_states", self._calc_task_states),
             prerequisites_of_calc=tickets,
         )
         self._jacobians = self.DeclareAbstractOutputPort(
             "jacobians",
-            lambda: AbstractValue.Make((np.zeros((num_rows, self._nv)), np.zeros(num_rows))),
-            self._calc_jacobians,
+            lambda: AbstractValue.Make((np.zeros((num_rows, nv)), np.zeros(num_rows))),
+            callback(self, "jacobians", self._calc_jacobians),
             prerequisites_of_calc=tickets,
+        )
+        self._bias_context = None
+        self._bias_evaluator = None
+
+    def _value_producer(self, num_rows: int, nv: int):
+        from pydrake.systems.framework import ValueProducer
+
+        return ValueProducer(
+            allocate=lambda: AbstractValue.Make(
+                (np.zeros(int(self._state_starts[-1])), np.zeros((num_rows, nv)),
+                 np.zeros(num_rows))),
+            calc=callback(self, "kinematics", self._calc_all),
         )
 
     @property
@@ -1069,17 +863,12 @@ class TaskKinematics(LeafSystem):
                 f"t = {context.get_time():.6g} s, system '{self.get_name()}': the plant_state "
                 f"input is not finite"
             )
-        plant, pc = self._plant, self._plant_context
-        plant.SetPositionsAndVelocities(pc, x)
-        v = x[plant.num_positions():]
-        states, J_all, bias = abstract_value.get_mutable_value()
-        memo = {}
-        for coordinate, rows, y_part, ydot_part in self._layout:
-            y, J, b = coordinate.CalcAll(plant, pc, memo)
-            J_all[rows] = J
-            bias[rows] = b
-            states[y_part] = y
-            states[ydot_part] = J @ v
+        self._plant.SetPositionsAndVelocities(self._plant_context, x)
+        states, J, bias = self._evaluator.Evaluate(self._plant_context)
+        out_states, out_J, out_bias = abstract_value.get_mutable_value()
+        out_states[:] = states
+        out_J[:] = J
+        out_bias[:] = bias
 
     def _calc_task_states(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._cache.Eval(context)[0])
@@ -1087,3 +876,12 @@ class TaskKinematics(LeafSystem):
     def _calc_jacobians(self, context: Context, output) -> None:
         _, J_all, bias = self._cache.Eval(context)
         output.set_value((J_all, bias))
+
+    def CalcBiases(self, x: np.ndarray) -> np.ndarray:
+        """Jdot v of every evaluated coordinate at the plant state ``x`` (a copy), on a
+        scratch context of its own."""
+        if self._bias_context is None:
+            self._bias_context = self._plant.CreateDefaultContext()
+            self._bias_evaluator = CoordinateEvaluator(self._plant, self._coordinates)
+        self._plant.SetPositionsAndVelocities(self._bias_context, x)
+        return self._bias_evaluator.Evaluate(self._bias_context)[2].copy()
