@@ -46,6 +46,9 @@ def _key(path: str, name) -> str:
 def check_yaml_data(data, schema, path: str = "") -> None:
     """Raises ValueError("<path>: expected ..., got ...") where ``data`` does not fit ``schema``.
 
+    A dataclass may list keys it no longer has in a class attribute ``REMOVED_KEYS`` (key ->
+    what replaced it); such a key is reported with that text instead of as unknown.
+
     Understands dataclasses, Drake's serializable structs, ``list[T]``, ``dict[str, T]``,
     ``Optional``/``Union`` (tagged members chosen by their ``!Tag``), ``float``, ``int``,
     ``str`` and ``bool``. Numbers must be finite where a float is expected.
@@ -107,6 +110,9 @@ def check_yaml_data(data, schema, path: str = "") -> None:
             if name == "_tag":
                 continue
             if name not in fields:
+                removed = getattr(schema, "REMOVED_KEYS", {})
+                if name in removed:
+                    raise ValueError(f"{_key(path, name)}: removed: {removed[name]}")
                 raise ValueError(
                     f"{_key(path, name)}: unknown key (expected one of {sorted(fields)})"
                 )

@@ -170,7 +170,9 @@ def _add_sweep_parser(subparsers) -> None:
 
 def _add_render_parser(subparsers) -> None:
     parser = subparsers.add_parser(
-        "render", help="Draw the diagram graph of a skill hierarchy (diagram.dot, .svg)."
+        "render", help="Draw the diagram graph of a skill hierarchy (diagram.dot, .svg): "
+        "the scene, the predictor and the sub-Diagram 'skill_hierarchy', its MPs and ADs one "
+        "level down."
     )
     parser.add_argument("spec", metavar="SPEC", help="a skill spec (e.g. diagrams/grasp_box.yaml)")
     parser.add_argument("--scene", default="book_upright", help="the scene to build it on")
@@ -178,10 +180,6 @@ def _add_render_parser(subparsers) -> None:
                         help="expand nested diagrams N levels deep (default all)")
     parser.add_argument("--out", default="diagram.dot", metavar="FILE.dot",
                         help="where to write the graph (default diagram.dot)")
-    parser.add_argument("--hierarchy", default="lean", choices=("lean", "python"),
-                        help="the build to draw: 'lean' (what simulate runs: one sub-Diagram "
-                        "'skill_hierarchy', its MPs and ADs one level down) or 'python' (the "
-                        "reference hierarchy of Python systems, flat)")
     parser.set_defaults(func=_run_render)
 
 
@@ -194,11 +192,8 @@ def _run_render(args) -> int:
     out = check_writable(args.out, key="--out", suffixes=(".dot",))
     if args.max_depth is not None and args.max_depth < 0:
         raise InputError(f"--max-depth: expected an integer >= 0, got {args.max_depth}")
-    # The predictor copies the lean hierarchy's state; the reference hierarchy runs without.
-    scenario = Scenario(
-        name="render", skill_spec=args.spec, scene=args.scene, hierarchy=args.hierarchy,
-        predictor=PredictorConfig(enabled=args.hierarchy == "lean"),
-    )
+    scenario = Scenario(name="render", skill_spec=args.spec, scene=args.scene,
+                        predictor=PredictorConfig(enabled=True))
     built = build_scenario_diagram(scenario, meshcat=None, log_signals=False)
     svg = write_diagram_graph(built.diagram, out, max_depth=args.max_depth)
     print(f"wrote {out}" + (f" and {svg}" if svg else ""))

@@ -34,7 +34,8 @@ class CallbackCounts:
     def _wrap(self, system, label: str, fn: Callable) -> Callable:
         # The record is found at the first call: a system is usually named after its
         # callbacks are declared.
-        kind = type(system).__name__.split("_[")[0]
+        # A TemplateSystem's instantiation is named "<Template>_𝓣float𝓤": its template's name.
+        kind = type(system).__name__.split("_𝓣")[0].split("_[")[0]
         found: list = []
         stack = self._stack
         clock = time.perf_counter

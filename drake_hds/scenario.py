@@ -11,6 +11,7 @@ import dataclasses
 import math
 import sys
 import time
+import typing
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -57,9 +58,8 @@ from drake_hds.robot import (
     hand_contact_forces_on_book,
     set_robot_configuration,
 )
-from drake_hds.skills import SkillHierarchy, add_skill_hierarchy, load_skill_spec
-from drake_hds.skills.builder import box_corners
-from drake_hds.skills.lean import BuildSkillHierarchyDiagram, SkillHierarchyDiagram
+from drake_hds.skills import SkillHierarchyDiagram, add_skill_hierarchy, load_skill_spec
+from drake_hds.skills.build import box_corners
 
 #: The project's declarative skill hierarchies and scenarios.
 DIAGRAMS_DIR: Path = Path(__file__).resolve().parents[1] / "diagrams"
@@ -73,10 +73,6 @@ CONTACT_MODELS: tuple[str, ...] = ("point", "hydroelastic", "hydroelastic_with_f
 CONTACT_SURFACE_REPRESENTATIONS: tuple[str, ...] = ("triangle", "polygon")
 
 
-#: The two builds of a skill hierarchy; see Scenario.hierarchy.
-HIERARCHIES: tuple[str, ...] = ("lean", "python")
-
-
 #: The plant step of a scenario unless it says otherwise [s].
 DEFAULT_TIME_STEP: float = 1e-3
 
@@ -86,7 +82,7 @@ def _default_plant_config() -> MultibodyPlantConfig:
 
     A 2 ms step (the real WAM's control period, ``--set plant_config.time_step=0.002``) halves
     the cost of a run, since every step costs about the same, and the upright grasp holds at
-    it (``tests/test_lean_hierarchy.py``). It is not the default because the hand's virtual
+    it (``tests/test_simulate_grasp.py``). It is not the default because the hand's virtual
     inertia must be halved with it (see Scenario.controller), so the fingers squeeze half as
     hard, and two of the twelve flat-book poses of ``benchmarks/bench_workspace.py`` then
     lose the book in the slide.
@@ -97,13 +93,14 @@ def _default_plant_config() -> MultibodyPlantConfig:
 
 
 def _default_simulator_config() -> SimulatorConfig:
-    """Explicit Euler at the plant's step for the MP and AD states.
+    """The simulator's settings: explicit Euler at most at the plant's step.
 
-    Their fastest time constant is the cost-inhibition rise of 10 ms (neurons 0.1-0.2 s, MP
-    predictions 50 ms, latches 20 ms), so one Euler step per plant step is stable (h / tau
-    <= 0.1 at 1 ms, 0.2 at 2 ms) and accurate enough, and it costs one derivative evaluation
-    per step instead of three (RK3). The integrator never steps across a plant step, so a
-    finer plant step gives a finer Euler step too.
+    With the default ``hierarchy_time_step`` every state of a run is discrete (the plant, the
+    MPs and ADs, which step with it), and the integrator has nothing to integrate. With
+    ``hierarchy_time_step: 0`` the MP and AD states are continuous, and this integrates them:
+    their fastest time constant is the cost-inhibition rise of 10 ms, so one Euler step per
+    plant step is stable and accurate enough (an error-controlled scheme also works, e.g.
+    ``runge_kutta3`` with ``use_error_control: true``).
     """
     return SimulatorConfig(
         integration_scheme="explicit_euler", max_step_size=DEFAULT_TIME_STEP,
@@ -146,19 +143,19 @@ class Scenario:
             with the 1 ms value throws the book.
         controller_period: 0: the controller is evaluated whenever the plant steps; > 0: it
             is sampled by a zero-order hold with this period [s], like the real WAM's 500 Hz
-            loop (``hierarchy: lean`` only).
-        hierarchy: ``"lean"`` (default): the hierarchy as one sub-Diagram whose MPs and ADs
-            are SymbolicVectorSystems of the same equations
-            (:func:`drake_hds.skills.BuildSkillHierarchyDiagram`); ``"python"``: the
-            reference hierarchy of Python systems (:func:`drake_hds.skills.add_skill_hierarchy`).
+            loop.
+        hierarchy_time_step: the step [s] at which the MP and AD states advance: null (the
+            default) the plant's, so that each of their outputs is computed once per plant
+            step (:mod:`drake_hds.skills.build`); 0: continuous state, integrated by
+            ``simulator_config``.
         predictor: the look-ahead that predicts the cost C of the current action flow and
-            feeds it to the competitive skill (paper Eq. 11; ``hierarchy: lean`` only). On
-            by default; ``predictor.enabled: false`` leaves C = 0.
+            feeds it to the competitive skill (paper Eq. 11). On by default;
+            ``predictor.enabled: false`` leaves C = 0.
         coordinator: what switches the primitives on and off: ``"activation_dynamics"``
             (default, the paper's) or ``"behaviour_tree"``, the baseline of
-            :mod:`drake_hds.coordination.behaviour_tree` (``hierarchy: lean`` only). With
-            the predictor on, the look-ahead runs a copy of the tree, and a predicted cost
-            blocks the skill that runs (``behaviour_tree.predicted_cost_threshold``).
+            :mod:`drake_hds.coordination.behaviour_tree`. With the predictor on, the
+            look-ahead runs a copy of the tree, and a predicted cost blocks the skill that
+            runs (``behaviour_tree.predicted_cost_threshold``).
         behaviour_tree: the tree's tick period, blend time and thresholds (coordinator
             ``behaviour_tree``).
         log_period: sampling period of the logged signals [s], a whole number of plant steps
@@ -183,12 +180,18 @@ class Scenario:
     simulator_config: SimulatorConfig = field(default_factory=_default_simulator_config)
     controller: TaskSpaceControllerConfig = field(default_factory=TaskSpaceControllerConfig)
     controller_period: float = 0.0
-    hierarchy: str = "lean"
+    hierarchy_time_step: float | None = None
     predictor: PredictorConfig = field(default_factory=PredictorConfig)
     coordinator: str = "activation_dynamics"
     behaviour_tree: BehaviourTreeConfig = field(default_factory=BehaviourTreeConfig)
     log_period: float = 0.004
     random_seed: int = 0
+
+    #: Keys that scenarios no longer have -> what replaced them (the loader's error says it).
+    REMOVED_KEYS: typing.ClassVar[dict[str, str]] = {
+        "hierarchy": "the hierarchy has one build now (drake_hds.skills.build); remove the "
+                     "key (hierarchy_time_step sets the step of its states)",
+    }
 
     def validate(self, where: str = "scenario") -> None:
         """Raises InputError naming the first field that is not as documented.
@@ -211,24 +214,17 @@ class Scenario:
         if not math.isfinite(self.controller_period) or self.controller_period < 0:
             fail("controller_period", "a finite period >= 0 s (0: every plant step)",
                  self.controller_period)
-        if self.hierarchy not in HIERARCHIES:
-            fail("hierarchy", f"one of {list(HIERARCHIES)}", self.hierarchy)
-        if self.controller_period > 0 and self.hierarchy != "lean":
-            fail("controller_period", "0 with hierarchy 'python' (the zero-order hold is part "
-                 "of the lean hierarchy)", self.controller_period)
+        if self.hierarchy_time_step is not None and not (
+                math.isfinite(self.hierarchy_time_step) and self.hierarchy_time_step >= 0):
+            fail("hierarchy_time_step", "null (the plant's step) or a step >= 0 s (0: "
+                 "continuous)", self.hierarchy_time_step)
         try:
             self.predictor.validate()
         except ValueError as e:
             message = str(e).removeprefix("PredictorConfig.")
             raise InputError(f"{where}: predictor.{message}") from None
-        if self.predictor.enabled and self.hierarchy != "lean":
-            fail("predictor.enabled", "false with hierarchy 'python' (the predictor copies the "
-                 "lean hierarchy's state vector)", self.predictor.enabled)
         if self.coordinator not in COORDINATORS:
             fail("coordinator", f"one of {list(COORDINATORS)}", self.coordinator)
-        if self.coordinator == "behaviour_tree":
-            if self.hierarchy != "lean":
-                fail("hierarchy", "'lean' with coordinator 'behaviour_tree'", self.hierarchy)
         try:
             self.behaviour_tree.validate()
         except ValueError as e:
@@ -361,16 +357,12 @@ def _add_root_activation(builder: DiagramBuilder, t_on: float):
 
 @dataclass
 class ScenarioDiagram:
-    """The built diagram of a scenario and the handles needed to run and read it.
-
-    ``hierarchy`` is a :class:`~drake_hds.skills.SkillHierarchyDiagram` (``hierarchy:
-    lean``) or a :class:`~drake_hds.skills.SkillHierarchy` (``python``).
-    """
+    """The built diagram of a scenario and the handles needed to run and read it."""
 
     scenario: Scenario
     diagram: Diagram
     scene: RobotScene
-    hierarchy: SkillHierarchy | SkillHierarchyDiagram
+    hierarchy: SkillHierarchyDiagram
     logs: dict[str, VectorLogSink]
     meshcat: Meshcat | None
     predictor: Predictor | None = None
@@ -405,30 +397,20 @@ def effective_controller_config(scenario: Scenario) -> TaskSpaceControllerConfig
     )
 
 
-def _signal_ports(hierarchy) -> dict[str, object]:
-    """Log key -> output port (of the hierarchy's own systems, or of the sub-Diagram as
-    added) for every signal the figures and the summary read."""
+def _signal_ports(hierarchy: SkillHierarchyDiagram) -> dict[str, object]:
+    """Log key -> output port of the hierarchy's sub-Diagram, for every signal the figures
+    and the summary read."""
     ports = {}
-    if isinstance(hierarchy, SkillHierarchyDiagram):
-        d = hierarchy.diagram
-        for name in hierarchy.names:
-            ports[f"{name}.activation"] = d.GetOutputPort(f"{name}.activation")
-            ports[f"{name}.signals"] = d.GetOutputPort(f"{name}.signals")
-        for name in hierarchy.skills:
-            # A behaviour tree has no potential, stimulus or cost inhibition.
-            for port in ("child_activation", "potential", "stimulus", "stimulus_terms",
-                         "cost_inhibition"):
-                if d.HasOutputPort(f"{name}.{port}"):
-                    ports[f"{name}.{port}"] = d.GetOutputPort(f"{name}.{port}")
-        return ports
-    for name, ad in hierarchy.activation_dynamics.items():
+    d = hierarchy.diagram
+    for name in hierarchy.names:
+        ports[f"{name}.activation"] = d.GetOutputPort(f"{name}.activation")
+        ports[f"{name}.signals"] = d.GetOutputPort(f"{name}.signals")
+    for name in hierarchy.skills:
+        # A behaviour tree has no potential, stimulus or cost inhibition.
         for port in ("child_activation", "potential", "stimulus", "stimulus_terms",
                      "cost_inhibition"):
-            ports[f"{name}.{port}"] = ad.GetOutputPort(port)
-    for name, (g, r, p) in hierarchy.signals.items():
-        ports[f"{name}.g"], ports[f"{name}.r"], ports[f"{name}.p"] = g, r, p
-    for name, port in hierarchy.activation.items():
-        ports[f"{name}.activation"] = port
+            if d.HasOutputPort(f"{name}.{port}"):
+                ports[f"{name}.{port}"] = d.GetOutputPort(f"{name}.{port}")
     return ports
 
 
@@ -448,50 +430,34 @@ def build_scenario_diagram(
     triggers = trigger_names(scenario.disturbances)
     _check_triggers(scenario, spec)
     predictor = None
-    sub = None  # the lean hierarchy's sub-Diagram, as added
-    if scenario.hierarchy == "lean":
-        hierarchy = BuildSkillHierarchyDiagram(
-            spec, scene, controller_config=controller_config,
-            controller_period=scenario.controller_period,
-            # A trigger reads its primitive's or skill's activation output.
-            logging_outputs=log_signals or bool(triggers),
-            coordinator=scenario.coordinator, behaviour_tree=scenario.behaviour_tree,
-            predicted_cost_period=(
-                scenario.predictor.period if scenario.predictor.enabled else 0.0),
+    hierarchy = add_skill_hierarchy(
+        builder, spec=spec, scene=scene, time_step=scenario.hierarchy_time_step,
+        controller_config=controller_config, controller_period=scenario.controller_period,
+        # A trigger reads its primitive's or skill's activation output.
+        logging_outputs=log_signals or bool(triggers),
+        coordinator=scenario.coordinator, behaviour_tree=scenario.behaviour_tree,
+        predicted_cost_period=scenario.predictor.period if scenario.predictor.enabled else 0.0,
+    )
+    sub = hierarchy.diagram
+    builder.Connect(step.get_output_port(), sub.GetInputPort("root_activation"))
+    if scenario.predictor.enabled:
+        predictor = AddPredictor(
+            builder, spec=spec, scene=scene, scene_name=scenario.scene,
+            plant_config=scenario.plant_config, controller_config=controller_config,
+            config=scenario.predictor, hierarchy=hierarchy,
+            root_activation=step.get_output_port(),
+            time_step=scenario.plant_config.time_step,
         )
-        sub = builder.AddSystem(hierarchy.diagram)
-        builder.Connect(plant.get_state_output_port(), sub.GetInputPort("plant_state"))
-        if sub.HasInputPort("contact_results"):
-            builder.Connect(plant.get_contact_results_output_port(),
-                            sub.GetInputPort("contact_results"))
-        builder.Connect(step.get_output_port(), sub.GetInputPort("root_activation"))
-        if scenario.predictor.enabled:
-            predictor = AddPredictor(
-                builder, spec=spec, scene=scene, scene_name=scenario.scene,
-                plant_config=scenario.plant_config, controller_config=controller_config,
-                config=scenario.predictor, hierarchy=hierarchy,
-                root_activation=step.get_output_port(),
-                time_step=scenario.plant_config.time_step,
-            )
-        else:
-            cost = builder.AddNamedSystem(
-                "no_predicted_cost", ConstantVectorSource(np.zeros(len(hierarchy.skills)))
-            )
-            builder.Connect(cost.get_output_port(), sub.GetInputPort("predicted_cost"))
-        builder.Connect(sub.GetOutputPort("actuation"), plant.get_actuation_input_port())
     else:
-        hierarchy = add_skill_hierarchy(
-            builder, spec=spec, scene=scene, controller_config=controller_config
-        )
-        builder.Connect(step.get_output_port(), hierarchy.root_activation_input)
+        cost = builder.AddNamedSystem("no_predicted_cost", ConstantVectorSource(np.zeros(1)))
+        builder.Connect(cost.get_output_port(), sub.GetInputPort("predicted_cost"))
     trigger = None
     if triggers:
         trigger = builder.AddNamedSystem(
             "disturbance_trigger",
             DisturbanceTrigger(triggers, period=scenario.plant_config.time_step))
         for name in triggers:
-            builder.Connect(_activation_port(hierarchy, sub, step, name),
-                            trigger.GetInputPort(name))
+            builder.Connect(sub.GetOutputPort(f"{name}.activation"), trigger.GetInputPort(name))
     pushes = scenario_disturbances(scenario, Push)
     friction_changes = None
     try:
@@ -533,8 +499,6 @@ def build_scenario_diagram(
     if log_signals:
         for key, port in _signal_ports(hierarchy).items():
             log(key, port)
-        if scenario.hierarchy == "python":
-            log(f"{spec.root}.activation", step.get_output_port())
     if meshcat is not None:
         # About 30 frames a second, at plant steps: a publish between them would split the
         # integrator's steps of the MP and AD states, and the run would differ (in the last
@@ -564,16 +528,6 @@ def _check_triggers(scenario: Scenario, spec) -> None:
             raise InputError(
                 f"scenario: disturbances[{k}].after: expected \"\" or a primitive or skill of "
                 f"{scenario.skill_spec} ({', '.join(names)}), got {d.after!r}")
-
-
-def _activation_port(hierarchy, sub, step, name: str):
-    """The output port of ``name``'s activation: of the lean hierarchy's sub-Diagram ``sub``
-    as added, or of the Python hierarchy's systems (the root's is the step ``step``)."""
-    if sub is not None:
-        return sub.GetOutputPort(f"{name}.activation")
-    if name == hierarchy.spec.root:
-        return step.get_output_port()
-    return hierarchy.activation[name]
 
 
 def scenario_disturbances(scenario: Scenario, kind: type) -> dict[str, object]:
@@ -710,8 +664,6 @@ def simulate(
         simulator = make_simulator(built)
     context = simulator.get_mutable_context()
     initialize_context(scenario, built.scene, context)
-    if isinstance(built.hierarchy, SkillHierarchyDiagram):
-        built.hierarchy.InitializeState(context)
     plant = built.scene.plant
     start = time.perf_counter()
 
@@ -937,7 +889,8 @@ def summarize(
     disturbances = built.disturbances(context)
     disturbance_time = min(d.start for d in disturbances) if disturbances else None
     height = signals["book.height"]
-    fingers = _fingers_touching_book(
+    # The contact results are those of the step from the last state: none after a divergence.
+    fingers = [] if error is not None else _fingers_touching_book(
         built.scene, built.scene.plant.GetMyContextFromRoot(context)
     )
     final_height = float(height[-1])

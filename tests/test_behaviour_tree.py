@@ -126,14 +126,19 @@ def test_a_slip_counts_once_the_prediction_error_has_stayed_high_for_slip_time(t
                      slipping=["Fingers-Close"]).stage("Frontal") == "close"
 
 
+def fix_signals(system, context, table):
+    """Fixes every primitive's (g, r, p) input from ``table`` (name -> (g, r, p))."""
+    for name in SPEC.primitives:
+        system.get_primitive_signals_input_port(name).FixValue(context, table[name])
+
+
 @pytest.mark.parametrize("slip_time, ticks_in_lift", [(0.0, 0), (0.06, 3)])
 def test_the_drake_system_debounces_the_slip(slip_time, ticks_in_lift):
     config = BehaviourTreeConfig(slip_time=slip_time)
     system = BehaviourTreeCoordinator(SPEC, list(SPEC.primitives), config)
     context = system.CreateDefaultContext()
-    signals = system.get_primitive_signals_input_port()
     holding = situation(Grasp=(0.05, 1.0, 0.0), **{"Fingers-Close": (0.0, 1.0, 0.3)})
-    signals.FixValue(context, np.concatenate([holding[n] for n in SPEC.primitives]))
+    fix_signals(system, context, holding)
     system.get_root_activation_input_port().FixValue(context, [1.0])
     simulator = Simulator(system, context)
     lift = system.get_pair_output_port("Frontal", "Lift")
@@ -141,13 +146,13 @@ def test_the_drake_system_debounces_the_slip(slip_time, ticks_in_lift):
     assert lift.Eval(context)[0] == 1.0
     # From the tick at 0.02 on, p is above slip_prediction_error at every tick.
     slipping = dict(holding, **{"Fingers-Close": (0.2, 1.0, 0.9)})
-    signals.FixValue(context, np.concatenate([slipping[n] for n in SPEC.primitives]))
+    fix_signals(system, context, slipping)
     for k in range(1, 6):
         simulator.AdvanceTo(0.02 * k + 0.01)
         expected = 1.0 if k <= ticks_in_lift else 0.0
         assert lift.Eval(context)[0] == expected, (slip_time, k)
     # With p back below the threshold the grasp holds again, and the lift resumes.
-    signals.FixValue(context, np.concatenate([holding[n] for n in SPEC.primitives]))
+    fix_signals(system, context, holding)
     simulator.AdvanceTo(0.13)
     assert lift.Eval(context)[0] == 1.0
 
@@ -213,8 +218,7 @@ def test_the_drake_system_ticks_and_holds_its_activations_in_its_state(blend_tim
     system = BehaviourTreeCoordinator(SPEC, list(SPEC.primitives), config)
     context = system.CreateDefaultContext()
     table = situation()
-    system.get_primitive_signals_input_port().FixValue(
-        context, np.concatenate([table[n] for n in SPEC.primitives]))
+    fix_signals(system, context, table)
     system.get_root_activation_input_port().FixValue(context, [1.0])
     simulator = Simulator(system, context)
     # Ticks at 0, 0.02, ..., 0.1: six.
@@ -266,8 +270,7 @@ def _coordinator_context(period=0.1):
     system = BehaviourTreeCoordinator(SPEC, list(SPEC.primitives), predicted_cost_period=period)
     context = system.CreateDefaultContext()
     table = situation()
-    system.get_primitive_signals_input_port().FixValue(
-        context, np.concatenate([table[n] for n in SPEC.primitives]))
+    fix_signals(system, context, table)
     system.get_root_activation_input_port().FixValue(context, [1.0])
     return system, context
 

@@ -184,26 +184,25 @@ def test_resolve_gives_absolute_starts_and_drops_what_never_fired():
 
 
 def _start(built, simulator):
-    """Initializes the run as simulate() does: the start state, then the hierarchy's."""
+    """Initializes the run as simulate() does: the start state, then the simulator."""
     from drake_hds.scenario import initialize_context
 
     context = simulator.get_mutable_context()
     initialize_context(built.scenario, built.scene, context)
-    if hasattr(built.hierarchy, "InitializeState"):  # the lean hierarchy's start state
-        built.hierarchy.InitializeState(context)
     simulator.Initialize()
     return context
 
 
-@pytest.mark.parametrize("hierarchy, after, steps", [
-    ("lean", "Grasp-Box", 30), ("python", "Grasp-Box", 30), ("lean", "Pre-Grasp", 400)])
-def test_push_after_an_event_acts_for_its_window_from_the_trigger(hierarchy, after, steps):
+@pytest.mark.parametrize("time_step, after, steps", [
+    (None, "Grasp-Box", 30), (0.0, "Grasp-Box", 30), (None, "Pre-Grasp", 400)])
+def test_push_after_an_event_acts_for_its_window_from_the_trigger(time_step, after, steps):
     """Pushed 0.002 s after the trigger fired, for 0.003 s. The root comes on at 0.004 s
     (the activation time); Pre-Grasp, Frontal's first stage, about 0.38 s later."""
     scenario = load_scenario("undisturbed", [
         f"disturbances=[{{body: book, after: {after}, start: 0.002, duration: 0.003, "
         "force: [0, 1, 0]}]", "predictor.enabled=false", "activation_time=0.004",
-        f"duration={steps * 0.001}", f"hierarchy={hierarchy}"])
+        f"duration={steps * 0.001}",
+        f"hierarchy_time_step={'null' if time_step is None else time_step}"])
     built = build_scenario_diagram(scenario, log_signals=False)
     pushes = built.diagram.GetSubsystemByName("disturbances")
     simulator = make_simulator(built)

@@ -13,8 +13,7 @@ from pydrake.systems.framework import DiagramBuilder
 from spec_edits import edited_grasp_box, gated_grasp_box
 
 import drake_hds.prediction.predictor as predictor_module
-import drake_hds.scenario as scenario_module
-import drake_hds.skills.lean as lean_module
+import drake_hds.skills.build as build_module
 from drake_hds.prediction import KinematicRobot, Lookahead, PredictionCost, PredictorConfig
 from drake_hds.robot import FRONTAL_PRE_GRASP_Q_ARM, MODELS_DIR, POSTURES, add_robot_scene
 from drake_hds.scenario import (
@@ -29,7 +28,7 @@ from drake_hds.scenario import (
     run_scenario,
 )
 from drake_hds.skills import load_skill_spec
-from drake_hds.skills.builder import _named_bodies, hand_couplings
+from drake_hds.skills.build import grasped_bodies, hand_couplings
 
 OBSTACLE = SCENARIOS_DIR / "obstacle.yaml"
 
@@ -73,12 +72,14 @@ def test_bad_predictor_config_is_one_line_and_exit_2(tmp_path, override, message
     assert not out.exists() or not any(out.iterdir()), "nothing is written on bad input"
 
 
-def test_predictor_needs_the_lean_hierarchy():
-    with pytest.raises(ValueError, match="predictor.enabled: expected false with hierarchy"):
+def test_a_scenario_that_names_the_removed_hierarchy_key_is_told_what_replaced_it(tmp_path):
+    path = tmp_path / "old.yaml"
+    path.write_text("name: old\nhierarchy: lean\n")
+    with pytest.raises(ValueError, match=r"old.yaml: hierarchy: removed: the hierarchy has one "
+                                         r"build now"):
+        load_scenario(path)
+    with pytest.raises(ValueError, match=r"--set hierarchy=python: hierarchy: removed"):
         load_scenario("undisturbed", ["hierarchy=python"])
-    assert not load_scenario(
-        "undisturbed", ["hierarchy=python", "predictor.enabled=false"]
-    ).predictor.enabled
 
 
 # ------------------------------------------------------------------------------------------
@@ -167,7 +168,7 @@ def _cost_on(scene_name, *, exclude_grasped: bool = True):
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     spec = load_skill_spec(DIAGRAMS_DIR / "grasp_box.yaml")
-    _, grasped = _named_bodies(spec, scene.plant)
+    grasped = grasped_bodies(spec, scene.plant)
     cost = PredictionCost(
         scene.plant, scene.scene_graph, robot_models=[scene.arm, scene.hand],
         grasped_bodies=grasped.values() if exclude_grasped else [],
@@ -297,8 +298,7 @@ def test_prediction_of_the_hand_matches_the_live_run(robot_model):
 
 
 def test_copy_and_live_hierarchy_come_from_one_builder(monkeypatch):
-    original = lean_module.BuildSkillHierarchyDiagram
-    assert scenario_module.BuildSkillHierarchyDiagram is original
+    original = build_module.BuildSkillHierarchyDiagram
     assert predictor_module.BuildSkillHierarchyDiagram is original
     calls = []
 
@@ -307,7 +307,7 @@ def test_copy_and_live_hierarchy_come_from_one_builder(monkeypatch):
         calls.append((spec, scene, kwargs, built))
         return built
 
-    monkeypatch.setattr(scenario_module, "BuildSkillHierarchyDiagram", recording)
+    monkeypatch.setattr(build_module, "BuildSkillHierarchyDiagram", recording)
     monkeypatch.setattr(predictor_module, "BuildSkillHierarchyDiagram", recording)
     built = build_scenario_diagram(load_scenario("obstacle"), log_signals=False)
     assert len(calls) == 2

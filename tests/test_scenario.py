@@ -92,10 +92,10 @@ def test_every_shipped_scenario_loads_and_builds(name):
          r"simulator_config\.start_time: expected a finite time < duration \(1 s\), got 1\.0"),
         (["simulator_config.target_realtime_rate=-1"],
          r"simulator_config\.target_realtime_rate: expected a finite number >= 0"),
-        (["hierarchy=fast"], r"hierarchy: expected one of \['lean', 'python'\], got 'fast'"),
+        (["hierarchy=lean"], r"hierarchy: removed: the hierarchy has one build now"),
+        (["hierarchy_time_step=-0.001"], r"hierarchy_time_step: expected null \(the plant's "
+         r"step\) or a step >= 0 s"),
         (["controller_period=-0.002"], r"controller_period: expected a finite period >= 0 s"),
-        (["hierarchy=python", "controller_period=0.002"],
-         r"controller_period: expected 0 with hierarchy 'python'"),
         (["log_period=0.0045"], r"log_period: expected a whole number of plant steps "
          r"\(plant_config\.time_step = 0\.001 s\), got 0\.0045"),
     ],
@@ -240,26 +240,24 @@ def test_bad_scenario_file_names_file_and_key(tmp_path):
         f"drake-hds: error: {path}: book_positon: unknown key (expected one of "
         "['activation_time', 'behaviour_tree', 'book_position', 'book_position_noise', "
         "'book_rpy_deg', 'controller', 'controller_period', 'coordinator', 'disturbances', "
-        "'duration', 'hierarchy', "
+        "'duration', 'hierarchy_time_step', "
         "'log_period', 'name', 'plant_config', 'predictor', 'q_arm_start', 'q_hand_start', "
         "'random_seed', 'scene', 'simulator_config', 'skill_spec', 'start_posture'])"
     )
 
 
 def test_render_writes_the_diagram_graph_named_after_the_spec(tmp_path):
-    # The lean hierarchy is one sub-Diagram: its MPs and ADs are one level down.
+    # The hierarchy is one sub-Diagram: its MPs and ADs are one level down.
     result = _drake_hds("render", GRASP_BOX, "--out", tmp_path / "g.dot", "--max-depth", "2")
     assert result.returncode == 0, result.stderr
     text = (tmp_path / "g.dot").read_text()
     for name in ("skill_hierarchy", "Grasp-Box", "Frontal", "Top", "Slide-and-Grasp",
-                 "Pre-Grasp", "Lift"):
+                 "Pre-Grasp", "Lift", "task_space_controller", "task_kinematics"):
         assert name in text, name
-    result = _drake_hds("render", GRASP_BOX, "--out", tmp_path / "p.dot", "--max-depth", "1",
-                        "--hierarchy", "python")
+    result = _drake_hds("render", GRASP_BOX, "--out", tmp_path / "p.dot", "--max-depth", "1")
     assert result.returncode == 0, result.stderr
     text = (tmp_path / "p.dot").read_text()
-    for name in ("Grasp-Box", "Frontal", "Pre-Grasp.signals", "task_space_controller"):
-        assert name in text, name
+    assert "skill_hierarchy" in text and "Pre-Grasp" not in text
     assert (tmp_path / "g.svg").exists() == ("hint: install Graphviz" not in result.stderr)
 
 
@@ -337,8 +335,8 @@ def test_book_pushed_off_the_table_comes_to_rest_on_the_floor(tmp_path):
 
 def test_meshcat_does_not_change_the_run():
     """The recording visualizer publishes at plant steps, so a run with Meshcat (drake-hds
-    simulate) takes the same integrator steps as the same run without it (a sweep's trial):
-    the same state after the same steps."""
+    simulate) takes the same steps as the same run without it (a sweep's trial): the same
+    state after the same steps."""
     from pydrake.geometry import Meshcat
 
     from drake_hds.scenario import make_simulator
@@ -350,11 +348,12 @@ def test_meshcat_does_not_change_the_run():
         simulator = make_simulator(built)
         context = simulator.get_mutable_context()
         initialize_context(scenario, built.scene, context)
-        built.hierarchy.InitializeState(context)
         simulator.Initialize()
         simulator.AdvanceTo(0.1)
-        runs.append((simulator.get_num_steps_taken(),
-                     context.get_continuous_state_vector().CopyToVector()))
+        plant = built.scene.plant
+        runs.append((simulator.get_num_steps_taken(), np.concatenate([
+            plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context)),
+            built.hierarchy.GetStateVector(context)])))
     (steps, x), (steps_meshcat, x_meshcat) = runs
     assert steps_meshcat == steps == 100
     np.testing.assert_array_equal(x_meshcat, x)

@@ -16,8 +16,6 @@ from pydrake.systems.primitives import ConstantVectorSource
 from drake_hds.errors import InputError
 from drake_hds.robot import add_robot_scene, set_robot_configuration
 from drake_hds.skills import (
-    ActivationOr,
-    PrimitiveSignals,
     add_skill_hierarchy,
     load_skill_spec,
 )
@@ -272,15 +270,20 @@ def test_names_the_plant_lacks_are_rejected_by_the_builder(tmp_path, edit, messa
     assert "\n" not in str(info.value)
 
 
+def _hierarchy_diagram(spec, scene_name="book_upright"):
+    """The plant and the hierarchy, its root activation 1 and no predicted cost."""
+    builder = DiagramBuilder()
+    scene = add_robot_scene(builder, scene=scene_name)
+    hierarchy = add_skill_hierarchy(builder, spec=spec, scene=scene)
+    for port, value in (("root_activation", 1.0), ("predicted_cost", 0.0)):
+        source = builder.AddSystem(ConstantVectorSource([value]))
+        builder.Connect(source.get_output_port(), hierarchy.diagram.GetInputPort(port))
+    return builder.Build(), hierarchy
+
+
 @pytest.fixture(scope="module")
 def built(spec):
-    builder = DiagramBuilder()
-    scene = add_robot_scene(builder, scene="book_upright")
-    hierarchy = add_skill_hierarchy(builder, spec=spec, scene=scene)
-    root = builder.AddSystem(ConstantVectorSource([1.0]))
-    builder.Connect(root.get_output_port(), hierarchy.root_activation_input)
-    diagram = builder.Build()
-    return diagram, hierarchy
+    return _hierarchy_diagram(spec)
 
 
 def test_every_part_is_its_own_controller_task_named_after_the_spec(spec, built):
@@ -293,94 +296,59 @@ def test_every_part_is_its_own_controller_task_named_after_the_spec(spec, built)
             expected += [f"{mp}.{p.name}" for p in entry.parts]
     assert [t.name for t in hierarchy.controller.tasks] == expected
     assert "Pre-Grasp.position" in expected and "Grasp.position" in expected
-    assert set(hierarchy.activation_dynamics) == set(spec.skills)
-    for name, ad in hierarchy.activation_dynamics.items():
+    assert set(hierarchy.ad_systems) == set(spec.skills)
+    for name, ad in hierarchy.ad_systems.items():
         assert ad.get_name() == name
         assert ad.names == spec.skills[name].children
-    assert [mp.get_name() for mp in hierarchy.primitives["Pre-Grasp"]] == [
-        "Pre-Grasp.position", "Pre-Grasp.orientation"
-    ]
+    assert set(hierarchy.mp_systems) == set(spec.primitives)
+    assert hierarchy.primitives["Pre-Grasp"] == ["Pre-Grasp.position", "Pre-Grasp.orientation"]
+    assert [p.name for p in hierarchy.mp_systems["Pre-Grasp"].parts] == [
+        "Pre-Grasp.position", "Pre-Grasp.orientation"]
+    # Parts on one coordinate are evaluated once (Pre-Grasp's and Grasp's positions).
+    kinematics = hierarchy.kinematics
+    assert (kinematics.coordinate_index("Pre-Grasp.position")
+            == kinematics.coordinate_index("Grasp.position"))
+    assert len(kinematics.coordinates) < len(expected)
 
 
 def test_wiring_follows_fig_3(built):
-    diagram, hierarchy = built
-    # Connection map: (sink system, sink port) -> (source system, source port), from Drake.
+    """Every connection inside the hierarchy, from Drake's connection map: parents' child
+    activations to children, children's signals to parents, the kinematics, situation and
+    sensor to the primitives, the primitives' commands to the controller; no Multiplexer
+    or Demultiplexer but the state vector's."""
+    _, hierarchy = built
+    sub = hierarchy.diagram
     links = {}
-    for (src_sys, src_port), (dst_sys, dst_port) in diagram.connection_map().items():
-        links[(src_sys.get_name(), diagram.GetSubsystemByName(src_sys.get_name())
-               .get_input_port(src_port).get_name())] = (
-            dst_sys.get_name(),
-            diagram.GetSubsystemByName(dst_sys.get_name()).get_output_port(dst_port).get_name(),
-        )
-    # Frontal's activation comes from the Grasp Box's first child activation.
-    assert links[("Frontal", "activation")] == ("Grasp-Box.child_activations", "y0")
-    assert links[("Slide-and-Grasp", "activation")] == ("Grasp-Box.child_activations", "y2")
-    # An MP of one parent: its parts read that parent's activation directly.
-    assert links[("Pre-Grasp.position", "activation")] == ("Frontal.child_activations", "y0")
-    assert links[("Pre-Grasp.orientation", "activation")] == ("Frontal.child_activations", "y0")
-    # An MP of one parent is wired straight to it, also when it has a single part.
-    assert links[("Fingers-Open", "activation")] == ("Frontal.child_activations", "y2")
-    # A shared MP: the OR of its three parents' activations.
-    assert links[("Fingers-Close", "activation")] == (
-        "Fingers-Close.activation_or", "activation")
-    assert links[("Fingers-Close.activation_or", "Frontal.activation")] == (
-        "Frontal.child_activations", "y3")
-    assert links[("Fingers-Close.activation_or", "Top.activation")] == (
-        "Top.child_activations", "y2")
-    assert links[("Fingers-Close.activation_or", "Slide-and-Grasp.activation")] == (
-        "Slide-and-Grasp.child_activations", "y2")
-    # A child AD reports g upwards like an MP.
-    assert links[("Grasp-Box.child_goal_distances", "u1")] == ("Top", "goal_distance")
-    assert links[("Frontal.child_goal_distances", "u0")] == ("Pre-Grasp.signals", "goal_distance")
-    # Parts on the same coordinate read one task-coordinate system, named after its kind.
-    assert links[("Pre-Grasp.position", "task_state")] == ("RelativePosition", "task_state")
-    assert links[("Grasp.position", "task_state")] == ("RelativePosition", "task_state")
-    assert links[("Pre-Grasp.orientation", "task_state")] == (
-        "RelativeOrientation", "task_state")
-    # Different reference frames are different coordinates.
-    assert links[("Top-Pre-Grasp.orientation", "task_state")][0] == "RelativeOrientation#3"
-    # The situation reads the book, named by its frame.
-    assert links[("Pre-Grasp.position", "situation")] == ("situation", "book::book.position")
-    # Each part commands its own controller task, weighted by its activation.
-    assert links[("task_space_controller", "Grasp.position.task_command")] == (
-        "Grasp.position", "task_command")
-    assert links[("task_space_controller", "Grasp.position.activation")] == (
-        "Grasp.position", "command_weight")
-
-
-def test_activation_or_and_part_signals_against_hand_computed_values():
-    rng = np.random.default_rng(3)
-    for n in (1, 2, 3):
-        a = rng.uniform(0, 1, n)
-        system = ActivationOr(name="x", parents=[f"p{k}" for k in range(n)])
-        context = system.CreateDefaultContext()
-        for k in range(n):
-            system.get_parent_input_port(k).FixValue(context, [a[k]])
-        expected = 1.0 - np.prod(1.0 - a)
-        np.testing.assert_allclose(
-            system.get_activation_output_port().Eval(context), [expected], atol=1e-15
-        )
-    # One active parent passes through unchanged; inputs outside [0, 1] are clipped.
-    system = ActivationOr(name="x", parents=["a", "b"])
-    context = system.CreateDefaultContext()
-    system.get_parent_input_port(0).FixValue(context, [0.37])
-    system.get_parent_input_port(1).FixValue(context, [-0.2])
-    np.testing.assert_allclose(system.get_activation_output_port().Eval(context), [0.37], atol=0)
-    signals = PrimitiveSignals(name="mp", parts=["a", "b", "c"])
-    context = signals.CreateDefaultContext()
-    values = {"goal_distance": [0.2, 0.7, 0.1], "responsibility": [0.9, 0.4, 1.0],
-              "prediction_error": [0.0, 0.3, 0.05]}
-    for kind, v in values.items():
-        for k, x in enumerate(v):
-            signals.get_part_input_port(k, kind).FixValue(context, [x])
-    np.testing.assert_allclose(signals.get_signal_output_port("goal_distance").Eval(context),
-                               [0.7], atol=0)
-    np.testing.assert_allclose(signals.get_signal_output_port("responsibility").Eval(context),
-                               [0.4], atol=0)
-    np.testing.assert_allclose(signals.get_signal_output_port("prediction_error").Eval(context),
-                               [0.3], atol=0)
-    with pytest.raises(ValueError, match="ActivationOr.parents: expected at least one parent"):
-        ActivationOr(name="x", parents=[])
+    for (dst_sys, dst_port), (src_sys, src_port) in sub.connection_map().items():
+        links[(dst_sys.get_name(), dst_sys.get_input_port(dst_port).get_name())] = (
+            src_sys.get_name(), src_sys.get_output_port(src_port).get_name())
+    # Frontal's activation: element 0 of Grasp-Box's child activations.
+    assert links[("Frontal", "Grasp-Box.child_activation")] == ("Grasp-Box", "child_activation")
+    assert hierarchy.ad_systems["Frontal"].parents[0].index == 0
+    assert hierarchy.ad_systems["Slide-and-Grasp"].parents[0].index == 2
+    # An MP of one parent reads that parent's vector at its neuron.
+    pre_grasp = hierarchy.mp_systems["Pre-Grasp"]
+    assert links[("Pre-Grasp", "Frontal.child_activation")] == ("Frontal", "child_activation")
+    assert [(p.name, p.size, p.index) for p in pre_grasp.parents] == [
+        ("Frontal.child_activation", 5, 0)]
+    # A shared MP reads its three parents and combines them itself.
+    close = hierarchy.mp_systems["Fingers-Close"]
+    assert [(p.name, p.index) for p in close.parents] == [
+        ("Frontal.child_activation", 3), ("Top.child_activation", 2),
+        ("Slide-and-Grasp.child_activation", 2)]
+    # Children report g, r, p upwards, MPs and ADs alike.
+    assert links[("Grasp-Box", "Top.signals")] == ("Top", "signals")
+    assert links[("Frontal", "Pre-Grasp.signals")] == ("Pre-Grasp", "signals")
+    # Every primitive reads the one kinematics, the situation and (Close) the sensor.
+    assert links[("Pre-Grasp", "task_state")] == ("task_kinematics", "task_states")
+    assert links[("Pre-Grasp", "situation")] == ("situation", "situation")
+    assert links[("Fingers-Close", "grasp")] == ("book::book.grasp", "grasp")
+    assert links[("task_space_controller", "Grasp.command")] == ("Grasp", "command")
+    assert links[("task_space_controller", "task_jacobians")] == (
+        "task_kinematics", "jacobians")
+    muxes = [s.get_name() for s in sub.GetSystems()
+             if type(s).__name__ in ("Multiplexer", "Demultiplexer")]
+    assert muxes == ["state"]
 
 
 def test_situation_and_responsibilities_at_the_start(built):
@@ -388,18 +356,19 @@ def test_situation_and_responsibilities_at_the_start(built):
     context = diagram.CreateDefaultContext()
     scene = hierarchy.scene
     set_robot_configuration(scene, scene.plant.GetMyMutableContextFromRoot(context))
-    situation_context = hierarchy.situation.GetMyContextFromRoot(context)
+    situation = hierarchy.situation
+    situation_context = situation.GetMyContextFromRoot(context)
     book = scene.book_body
-    up = hierarchy.situation.get_signal_output_port(book, "up_axis").Eval(situation_context)
+    values = situation.get_situation_output_port().Eval(situation_context)
+    up = values[situation.start(book, "up_axis"):][:3]
     X_WB = book.EvalPoseInWorld(scene.plant.GetMyContextFromRoot(context))
     np.testing.assert_allclose(up, X_WB.rotation().matrix()[:, 2], atol=1e-12)
-    position = hierarchy.situation.get_signal_output_port(book, "position").Eval(
-        situation_context)
+    position = values[situation.start(book, "position"):][:3]
     np.testing.assert_allclose(position, X_WB.translation(), atol=1e-12)
 
     def r(name):
-        port = hierarchy.signals[name][1]
-        return port.Eval(port.get_system().GetMyContextFromRoot(context))[0]
+        return hierarchy.diagram.GetOutputPort(f"{name}.signals").Eval(
+            hierarchy.diagram.GetMyContextFromRoot(context))[1]
 
     # Upright book: Frontal responsible, Top less (the next best), Slide-and-Grasp not.
     assert r("Frontal") > 0.95
@@ -442,10 +411,8 @@ def test_each_coordinate_kind_measures_what_its_frames_say(tmp_path):
     from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
     spec = load_skill_spec(_write(tmp_path, ALL_KINDS))
-    builder = DiagramBuilder()
-    scene = add_robot_scene(builder, scene="book_upright")
-    hierarchy = add_skill_hierarchy(builder, spec=spec, scene=scene)
-    diagram = builder.Build()
+    diagram, hierarchy = _hierarchy_diagram(spec)
+    scene = hierarchy.scene
     context = diagram.CreateDefaultContext()
     plant = scene.plant
     plant_context = plant.GetMyMutableContextFromRoot(context)
@@ -455,10 +422,13 @@ def test_each_coordinate_kind_measures_what_its_frames_say(tmp_path):
     X_WH = scene.hand_frame.CalcPoseInWorld(plant_context)
     table = plant.GetFrameByName("table_top").CalcPoseInWorld(plant_context)
 
+    kinematics = hierarchy.kinematics
+    states = kinematics.get_task_states_output_port().Eval(
+        kinematics.GetMyContextFromRoot(context))
+
     def y(part):
-        mp = hierarchy.primitives["M"][[p.name for p in spec.primitives["M"].parts].index(part)]
-        port = mp.get_task_state_input_port()
-        return port.Eval(mp.GetMyContextFromRoot(context))[: mp.num_y]
+        k = kinematics.coordinate_index(f"M.{part}")
+        return states[kinematics.task_state_slice(k)][: kinematics.coordinates[k].num_y]
 
     np.testing.assert_allclose(y("near"), X_WB.inverse() @ (X_WH @ [0, 0, 0.1]), atol=1e-12)
     R_WAh = RotationMatrix.MakeZRotation(np.radians(30))
@@ -497,15 +467,15 @@ def test_body_situation_reads_floating_and_welded_bodies_alike():
     plant_context = plant.CreateDefaultContext()
     situation.get_plant_state_input_port().FixValue(
         context, plant.GetPositionsAndVelocities(plant_context))
-    book_up = situation.get_signal_output_port(scene.book_body, "up_axis").Eval(context)
+    values = situation.get_situation_output_port().Eval(context)
+
+    def signal(body, name):
+        return values[situation.start(body, name):][:3]
+
     np.testing.assert_allclose(
-        book_up, scene.book_body.EvalPoseInWorld(plant_context).rotation().matrix()[:, 2],
-        atol=1e-12)
-    np.testing.assert_allclose(
-        situation.get_signal_output_port(table, "position").Eval(context), [0.45, 0.0, 0.75],
-        atol=1e-12)
-    np.testing.assert_allclose(
-        situation.get_signal_output_port(table, "up_axis").Eval(context), [0, 0, 1], atol=1e-12)
-    # One port per (body, signal), named after the body.
-    assert situation.num_output_ports() == 3
-    assert situation.GetOutputPort("book::book.up_axis").size() == 3
+        signal(scene.book_body, "up_axis"),
+        scene.book_body.EvalPoseInWorld(plant_context).rotation().matrix()[:, 2], atol=1e-12)
+    np.testing.assert_allclose(signal(table, "position"), [0.45, 0.0, 0.75], atol=1e-12)
+    np.testing.assert_allclose(signal(table, "up_axis"), [0, 0, 1], atol=1e-12)
+    # One block per (body, signal), the repeated one once.
+    assert values.size == 9

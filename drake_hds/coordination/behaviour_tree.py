@@ -542,7 +542,7 @@ class BehaviourTreeCoordinator(LeafSystem):
 
         name: BehaviourTreeCoordinator
         input_ports:
-        - primitive_signals
+        - <primitive>.signals (one per primitive)
         - root_activation
         - predicted_cost
         output_ports:
@@ -552,7 +552,7 @@ class BehaviourTreeCoordinator(LeafSystem):
         - <skill>.signals
         - state
 
-    ``primitive_signals`` (3 P): every primitive's (g, r, p), in ``primitives`` order.
+    ``<primitive>.signals`` (3): each primitive's (g, r, p), its ``signals`` output.
     ``predicted_cost`` (1): the predictor's C (optional: unconnected, C = 0).
     Discrete state: [a (M pairs); targets (M); skill a (S); skill targets (S); root (1);
     blocked (S); no block before this time (1); for each primitive, the consecutive ticks
@@ -589,7 +589,8 @@ class BehaviourTreeCoordinator(LeafSystem):
         # The ticks at which p must have been at or above its threshold, the present one
         # included, for a grasp to count as lost.
         self._slip_ticks_needed = 1 + round(self.config.slip_time / self.config.tick_period)
-        self._signals = self.DeclareVectorInputPort("primitive_signals", 3 * len(primitives))
+        self._signals = [self.DeclareVectorInputPort(f"{name}.signals", 3)
+                         for name in self.primitives]
         self._root = self.DeclareVectorInputPort("root_activation", 1)
         self._cost = self.DeclareVectorInputPort("predicted_cost", 1)
         self._xd = self.DeclareDiscreteState(size)
@@ -622,7 +623,7 @@ class BehaviourTreeCoordinator(LeafSystem):
                 f"{name}.signals", 3,
                 lambda context, output, name=name: output.SetFromVector(
                     self._skill_signals(context, name)),
-                prerequisites_of_calc={self.xd_ticket(), self._signals.ticket()},
+                prerequisites_of_calc={self.xd_ticket()} | {p.ticket() for p in self._signals},
             )
         self.DeclareVectorOutputPort(
             "state", size,
@@ -630,8 +631,9 @@ class BehaviourTreeCoordinator(LeafSystem):
             prerequisites_of_calc=state,
         )
 
-    def get_primitive_signals_input_port(self):
-        return self._signals
+    def get_primitive_signals_input_port(self, primitive: str):
+        """The (g, r, p) input of the primitive named ``primitive``."""
+        return self._signals[self.primitives.index(primitive)]
 
     def get_root_activation_input_port(self):
         return self._root
@@ -669,8 +671,8 @@ class BehaviourTreeCoordinator(LeafSystem):
                          for c in self.tree.spec.skills[name].children])
 
     def _signal_table(self, context) -> dict[str, np.ndarray]:
-        values = self._signals.Eval(context).reshape(-1, 3)
-        return dict(zip(self.primitives, values, strict=True))
+        return {name: port.Eval(context) for name, port in zip(self.primitives, self._signals,
+                                                               strict=True)}
 
     def _skill_signals(self, context, name: str) -> np.ndarray:
         """(g, r, p) of a skill as the ADs' outputs define them: a sequence's g is its last

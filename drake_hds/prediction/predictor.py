@@ -25,7 +25,7 @@ from pydrake.multibody.plant import (
     ExternallyAppliedSpatialForce,
     MultibodyPlantConfig,
 )
-from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+from pydrake.systems.analysis import InitializeParams, Simulator
 from pydrake.systems.framework import (
     BasicVector,
     Context,
@@ -33,16 +33,22 @@ from pydrake.systems.framework import (
     DiscreteValues,
     LeafSystem,
 )
-from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource, MatrixGain
+from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 
 from drake_hds.control import TaskSpaceControllerConfig
 from drake_hds.coordination import BehaviourTreeConfig
 from drake_hds.errors import InputError, SimulationDivergedError
+from drake_hds.instrument import callback
 from drake_hds.prediction.cost import PredictionCost, StepCost
 from drake_hds.prediction.robot_model import KinematicRobot, acceleration_limits
 from drake_hds.robot import RobotScene, add_robot_scene
-from drake_hds.skills.builder import _named_bodies, controller_config_of, hand_couplings
-from drake_hds.skills.lean import BuildSkillHierarchyDiagram, SkillHierarchyDiagram
+from drake_hds.skills.build import (
+    BuildSkillHierarchyDiagram,
+    SkillHierarchyDiagram,
+    controller_config_of,
+    grasped_bodies,
+    hand_couplings,
+)
 from drake_hds.skills.spec import SkillSpec
 
 #: The robot models of the look-ahead; see PredictorConfig.robot_model.
@@ -58,10 +64,12 @@ class PredictorConfig:
         period: how often a prediction starts [s] (C is held in between); in a scenario, a
             whole number of plant steps.
         horizon: how far each prediction looks ahead [s]; at least ``period``.
-        step: the prediction's own step [s]: the explicit Euler step of the copy's MP and AD
-            states (and the step of the dynamic model's plant). With C = 0 in the copy (see
-            :class:`Predictor`), the fastest time constant there is the 20 ms of the MPs'
-            latches, so 10 ms (h / tau = 0.5) is stable with a margin and accurate enough.
+        step: the prediction's own step [s]: the step of the copy's MP and AD states (an
+            exponential-Euler step, each linear decay exact: the MPs' 20 ms latches and
+            50 ms predictions, the neurons' leaks, the cost inhibition's 10 ms rise), of the
+            kinematic model's joint states and of the dynamic model's plant. 20 ms follows
+            the 10 ms explicit steps that earlier versions took (``tests/test_prediction.py``
+            compares the obstacle scenario's events).
         robot_model: ``"kinematic"`` (default): the controller's commanded accelerations are
             integrated (:class:`KinematicRobot`), without contact, the scene's geometry there
             for the distance queries; ``"dynamic"``: the scene's MultibodyPlant at ``step``,
@@ -77,6 +85,8 @@ class PredictorConfig:
             into it, against the barrier.
         saturation_time: T_C [s]: the predicted time at full cost that makes C = 1 (see
             :class:`Predictor`).
+        stop_when_saturated: end a look-ahead once C has reached 1 (the rest of the horizon
+            cannot change it); its ``first_collision_time`` then covers the steps simulated.
         support_models: the scene's model instances that the hand may touch at no cost: the
             table the object is taken from (a flat book is grasped with the fingertips on
             the table top, and Slide-and-Grasp slides it along). The arm touching them is a
@@ -86,11 +96,12 @@ class PredictorConfig:
     enabled: bool = True
     period: float = 0.1
     horizon: float = 1.0
-    step: float = 0.01
+    step: float = 0.02
     robot_model: str = "kinematic"
     collision_margin: float = 0.03
     joint_limit_margin: float = 0.03
     saturation_time: float = 0.1
+    stop_when_saturated: bool = True
     support_models: list[str] = dataclasses.field(default_factory=lambda: ["table"])
 
     def validate(self) -> None:
@@ -110,6 +121,8 @@ class PredictorConfig:
             fail("horizon", f"at least the period ({self.period:g} s)", self.horizon)
         if self.step > self.horizon:
             fail("step", f"at most the horizon ({self.horizon:g} s)", self.step)
+        if not isinstance(self.stop_when_saturated, bool):
+            fail("stop_when_saturated", "true or false", self.stop_when_saturated)
         if self.robot_model not in ROBOT_MODELS:
             fail("robot_model", f"one of {list(ROBOT_MODELS)}", self.robot_model)
         if not isinstance(self.support_models, list) or not all(
@@ -148,14 +161,16 @@ class Lookahead:
 
     The copy is built by :func:`~drake_hds.skills.BuildSkillHierarchyDiagram` from ``spec``
     (the call that builds the live hierarchy), on a scene of its own built from the same
-    ``scene`` file, with the same ``coordinator`` (and ``behaviour_tree`` settings); it has
-    no predictor inside. Its ``predicted_cost`` input is 0: the copy
-    predicts the current action flow as it would go on, unaltered by the cost it is there to
-    estimate (fed its own C, a predicted collision would stop the predicted motion, and C
-    would oscillate between predictions). Cost inhibition already in the copied AD states
-    decays in the copy as it does live. The root activation and the contact results (the
-    grasp force the Fingers-Close primitives sense) are held at their live values over the
-    horizon.
+    ``scene`` file, with the same ``coordinator`` (and ``behaviour_tree`` settings), its MPs
+    and ADs stepping at ``config.step``; it has no predictor inside. Its ``predicted_cost``
+    input is 0: the copy predicts the current action flow as it would go on, unaltered by the
+    cost it is there to estimate (fed its own C, a predicted collision would stop the
+    predicted motion, and C would oscillate between predictions). Cost inhibition already in
+    the copied AD states decays in the copy as it does live. The root activation and the
+    contact results (the grasp force the Fingers-Close primitives sense) are held at their
+    live values over the horizon. Every system of the copy is discrete, so the look-ahead's
+    Simulator only steps events; it initialises without initialisation events (the copied
+    states are the start).
     """
 
     def __init__(
@@ -181,8 +196,8 @@ class Lookahead:
             self._model_diagram.set_name("prediction_robot_model")
             self._model_context = self._model_diagram.CreateDefaultContext()
             hierarchy = BuildSkillHierarchyDiagram(
-                spec, robot_scene, controller_config=controller_config, logging_outputs=False,
-                name="skill_hierarchy_copy", coordinator=coordinator,
+                spec, robot_scene, time_step=step, controller_config=controller_config,
+                logging_outputs=False, name="skill_hierarchy_copy", coordinator=coordinator,
                 behaviour_tree=behaviour_tree,
             )
             sub = builder.AddSystem(hierarchy.diagram)
@@ -197,6 +212,7 @@ class Lookahead:
                     [None] * len(robot_scene.arm_joints)
                     + [controller_config.hand_joint_inertia] * len(hand),
                 ),
+                time_step=step,
             ))
             builder.Connect(sub.GetOutputPort("acceleration"), robot.get_acceleration_input_port())
             builder.Connect(robot.get_plant_state_output_port(), sub.GetInputPort("plant_state"))
@@ -215,8 +231,8 @@ class Lookahead:
                 hand_joint_inertia=controller_config.hand_joint_inertia * 1e-3 / step,
             )
             hierarchy = BuildSkillHierarchyDiagram(
-                spec, robot_scene, controller_config=scaled, logging_outputs=False,
-                name="skill_hierarchy_copy", coordinator=coordinator,
+                spec, robot_scene, time_step=step, controller_config=scaled,
+                logging_outputs=False, name="skill_hierarchy_copy", coordinator=coordinator,
                 behaviour_tree=behaviour_tree,
             )
             sub = builder.AddSystem(hierarchy.diagram)
@@ -228,9 +244,7 @@ class Lookahead:
             ))
             builder.Connect(hold.get_output_port(), plant.get_applied_spatial_force_input_port())
             self._robot = None
-        no_cost = builder.AddNamedSystem(
-            "no_predicted_cost", ConstantVectorSource(np.zeros(len(hierarchy.skills)))
-        )
+        no_cost = builder.AddNamedSystem("no_predicted_cost", ConstantVectorSource(np.zeros(1)))
         builder.Connect(no_cost.get_output_port(), sub.GetInputPort("predicted_cost"))
         builder.ExportInput(sub.GetInputPort("root_activation"), "root_activation")
         if sub.HasInputPort("contact_results"):
@@ -245,9 +259,8 @@ class Lookahead:
         self.hierarchy: SkillHierarchyDiagram = hierarchy
         self.scene: RobotScene = robot_scene
         self.simulator = Simulator(self.diagram)
-        ResetIntegratorFromFlags(self.simulator, "explicit_euler", step)
         self.context = self.simulator.get_mutable_context()
-        _, grasped = _named_bodies(spec, robot_scene.plant)
+        self._initialize = InitializeParams(suppress_initialization_events=True)
         plant = robot_scene.plant
         supports = []
         for name in config.support_models:
@@ -260,8 +273,8 @@ class Lookahead:
         self.cost = PredictionCost(
             robot_scene.plant, robot_scene.scene_graph,
             robot_models=[robot_scene.arm, robot_scene.hand],
-            grasped_bodies=grasped.values(), limit_joints=robot_scene.arm_joints,
-            collision_margin=config.collision_margin,
+            grasped_bodies=grasped_bodies(spec, plant).values(),
+            limit_joints=robot_scene.arm_joints, collision_margin=config.collision_margin,
             joint_limit_margin=config.joint_limit_margin, allowed_contacts=supports,
         )
         self.cost.ApplyFilters(self._scene_graph_context())
@@ -295,9 +308,8 @@ class Lookahead:
         nq = self.scene.plant.num_positions()
         if self._robot is not None:
             self.scene.plant.SetPositions(self._plant_context(), x[:nq])
-        query = self.scene.scene_graph.get_query_output_port().Eval(
-            self._scene_graph_context())
-        return self.cost.Evaluate(query, x[:nq])
+        return self.cost.Evaluate(self.scene.scene_graph.get_query_output_port().Eval(
+            self._scene_graph_context()), x[:nq])
 
     def Predict(
         self,
@@ -313,7 +325,9 @@ class Lookahead:
         C = min(1, (1 / T_C) sum_k max(0, c_k - c_0) h): the cost c_k = max(collision,
         joint limit) of each predicted step k = 1..N (h = ``step``, N h = ``horizon``) in
         excess of the present state's c_0, integrated over the horizon with equal weight and
-        saturated at T_C = ``saturation_time``.
+        saturated at T_C = ``saturation_time``; with ``stop_when_saturated`` the look-ahead
+        ends at the step where C reaches 1 (the steps not simulated are NaN in ``times``,
+        ``step_costs`` and ``min_distances``).
 
         - A collision predicted anywhere in the horizon counts in full once the robot is
           predicted to stay in it for T_C; a graze of a few steps counts little; approaching
@@ -351,11 +365,13 @@ class Lookahead:
             )
         N = self.num_steps
         times = h * np.arange(1, N + 1)
-        costs, distances = np.zeros(N), np.full(N, np.inf)
+        costs, distances = np.full(N, np.nan), np.full(N, np.nan)
         states = [] if record else None
         first = math.inf
+        saturation = self.config.saturation_time / h  # sum of excesses at which C = 1
+        excess = 0.0
         try:
-            self.simulator.Initialize()
+            self.simulator.Initialize(self._initialize)
             present = self._cost_of(self._predicted_plant_state())
             for k in range(N):
                 self.simulator.AdvanceTo(times[k])
@@ -369,13 +385,18 @@ class Lookahead:
                     first = float(times[k])
                 if states is not None:
                     states.append(x_k.copy())
+                excess += max(step_cost.total - present.total, 0.0)
+                if self.config.stop_when_saturated and excess >= saturation:
+                    break
         except (RuntimeError, SimulationDivergedError) as e:
             text = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
             raise SimulationDivergedError(
                 f"the look-ahead diverged {context.get_time():.3f} s into its horizon: {text}"
             ) from None
-        excess = np.maximum(costs - present.total, 0.0)
-        cost = min(1.0, float(excess.sum() * h / self.config.saturation_time))
+        done = np.isfinite(costs)
+        times = np.where(done, times, np.nan)
+        cost = min(1.0, float(np.maximum(costs[done] - present.total, 0.0).sum() * h
+                               / self.config.saturation_time))
         return Prediction(
             cost=cost, first_collision_time=first, times=times, step_costs=costs,
             min_distances=distances,
@@ -509,7 +530,7 @@ class Predictor(LeafSystem):
         # [C, first collision time, ticks until the next look-ahead].
         self._state = self.DeclareDiscreteState(BasicVector([0.0, math.inf, 0.0]))
         self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=tick, offset_sec=0.0, update=self._update
+            period_sec=tick, offset_sec=0.0, update=callback(self, "update", self._update)
         )
         self._predicted_cost = self.DeclareVectorOutputPort(
             "predicted_cost", 1,
@@ -613,14 +634,8 @@ def AddPredictor(
                     predictor.get_contact_results_input_port())
     builder.Connect(sub.GetOutputPort("state"), predictor.get_hierarchy_state_input_port())
     builder.Connect(root_activation, predictor.get_root_activation_input_port())
-    if hierarchy.tree is not None:  # the tree reads the root's entry
-        gain = np.array([[1.0 if s == spec.root else 0.0] for s in hierarchy.skills])
-    else:
-        gain = np.array([[1.0 if spec.skills[s].w_c != 0.0 else 0.0]
-                         for s in hierarchy.skills])
-    to_skills = builder.AddNamedSystem("predicted_cost_to_skills", MatrixGain(gain))
-    builder.Connect(predictor.get_predicted_cost_output_port(), to_skills.get_input_port())
-    builder.Connect(to_skills.get_output_port(), sub.GetInputPort("predicted_cost"))
+    builder.Connect(predictor.get_predicted_cost_output_port(),
+                    sub.GetInputPort("predicted_cost"))
     return predictor
 
 

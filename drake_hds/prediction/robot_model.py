@@ -10,6 +10,7 @@ from pydrake.multibody.tree import Joint
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from drake_hds.errors import SimulationDivergedError
+from drake_hds.instrument import callback
 
 
 class KinematicRobot(LeafSystem):
@@ -23,11 +24,17 @@ class KinematicRobot(LeafSystem):
         output_ports:
         - plant_state
 
-    The continuous state is [q_R; v_R] of the controlled joints R (``arm_joints`` then
+    The state is [q_R; v_R] of the controlled joints R (``arm_joints`` then
     ``hand_joints``, the order of the controller's ``acceleration`` output):
 
         d/dt q_R = sat_v(v_R),    d/dt v_R = sat_a(vdot_R)  (vdot_R: the ``acceleration``
                                                               input)
+
+    continuous with ``time_step`` 0; with ``time_step`` h > 0 discrete, advanced by an
+    explicit Euler step at every multiple of h (q with the velocity before the step), so
+    that y moves by h J v over a step, the rate with which the hierarchy's primitives advance
+    their predictions; the controller's velocity loop is stable up to k h = 2 (the
+    look-ahead caps its gains at k h = 0.5, see prediction_controller_config).
 
     This is what the robot would do if the controller's inverse dynamics (paper Eq. 2) were
     exact and nothing touched it: the torques T = M vdot_R + h + g realise vdot_R on the
@@ -62,11 +69,13 @@ class KinematicRobot(LeafSystem):
         couplings: Sequence[tuple[Joint, Joint, float]] = (),
         velocity_limits: Sequence[float] | None = None,
         acceleration_limits: Sequence[float] | None = None,
+        time_step: float = 0.0,
     ):
         """
         Args:
             velocity_limits: per controlled joint [rad/s]; default inf.
             acceleration_limits: per controlled joint [rad/s^2]; default inf.
+            time_step: 0 (continuous state) or the step of the discrete state [s].
         """
         super().__init__()
         self.set_name("kinematic_robot")
@@ -105,12 +114,25 @@ class KinematicRobot(LeafSystem):
                 (follower.position_start(), follower.velocity_start(),
                  leader_of[int(leader.index())], float(ratio))
             )
-        self.DeclareContinuousState(2 * n)
+        if not (np.isfinite(time_step) and time_step >= 0):
+            raise ValueError(f"KinematicRobot.time_step: expected a step >= 0 s, got "
+                             f"{time_step!r}")
+        self._time_step = float(time_step)
+        if self._time_step > 0:
+            self._state_index = self.DeclareDiscreteState(2 * n)
+            self.DeclarePeriodicDiscreteUpdateEvent(
+                self._time_step, 0.0, callback(self, "update", self._update))
+            state = self.xd_ticket()
+        else:
+            self._state_index = None
+            self.DeclareContinuousState(2 * n)
+            state = self.xc_ticket()
         self._held = self.DeclareNumericParameter(BasicVector(np.zeros(self._nq + self._nv)))
         self._acceleration = self.DeclareVectorInputPort("acceleration", n)
         self._plant_state = self.DeclareVectorOutputPort(
-            "plant_state", self._nq + self._nv, self._calc_plant_state,
-            prerequisites_of_calc={self.xc_ticket(), self.all_parameters_ticket()},
+            "plant_state", self._nq + self._nv,
+            callback(self, "plant_state", self._calc_plant_state),
+            prerequisites_of_calc={state, self.all_parameters_ticket()},
         )
 
     @property
@@ -136,19 +158,25 @@ class KinematicRobot(LeafSystem):
         held = x_plant.copy()
         held[self._nq :] = 0.0
         context.get_mutable_numeric_parameter(self._held).SetFromVector(held)
-        context.SetContinuousState(
-            np.concatenate([x_plant[self._q_R], x_plant[self._nq + self._v_R]])
-        )
+        x = np.concatenate([x_plant[self._q_R], x_plant[self._nq + self._v_R]])
+        if self._state_index is None:
+            context.SetContinuousState(x)
+        else:
+            context.SetDiscreteState(self._state_index, x)
 
-    def DoCalcTimeDerivatives(self, context: Context, derivatives) -> None:
-        x = context.get_continuous_state_vector().CopyToVector()
+    def _state(self, context: Context) -> np.ndarray:
+        if self._state_index is None:
+            return context.get_continuous_state_vector().CopyToVector()
+        return context.get_discrete_state(self._state_index).get_value()
+
+    def _rates(self, context: Context, q: np.ndarray, v: np.ndarray):
+        """(qdot, vdot) at the state (q, v), with the saturations and stops."""
         vdot = self._acceleration.Eval(context)
         if not np.all(np.isfinite(vdot)):
             raise SimulationDivergedError(
                 f"t = {context.get_time():.6g} s, system '{self.get_name()}': the commanded "
                 f"acceleration is not finite"
             )
-        q, v = x[: self._n], x[self._n :]
         vdot = np.clip(vdot, -self._a_max, self._a_max)
         # No acceleration beyond the velocity limits, no motion beyond the position limits.
         vdot[((v >= self._v_max) & (vdot > 0)) | ((v <= -self._v_max) & (vdot < 0))] = 0.0
@@ -156,11 +184,32 @@ class KinematicRobot(LeafSystem):
         stop = ((q >= self._upper) & (qdot > 0)) | ((q <= self._lower) & (qdot < 0))
         qdot[stop] = 0.0
         vdot[stop & (v * vdot > 0)] = 0.0
+        return qdot, vdot
+
+    def DoCalcTimeDerivatives(self, context: Context, derivatives) -> None:
+        if self._state_index is not None:
+            return  # discrete state: a Diagram asks every subsystem
+        x = self._state(context)
+        qdot, vdot = self._rates(context, x[: self._n], x[self._n :])
         derivatives.get_mutable_vector().SetFromVector(np.concatenate([qdot, vdot]))
+
+    def _update(self, context: Context, discrete_state) -> None:
+        x = self._state(context)
+        n, h = self._n, self._time_step
+        q, v = x[:n], x[n:]
+        qdot, vdot = self._rates(context, q, v)
+        v_next = v + h * vdot
+        q_next = q + h * qdot
+        # The mechanical stops: no position beyond a limit, no velocity into it.
+        v_next[((q_next >= self._upper) & (v_next > 0))
+               | ((q_next <= self._lower) & (v_next < 0))] = 0.0
+        discrete_state.set_value(
+            self._state_index,
+            np.concatenate([np.clip(q_next, self._lower, self._upper), v_next]))
 
     def _calc_plant_state(self, context: Context, output: BasicVector) -> None:
         held = context.get_numeric_parameter(self._held).get_value()
-        x = context.get_continuous_state_vector().CopyToVector()
+        x = self._state(context)
         n, nq = self._n, self._nq
         q = np.clip(x[:n], self._lower, self._upper)
         v = np.clip(x[n:], -self._v_max, self._v_max)

@@ -83,6 +83,7 @@ def MovementPrimitive_(T):
             input_ports:
             - activation (one per parent, see ActivationInput)
             - task_state
+            - next_task_state (optional, discrete state only)
             - situation (only if a part's responsibility reads it)
             - grasp (only with a Fingers Close part)
             output_ports:
@@ -104,6 +105,11 @@ def MovementPrimitive_(T):
           size 1).
         - ``task_state``: [y_k; ydot_k] of each part, each at the start its
           :class:`InputLayout` gives (by default the parts' blocks one after the other).
+        - ``next_task_state`` (discrete state only; optional): the task state with each ydot
+          the rate at which y moves over the coming step (a TaskKinematics'
+          ``next_task_states``), laid out as ``task_state``. The update reads it where it is
+          connected, so that y_hat moves with y as a semi-implicit discrete plant will move
+          it; unconnected, the update uses ``task_state``'s ydot.
         - ``situation``: the vector that a part's responsibility model reads (the object's
           position in the world, say), laid out likewise.
         - ``grasp`` (2): [F, L], the grasping force and the held load (a
@@ -218,6 +224,9 @@ def MovementPrimitive_(T):
                 self.DeclareVectorInputPort(parent.name, parent.size) for parent in self._parents
             ]
             self._task_state = self.DeclareVectorInputPort("task_state", self._task_layout.size)
+            self._next_task_state = (
+                self.DeclareVectorInputPort("next_task_state", self._task_layout.size)
+                if self._time_step > 0 else None)
             self._situation = (
                 self.DeclareVectorInputPort("situation", self._situation_layout.size)
                 if self._situation_layout is not None else None)
@@ -323,6 +332,10 @@ def MovementPrimitive_(T):
 
         def get_task_state_input_port(self):
             return self._task_state
+
+        def get_next_task_state_input_port(self):
+            """The ``next_task_state`` input (discrete state only, else None)."""
+            return self._next_task_state
 
         def get_situation_input_port(self):
             """The ``situation`` input, or None if no part's responsibility reads one."""
@@ -468,7 +481,10 @@ def MovementPrimitive_(T):
         def _advance(self, context, dt):
             goals = self._goals(context) if any(
                 p.advance_reads_goal for p in self._parts) else None
-            task = self._task_state.Eval(context)
+            port = self._task_state
+            if dt > 0 and self._next_task_state.HasValue(context):
+                port = self._next_task_state
+            task = port.Eval(context)
             x = self._state(context)
             a = self._activation(context)
             command = self._command.Eval(context)

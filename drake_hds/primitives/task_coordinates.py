@@ -729,8 +729,10 @@ class TaskKinematics(LeafSystem):
         name: TaskKinematics
         input_ports:
         - plant_state
+        - generalized_acceleration (optional)
         output_ports:
         - task_states
+        - next_task_states
         - jacobians
 
     Coordinates that always agree (same :meth:`TaskCoordinate.EquivalenceKey`) are evaluated
@@ -743,6 +745,14 @@ class TaskKinematics(LeafSystem):
     - ``jacobians`` (abstract): the tuple (J, Jdot v) of the stacked Jacobians
       (sum_k num_ydot_k x nv) and biases (sum_k num_ydot_k), rows in the same order;
       :meth:`rows` gives coordinate k's rows. It is what the task-space controller reads.
+    - ``next_task_states``: the task states with each ydot replaced by J v+, v+ = v + h vdot
+      the velocity with which a discrete plant of step h = ``time_step`` moves its positions
+      over the coming step (vdot: the ``generalized_acceleration`` input, the plant's output
+      of that name). A movement primitive that advances with the plant's step reads it in its
+      update, so that its prediction moves with y as the plant will move it (with the
+      velocity before the step, a semi-implicit plant's accelerations would show as a
+      prediction error of T_p h vdot). Only updates read it: the plant's acceleration depends
+      on its actuation, which the controller computes from the primitives' outputs.
 
     Both come from one evaluation per plant state (a cache entry on the plant state input):
     the plant's pose, Jacobian and bias of each moving frame that the coordinates name, on a
@@ -753,10 +763,16 @@ class TaskKinematics(LeafSystem):
     another plant state (the controller's followed velocity).
     """
 
-    def __init__(self, plant: MultibodyPlant, coordinates: Sequence[TaskCoordinate]):
+    def __init__(self, plant: MultibodyPlant, coordinates: Sequence[TaskCoordinate],
+                 *, time_step: float | None = None):
+        """
+        Args:
+            time_step: h of ``next_task_states``; default the plant's.
+        """
         super().__init__()
         _check_plant("TaskKinematics", plant)
         self.set_name("task_kinematics")
+        self._time_step = float(plant.time_step() if time_step is None else time_step)
         self._plant = plant
         self._plant_context = plant.CreateDefaultContext()
         self._nq = plant.num_positions()
@@ -809,6 +825,16 @@ class TaskKinematics(LeafSystem):
             callback(self, "jacobians", self._calc_jacobians),
             prerequisites_of_calc=tickets,
         )
+        self._acceleration = self.DeclareVectorInputPort("generalized_acceleration", nv)
+        # Where each coordinate's ydot sits in the task states, row by row.
+        self._ydot_index = np.concatenate([
+            np.arange(int(self._state_starts[k]) + c.num_y, int(self._state_starts[k + 1]))
+            for k, c in enumerate(self._coordinates)]).astype(int)
+        self._next_task_states = self.DeclareVectorOutputPort(
+            "next_task_states", int(self._state_starts[-1]),
+            callback(self, "next_task_states", self._calc_next_task_states),
+            prerequisites_of_calc={self._cache.ticket(), self._acceleration.ticket()},
+        )
         self._bias_context = None
         self._bias_evaluator = None
 
@@ -856,6 +882,16 @@ class TaskKinematics(LeafSystem):
     def get_jacobians_output_port(self):
         return self._jacobians
 
+    def get_generalized_acceleration_input_port(self):
+        return self._acceleration
+
+    def get_next_task_states_output_port(self):
+        return self._next_task_states
+
+    @property
+    def time_step(self) -> float:
+        return self._time_step
+
     def _calc_all(self, context: Context, abstract_value) -> None:
         x = self._plant_state.Eval(context)
         if not np.isfinite(x).all():
@@ -876,6 +912,14 @@ class TaskKinematics(LeafSystem):
     def _calc_jacobians(self, context: Context, output) -> None:
         _, J_all, bias = self._cache.Eval(context)
         output.set_value((J_all, bias))
+
+    def _calc_next_task_states(self, context: Context, output: BasicVector) -> None:
+        states, J_all, _ = self._cache.Eval(context)
+        v_next = (self._plant_state.Eval(context)[self._nq:]
+                  + self._time_step * self._acceleration.Eval(context))
+        out = output.get_mutable_value()
+        out[:] = states
+        out[self._ydot_index] = J_all @ v_next
 
     def CalcBiases(self, x: np.ndarray) -> np.ndarray:
         """Jdot v of every evaluated coordinate at the plant state ``x`` (a copy), on a

@@ -153,17 +153,27 @@ NOMINAL_Q_HAND: np.ndarray = np.zeros(4)
 
 
 def default_plant_config() -> MultibodyPlantConfig:
-    """The plant settings of every scene: discrete SAP, 1 ms, hydroelastic with point fallback.
+    """The plant settings of every scene: discrete SAP, 1 ms, hydroelastic with point fallback,
+    output ports computed from the current state.
 
     SAP is required: the hand's ``<drake:mimic>`` couplings become coupler constraints, which
     only the SAP solver enforces.  Hydroelastic with fallback: the book stands and slides on
     the table with a hydroelastic patch; the hand's pads, without a hydroelastic
     representation by default (:class:`HandContact`), touch it with point contacts.
+
+    ``use_sampled_output_ports`` is off. With sampled ports the plant's step is an
+    unrestricted update, which the Simulator applies before the discrete updates of the same
+    time; a controller whose own state advances with the plant (the skill hierarchy's MPs and
+    ADs) would then read the plant's next state in its update and compute every output twice
+    per step. Unsampled, the plant's step is a discrete update like theirs, and all of them
+    read one context: the state x_k, and the contact results of the step from it (which the
+    step computes anyway, and caches).
     """
     return MultibodyPlantConfig(
         time_step=1e-3,
         discrete_contact_approximation="sap",
         contact_model="hydroelastic_with_fallback",
+        use_sampled_output_ports=False,
     )
 
 

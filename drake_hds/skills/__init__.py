@@ -2,11 +2,11 @@
 
 - :mod:`drake_hds.skills.spec`: the declarative skill spec (``diagrams/*.yaml``) and
   :func:`load_skill_spec`.
-- :mod:`drake_hds.skills.builder`: :func:`add_skill_hierarchy`, which turns a spec and a robot
-  scene into task coordinates, primitives, activation dynamics and the Eq. 2 controller.
-- :mod:`drake_hds.skills.lean`: :func:`BuildSkillHierarchyDiagram`, the same hierarchy as one
-  sub-Diagram whose MPs and ADs are SymbolicVectorSystems of the same equations (the fast
-  path that scenarios run by default), with a state vector to copy and restore.
+- :mod:`drake_hds.skills.graph`: :class:`HierarchyGraph`, who activates whom.
+- :mod:`drake_hds.skills.build`: :func:`BuildSkillHierarchyDiagram`, the one build: task
+  kinematics, primitives, activation dynamics (or a behaviour tree) and the Eq. 2 controller
+  as one sub-Diagram, with a state vector to copy and restore; :func:`add_skill_hierarchy`
+  adds it to a builder with the robot scene.
 - :mod:`drake_hds.skills.compile`: :func:`compile_precedence`, a sequence skill's W_i and W_g
   from precedence relations, certified by the stage walk of
   :mod:`drake_hds.neural.skill_analysis`.
@@ -15,11 +15,10 @@ A complete run (scene, hierarchy, the root activation, loggers, simulation and r
 :mod:`drake_hds.scenario`.
 """
 
-from drake_hds.skills.builder import (
-    ActivationOr,
-    BodySituation,
-    PrimitiveSignals,
-    SkillHierarchy,
+from drake_hds.skills.build import (
+    BuildSkillHierarchyDiagram,
+    SkillHierarchyDiagram,
+    StateBlock,
     add_skill_hierarchy,
 )
 from drake_hds.skills.compile import (
@@ -28,11 +27,8 @@ from drake_hds.skills.compile import (
     compile_precedence,
     load_precedence,
 )
-from drake_hds.skills.lean import (
-    BuildSkillHierarchyDiagram,
-    SkillHierarchyDiagram,
-    StateBlock,
-)
+from drake_hds.skills.graph import HierarchyGraph
+from drake_hds.skills.situation import BodySituation
 from drake_hds.skills.spec import (
     PrimitivePart,
     PrimitiveSpec,
@@ -43,18 +39,16 @@ from drake_hds.skills.spec import (
 )
 
 __all__ = [
-    "ActivationOr",
     "BodySituation",
     "BuildSkillHierarchyDiagram",
     "CompiledSkill",
+    "HierarchyGraph",
     "PrecedenceSpec",
     "PrimitivePart",
-    "PrimitiveSignals",
     "PrimitiveSpec",
     "SkillEntry",
-    "SkillHierarchy",
-    "SkillHierarchyDiagram",
     "SkillSpec",
+    "SkillHierarchyDiagram",
     "StateBlock",
     "add_skill_hierarchy",
     "compile_precedence",
