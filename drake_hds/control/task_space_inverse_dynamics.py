@@ -453,10 +453,8 @@ class TaskSpaceInverseDynamics(LeafSystem):
                    for b in plant.GetFloatingBaseBodies()) if bounded else [],
             dtype=int,
         )
-        # Their [w; v] entries in the state x, and the squared bounds, for the per-call test.
-        starts = plant.num_positions() + self._free_v
-        self._free_w_x = starts[:, None] + np.arange(3)
-        self._free_u_x = starts[:, None] + np.arange(3, 6)
+        self._free_v = self._free_v.astype(np.int64)
+        # The squared bounds, for the kernel's per-call test.
         self._followed_w2 = config.followed_angular_speed ** 2
         self._followed_u2 = config.followed_linear_speed ** 2
         self._nu = plant.num_actuated_dofs()
@@ -545,6 +543,19 @@ class TaskSpaceInverseDynamics(LeafSystem):
         self._merged_row = (np.concatenate([np.arange(starts[k], starts[k + 1]) for k in rows])
                             if rows else np.zeros(0, dtype=int)).astype(np.int64)
         self._row_sizes = np.array([t.num_ydot for t in tasks], dtype=int)
+        # The inputs read per evaluation, one after the other, and where each task row's
+        # command and activation sit among their values.
+        self._input_list = []
+        command_index, activation_index = [], []
+        offset = 0
+        for task in tasks:
+            self._input_list += [self._command_ports[task.name],
+                                 self._activation_ports[task.name]]
+            command_index += range(offset, offset + task.num_ydot)
+            activation_index += [offset + task.num_ydot] * task.num_ydot
+            offset += task.num_ydot + 1
+        self._command_index = np.array(command_index, dtype=np.int64)
+        self._activation_index = np.array(activation_index, dtype=np.int64)
 
     # ----------------------------------------------------------------------------------------
     # Accessors.
@@ -611,82 +622,73 @@ class TaskSpaceInverseDynamics(LeafSystem):
             )
         return x
 
-    def _read_inputs(self, context: Context):
-        """(x, ydot_des of every task row, activation of every task row), checked."""
-        x = self._read_plant_state(context)
-        commands, activations = [], []
+    def _values(self, context: Context) -> np.ndarray:
+        """Every task input's value, one after the other (see ``_command_index``)."""
+        if not self._input_list:
+            return np.zeros(0)
+        return np.concatenate([port.Eval(context) for port in self._input_list])
+
+    def _report_inputs(self, context: Context, status: int) -> None:
+        """Raises the error that a kernel status (a command or activation not finite, an
+        activation outside [0, 1]) stands for, naming the input."""
         for task in self._tasks:
             command_port = self._command_ports[task.name]
             activation_port = self._activation_ports[task.name]
             ydot_des = command_port.Eval(context)
             if not np.isfinite(ydot_des).all():
                 self._fail_input(context, command_port, "must be finite", ydot_des)
-            a = float(activation_port.Eval(context)[0])
-            if not (0.0 <= a <= 1.0):
-                self._fail_input(context, activation_port, "must be in [0, 1]", [a])
-            commands.append(ydot_des)
-            activations.append(np.full(task.num_ydot, a))
-        if not self._tasks:
-            return x, np.zeros(0), np.zeros(0)
-        return x, np.concatenate(commands), np.concatenate(activations)
+            a = activation_port.Eval(context)
+            if not np.isfinite(a).all():
+                self._fail_input(context, activation_port, "must be finite", a)
+            if not 0.0 <= a[0] <= 1.0:
+                self._fail_input(context, activation_port, "must be in [0, 1]", a)
 
-    def _jacobians_and_biases(self, context, x_f: np.ndarray, scaled: bool):
-        """(J, Jdot v) of the used coordinates' rows: at the followed state x_f (J does not
-        depend on v)."""
+    def _jacobians_and_biases(self, context, x: np.ndarray):
+        """(J, Jdot v) of the used coordinates' rows at the plant state x."""
         if self._evaluator is None:
             return np.zeros((0, self._nv)), np.zeros(0)
-        self._plant.SetPositionsAndVelocities(self._plant_context, x_f)
+        self._plant.SetPositionsAndVelocities(self._plant_context, x)
         _, J, bias = self._evaluator.Evaluate(self._plant_context)
         return J, bias
 
+    def _biases_at(self, x_f: np.ndarray) -> np.ndarray:
+        """Jdot v of the used coordinates' rows at the (followed) state x_f."""
+        return self._jacobians_and_biases(None, x_f)[1].copy()
+
     def CalcDesiredAcceleration(self, context: Context) -> np.ndarray:
         """vdot_R = J# (a_y - Jdot v) - N xi for the controlled velocities (arm, hand)."""
-        x, commands, activations = self._read_inputs(context)
-        return self._accelerate(context, x, commands, activations)
+        return self._accelerate(context, self._read_plant_state(context))
 
-    def _followed_state(self, x: np.ndarray) -> tuple[np.ndarray, bool]:
-        """(x with each free body's velocity scaled down to the followed speeds, whether
-        any was scaled); see the class docstring."""
+    def _accelerate(self, context, x: np.ndarray) -> np.ndarray:
+        """vdot_R from the plant state and the task inputs (one kernel call; two where a
+        free body's velocity is scaled to the followed speeds, with the biases at it)."""
         cfg = self._config
-        if self._free_v.size == 0:
-            return x, False
-        # The common case, every free body below both bounds, without square roots.
-        w, u = x[self._free_w_x], x[self._free_u_x]
-        if (float((w * w).sum(axis=1).max()) <= self._followed_w2
-                and float((u * u).sum(axis=1).max()) <= self._followed_u2):
-            return x, False
-        w = np.linalg.norm(w, axis=1)
-        u = np.linalg.norm(u, axis=1)
-        with np.errstate(divide="ignore"):
-            scale = np.minimum(1.0, np.minimum(cfg.followed_angular_speed / w,
-                                               cfg.followed_linear_speed / u))
-        if (scale >= 1.0).all():
-            return x, False
-        x = x.copy()
-        for start, c in zip(self._free_w_x[:, 0], scale, strict=True):
-            x[start : start + 6] *= c
-        return x, True
-
-    def _accelerate(self, context, x, commands, activations) -> np.ndarray:
-        """vdot_R from the plant state and every task row's command and activation."""
-        cfg = self._config
-        x_f, scaled = self._followed_state(x)
-        J, bias = self._jacobians_and_biases(context, x_f, scaled)
         nq = self._nq
+        values = self._values(context)
+        J, bias = self._jacobians_and_biases(context, x)
+        v = x[nq:]
+        v_followed = np.empty(self._nv)
         vdot = np.empty(self._n_R)
-        kernels.desired_acceleration(
-            J, bias, self._G, x_f[nq:], self._merged_row, self._row_gain, commands,
-            activations, cfg.regularization, cfg.null_space_regularization, self._blending,
-            cfg.joint_damping, cfg.joint_limit_gain, cfg.joint_limit_margin, x[self._q_R],
-            x[nq + self._v_R], self._q_lower, self._q_upper, self._n_arm,
-            cfg.joint_velocity_gain, cfg.joint_velocity_limit_scale, self._v_lower,
-            self._v_upper, vdot)
+        args = (self._free_v, self._followed_w2, self._followed_u2, values,
+                self._command_index, self._activation_index, self._merged_row,
+                self._row_gain, cfg.regularization, cfg.null_space_regularization,
+                self._blending, cfg.joint_damping, cfg.joint_limit_gain,
+                cfg.joint_limit_margin, x[self._q_R], x[nq + self._v_R], self._q_lower,
+                self._q_upper, self._n_arm, cfg.joint_velocity_gain,
+                cfg.joint_velocity_limit_scale, self._v_lower, self._v_upper, v_followed, vdot)
+        status = kernels.controller_acceleration(J, bias, self._G, v, True, *args)
+        if status == kernels.FOLLOWED:
+            x_f = np.concatenate([x[:nq], v_followed])
+            status = kernels.controller_acceleration(J, self._biases_at(x_f), self._G,
+                                                     v_followed, False, *args)
+        if status != kernels.DONE:
+            self._report_inputs(context, status)
         return vdot
 
     def CalcTorques(self, context: Context) -> tuple[np.ndarray, np.ndarray]:
         """Returns (u_saturated, u_commanded), both in the order of the plant's actuation."""
-        x, commands, activations = self._read_inputs(context)
-        vdot_R = self._accelerate(context, x, commands, activations)
+        x = self._read_plant_state(context)
+        vdot_R = self._accelerate(context, x)
         self._plant.SetPositionsAndVelocities(self._plant_context, x)
         return self._torques(context, vdot_R)
 
@@ -803,14 +805,22 @@ class MergedTaskSpaceInverseDynamics(TaskSpaceInverseDynamics):
         self._jacobians = self.DeclareAbstractInputPort(
             "task_jacobians", kinematics.get_jacobians_output_port().Allocate()
         )
-        # Per primitive: its command input and the task rows it fills.
+        # Per primitive: its command input and the task rows it fills; where each task row's
+        # command and activation sit in the inputs' values one after the other.
         self._command_inputs = []
-        row = 0
+        command_index, activation_index = [], []
+        row = offset = 0
         for name, parts in self._primitives:
             size = sum(t.num_ydot for t in parts)
             port = self.DeclareVectorInputPort(f"{name}.command", size + 1)
             self._command_inputs.append((port, slice(row, row + size)))
+            command_index += range(offset, offset + size)
+            activation_index += [offset + size] * size
             row += size
+            offset += size + 1
+        self._input_list = [port for port, _ in self._command_inputs]
+        self._command_index = np.array(command_index, dtype=np.int64)
+        self._activation_index = np.array(activation_index, dtype=np.int64)
         self._num_task_rows = row
 
     def get_task_jacobians_input_port(self) -> InputPort:
@@ -832,39 +842,27 @@ class MergedTaskSpaceInverseDynamics(TaskSpaceInverseDynamics):
             "'<primitive>.command' input"
         )
 
-    def _read_inputs(self, context: Context):
-        x = self._read_plant_state(context)
-        commands = np.empty(self._num_task_rows)
-        activations = np.empty(self._num_task_rows)
-        for port, rows in self._command_inputs:
-            value = port.Eval(context)
-            commands[rows] = value[:-1]
-            activations[rows] = value[-1]
-        if not (np.isfinite(commands).all() and np.isfinite(activations).all()):
-            bad = [name for (name, _), (port, rows) in zip(
-                self._primitives, self._command_inputs, strict=True)
-                if not np.isfinite(port.Eval(context)).all()]
+    def _report_inputs(self, context: Context, status: int) -> None:
+        values = {name: port.Eval(context) for (name, _), port in zip(
+            self._primitives, self._input_list, strict=True)}
+        bad = [name for name, value in values.items() if not np.isfinite(value).all()]
+        if bad:
             raise SimulationDivergedError(
                 f"t = {context.get_time():.6g} s, system '{self.get_name()}': the command of "
                 f"primitive(s) {bad} is not finite (the primitive or its activation dynamics "
                 f"diverged)"
             )
-        if activations.size and (activations.min() < 0.0 or activations.max() > 1.0):
-            k = int(np.flatnonzero((activations < 0.0) | (activations > 1.0))[0])
-            name = next(name for (name, _), (_, rows) in zip(
-                self._primitives, self._command_inputs, strict=True)
-                if rows.start <= k < rows.stop)
-            self._fail_input(context, self.get_command_input_port(name),
-                             "has an activation outside [0, 1]", [activations[k]])
-        return x, commands, activations
+        for name, value in values.items():
+            if not 0.0 <= value[-1] <= 1.0:
+                self._fail_input(context, self.get_command_input_port(name),
+                                 "has an activation outside [0, 1]", [value[-1]])
 
-    def _jacobians_and_biases(self, context, x_f: np.ndarray, scaled: bool):
+    def _jacobians_and_biases(self, context, x: np.ndarray):
         J_all, bias_all = self._jacobians.Eval(context)
-        used = self._used_rows
-        if scaled:
-            # The biases Jdot v at the followed velocity (the kinematics' are at the true one).
-            return J_all[used], self._kinematics.CalcBiases(x_f)[used]
-        return J_all[used], bias_all[used]
+        return J_all[self._used_rows], bias_all[self._used_rows]
+
+    def _biases_at(self, x_f: np.ndarray) -> np.ndarray:
+        return self._kinematics.CalcBiases(x_f)[self._used_rows]
 
 
 def AddTaskSpaceController(
