@@ -35,6 +35,69 @@ NUM_FLOATS = 16
 MAX_POINTS, MAX_JOINTS = 8, 16
 
 
+# Products of 3-vectors and 3 x n blocks, written out: numba's ``@`` calls BLAS, whose
+# overhead (and the copy of a transposed or sliced operand) is many times the work at 3 x 3.
+
+
+@compiled
+def mat_vec(M, x, out):
+    """out = M x for a 3 x 3 M (out must not alias x)."""
+    for i in range(3):
+        out[i] = M[i, 0] * x[0] + M[i, 1] * x[1] + M[i, 2] * x[2]
+
+
+@compiled
+def mat_t_vec(M, x, out):
+    """out = M^T x for a 3 x 3 M (out must not alias x)."""
+    for i in range(3):
+        out[i] = M[0, i] * x[0] + M[1, i] * x[1] + M[2, i] * x[2]
+
+
+@compiled
+def mat_t_mat(M, X, out):
+    """out = M^T X for a 3 x 3 M and a 3 x n X (out must not alias X)."""
+    for j in range(X.shape[1]):
+        x0, x1, x2 = X[0, j], X[1, j], X[2, j]
+        for i in range(3):
+            out[i, j] = M[0, i] * x0 + M[1, i] * x1 + M[2, i] * x2
+
+
+@compiled
+def mat_mat(M, X, out):
+    """out = M X for a 3 x 3 M and a 3 x n X (out must not alias X)."""
+    for j in range(X.shape[1]):
+        x0, x1, x2 = X[0, j], X[1, j], X[2, j]
+        for i in range(3):
+            out[i, j] = M[i, 0] * x0 + M[i, 1] * x1 + M[i, 2] * x2
+
+
+@compiled
+def rows_vec(J, first, v, out):
+    """out = J[first:first + 3] v."""
+    for i in range(3):
+        e = 0.0
+        for j in range(v.shape[0]):
+            e += J[first + i, j] * v[j]
+        out[i] = e
+
+
+@compiled
+def dot(a, b):
+    """a . b for vectors of one length."""
+    e = 0.0
+    for i in range(a.shape[0]):
+        e += a[i] * b[i]
+    return e
+
+
+@compiled
+def cross(a, b, out):
+    """out = a x b for 3-vectors (out must alias neither)."""
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
 @compiled
 def quaternion_of(R, out):
     """The unit quaternion (w, x, y, z) of the rotation matrix R, with w >= 0 (the branch of
@@ -68,18 +131,21 @@ def point_kinematics(R_B, p_B, J_B, b_B, p_BQ, v, p_Q, J_Q, a_Q):
     frame B (offset p_BQ in B): p_WQ = p_WB + r, J_vQ = J_vB - [r]x J_wB, a_Q = a_B +
     alpha_B x r + w_B x (w_B x r), r = R_WB p_BQ, w_B = J_wB v."""
     nv = J_B.shape[1]
-    r = R_B @ p_BQ
+    r = np.empty(3)
+    mat_vec(R_B, p_BQ, r)
     for i in range(3):
         p_Q[i] = p_B[i] + r[i]
-    w = J_B[:3] @ v
+    w = np.empty(3)
+    rows_vec(J_B, 0, v, w)
     for j in range(nv):
         wx, wy, wz = J_B[0, j], J_B[1, j], J_B[2, j]
         J_Q[0, j] = J_B[3, j] + (wy * r[2] - wz * r[1])
         J_Q[1, j] = J_B[4, j] + (wz * r[0] - wx * r[2])
         J_Q[2, j] = J_B[5, j] + (wx * r[1] - wy * r[0])
-    wr = np.cross(w, r)
-    alpha_r = np.cross(b_B[:3], r)
-    wwr = np.cross(w, wr)
+    wr, alpha_r, wwr = np.empty(3), np.empty(3), np.empty(3)
+    cross(w, r, wr)
+    cross(b_B[:3], r, alpha_r)
+    cross(w, wr, wwr)
     for i in range(3):
         a_Q[i] = b_B[3 + i] + alpha_r[i] + wwr[i]
 
@@ -95,33 +161,58 @@ def relative_position(R_B, p_B, J_B, b_B, R_A, p_A, J_A, b_A, p_BQ, v, y, J, bia
     J_Q = np.empty((3, nv))
     a_Q = np.empty(3)
     point_kinematics(R_B, p_B, J_B, b_B, p_BQ, v, p_Q, J_Q, a_Q)
-    d = p_Q - p_A
-    R_AW = R_A.T
-    y[:] = R_AW @ d
-    rel = J_Q - J_A[3:]
+    d = np.empty(3)
+    for i in range(3):
+        d[i] = p_Q[i] - p_A[i]
+    mat_t_vec(R_A, d, y)
+    rel = np.empty((3, nv))
     for j in range(nv):
         wx, wy, wz = J_A[0, j], J_A[1, j], J_A[2, j]
-        rel[0, j] += d[1] * wz - d[2] * wy
-        rel[1, j] += d[2] * wx - d[0] * wz
-        rel[2, j] += d[0] * wy - d[1] * wx
-    J[:, :] = R_AW @ rel
-    w_A = J_A[:3] @ v
-    ddot = J_Q @ v - J_A[3:] @ v
-    acc = (a_Q - b_A[3:] - np.cross(b_A[:3], d) - 2.0 * np.cross(w_A, ddot)
-           + np.cross(w_A, np.cross(w_A, d)))
-    bias[:] = R_AW @ acc
+        rel[0, j] = J_Q[0, j] - J_A[3, j] + d[1] * wz - d[2] * wy
+        rel[1, j] = J_Q[1, j] - J_A[4, j] + d[2] * wx - d[0] * wz
+        rel[2, j] = J_Q[2, j] - J_A[5, j] + d[0] * wy - d[1] * wx
+    mat_t_mat(R_A, rel, J)
+    w_A, v_Q, v_A = np.empty(3), np.empty(3), np.empty(3)
+    rows_vec(J_A, 0, v, w_A)
+    rows_vec(J_Q, 0, v, v_Q)
+    rows_vec(J_A, 3, v, v_A)
+    ddot = v_Q - v_A
+    t1, t2, t3, t4 = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    cross(b_A[:3], d, t1)
+    cross(w_A, ddot, t2)
+    cross(w_A, d, t3)
+    cross(w_A, t3, t4)
+    acc = np.empty(3)
+    for i in range(3):
+        acc[i] = a_Q[i] - b_A[3 + i] - t1[i] - 2.0 * t2[i] + t4[i]
+    mat_t_vec(R_A, acc, bias)
 
 
 @compiled
 def relative_orientation(R_B, J_B, b_B, R_A, J_A, b_A, R_RA, v, y, J, bias):
     """y = quaternion of R_RB = R_RA R_AW R_WB (w >= 0); J = R_RA R_AW (J_wB - J_wA);
     Jdot v = R_RA R_AW [alpha_B - alpha_A - w_A x (w_B - w_A)]."""
-    R_RW = R_RA @ R_A.T
-    quaternion_of(R_RW @ R_B, y)
-    J[:, :] = R_RW @ (J_B[:3] - J_A[:3])
-    w_A = J_A[:3] @ v
-    w_B = J_B[:3] @ v
-    bias[:] = R_RW @ (b_B[:3] - b_A[:3] - np.cross(w_A, w_B - w_A))
+    nv = J_B.shape[1]
+    R_RW = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            R_RW[i, j] = R_RA[i, 0] * R_A[j, 0] + R_RA[i, 1] * R_A[j, 1] + R_RA[i, 2] * R_A[j, 2]
+    R_RB = np.empty((3, 3))
+    mat_mat(R_RW, R_B, R_RB)
+    quaternion_of(R_RB, y)
+    dJ = np.empty((3, nv))
+    for i in range(3):
+        for j in range(nv):
+            dJ[i, j] = J_B[i, j] - J_A[i, j]
+    mat_mat(R_RW, dJ, J)
+    w_A, w_B, t = np.empty(3), np.empty(3), np.empty(3)
+    rows_vec(J_A, 0, v, w_A)
+    rows_vec(J_B, 0, v, w_B)
+    cross(w_A, w_B - w_A, t)
+    acc = np.empty(3)
+    for i in range(3):
+        acc[i] = b_B[i] - b_A[i] - t[i]
+    mat_vec(R_RW, acc, bias)
 
 
 @compiled
@@ -189,22 +280,22 @@ def heading_position(R_B, p_B, J_B, b_B, R_A, p_A, J_A, p_F, p_BQ, axes, on_top,
     J_O = J_A[3:].copy()
     if on_top:
         # The first of equally high points, as np.argmax.
-        r_best = R_A @ points[0]
+        r_best, r = np.empty(3), np.empty(3)
+        mat_vec(R_A, points[0], r_best)
         for i in range(1, points.shape[0]):
-            r = R_A @ points[i]
+            mat_vec(R_A, points[i], r)
             if r[2] > r_best[2]:
-                r_best = r
+                r_best[:] = r
         p_O[2] += r_best[2]
         for col in range(nv):
             J_O[2, col] += r_best[1] * J_A[0, col] - r_best[0] * J_A[1, col]
-    R_AhW = R_WAh.T
-    y[:] = R_AhW @ (p_Q - p_O)
-    J[:, :] = R_AhW @ (J_Q - J_O)
+    mat_t_vec(R_WAh, p_Q - p_O, y)
+    mat_t_mat(R_WAh, J_Q - J_O, J)
     if turns:
         for col in range(nv):
             J[0, col] += y[1] * J_psi[col]
             J[1, col] -= y[0] * J_psi[col]
-    bias[:] = R_AhW @ a_Q
+    mat_t_vec(R_WAh, a_Q, bias)
 
 
 @compiled
@@ -217,13 +308,18 @@ def heading_orientation(R_B, J_B, b_B, R_A, p_A, J_A, p_F, R_RAh, axes, extent,
     J_psi = np.empty(nv)
     heading_axes(R_A, p_A, p_F, axes, extent, 0.0 if axes != HEADING else fallback_rho2,
                  J_A, R_WAh, J_psi)
-    R_AhW = R_WAh.T
-    quaternion_of(R_RAh @ R_AhW @ R_B, y)
-    turned = R_AhW @ J_B[:3]
+    R_AhB, R_RB = np.empty((3, 3)), np.empty((3, 3))
+    mat_t_mat(R_WAh, R_B, R_AhB)
+    mat_mat(R_RAh, R_AhB, R_RB)
+    quaternion_of(R_RB, y)
+    turned = np.empty((3, nv))
+    mat_t_mat(R_WAh, J_B[:3], turned)
     for col in range(nv):
         turned[2, col] -= J_psi[col]
-    J[:, :] = R_RAh @ turned
-    bias[:] = R_RAh @ (R_AhW @ b_B[:3])
+    mat_mat(R_RAh, turned, J)
+    alpha = np.empty(3)
+    mat_t_vec(R_WAh, b_B[:3], alpha)
+    mat_vec(R_RAh, alpha, bias)
 
 
 @compiled
@@ -260,7 +356,7 @@ def evaluate(kinds, ints, floats, points, joints, R, p, Jf, bf, q, v, states, J_
                                     floats[c, EXTENT:EXTENT + 3], floats[c, FALLBACK], y, J,
                                     bias)
             states[s0:s0 + 4] = y
-            states[s0 + 4:s0 + 7] = J @ v
+            rows_vec(J, 0, v, states[s0 + 4:s0 + 7])
             J_out[r0:r0 + 3] = J
             bias_out[r0:r0 + 3] = bias
             continue
@@ -271,14 +367,17 @@ def evaluate(kinds, ints, floats, points, joints, R, p, Jf, bf, q, v, states, J_
             # The lowest of the points of B (the first of equally low ones, as np.argmin).
             pts = points[c, :ints[c, NUM_POINTS]]
             lowest = 0
-            z_lowest = p[b][2] + R[b][2] @ pts[0]
+            R_b = R[b]
+            z_lowest = p[b][2] + R_b[2, 0] * pts[0, 0] + R_b[2, 1] * pts[0, 1] + \
+                R_b[2, 2] * pts[0, 2]
             for i in range(1, pts.shape[0]):
-                z = p[b][2] + R[b][2] @ pts[i]
+                z = p[b][2] + R_b[2, 0] * pts[i, 0] + R_b[2, 1] * pts[i, 1] + \
+                    R_b[2, 2] * pts[i, 2]
                 if z < z_lowest:
                     lowest, z_lowest = i, z
             point_kinematics(R[b], p[b], Jf[b], bf[b], pts[lowest].copy(), v, y, J, bias)
             states[s0] = y[2] - floats[c, SURFACE_HEIGHT]
-            states[s0 + 1] = J[2] @ v
+            states[s0 + 1] = dot(J[2], v)
             J_out[r0] = J[2]
             bias_out[r0] = bias[2]
             continue
@@ -292,11 +391,11 @@ def evaluate(kinds, ints, floats, points, joints, R, p, Jf, bf, q, v, states, J_
                               J, bias)
         if kind == HEIGHT:
             states[s0] = y[2]
-            states[s0 + 1] = J[2] @ v
+            states[s0 + 1] = dot(J[2], v)
             J_out[r0] = J[2]
             bias_out[r0] = bias[2]
         else:
             states[s0:s0 + 3] = y
-            states[s0 + 3:s0 + 6] = J @ v
+            rows_vec(J, 0, v, states[s0 + 3:s0 + 6])
             J_out[r0:r0 + 3] = J
             bias_out[r0:r0 + 3] = bias
