@@ -113,6 +113,12 @@ def clip(x, lo, hi):
 
 
 @_helper
+def isfinite(x):
+    """Whether x is finite (generic: always True; a symbolic value has no number to check)."""
+    return math.isfinite(x)
+
+
+@_helper
 def where(condition, then_value, else_value):
     """``then_value if condition else else_value`` (both already evaluated)."""
     return then_value if condition else else_value
@@ -136,6 +142,7 @@ def _generic_clip(x, lo, hi):
 generic = types.SimpleNamespace(
     sqrt=_pm.sqrt, exp=_pm.exp, tanh=_pm.tanh, atan2=_pm.atan2, fabs=_pm.abs,
     maximum=_pm.max, minimum=_pm.min, clip=_generic_clip, where=_generic_where,
+    isfinite=lambda x: True,
 )
 
 _THIS_MODULE = None  # this module, set below (a kernel's global ``km`` names it)
@@ -216,6 +223,7 @@ __all__ = [
     "fabs",
     "for_scalar",
     "generic",
+    "isfinite",
     "kernel",
     "maximum",
     "minimum",

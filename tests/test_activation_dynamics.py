@@ -11,7 +11,7 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.symbolic import Evaluate, Variable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import ConstantVectorSource, Linearize, VectorLogSink
+from pydrake.systems.primitives import Linearize, VectorLogSink
 
 from drake_hds.errors import SimulationDivergedError
 from drake_hds.neural import STIMULUS_TERM_NAMES, ActivationDynamics, ActivationDynamicsParams
@@ -525,13 +525,15 @@ def test_expression_instantiation_gives_the_float_system_equations():
 
 def test_a_discrete_step_is_the_exponential_euler_step_of_the_equations():
     """With time_step h the state after one update is z + phi(lambda h) dz/dt per element,
-    lambda = 1/tau for u and the decay of the active branch of Eq. 11 for c."""
+    lambda = 1/tau for u and the decay of the active branch of Eq. 11 for c; the update
+    holds child_activation at the new state, which the port shows (and UpdateHeldOutputs
+    recomputes at the state as it is), and signals follow the state."""
     params = table_i_params(kappa=0.1, w_c=4.0)
     rng = np.random.default_rng(11)
     h = 0.02
     system = ActivationDynamics(params)
     discrete = ActivationDynamics(params, time_step=h)
-    assert discrete.num_continuous_states() == 0 and discrete.num_discrete_state_groups() == 1
+    assert discrete.num_continuous_states() == 0 and discrete.num_discrete_state_groups() == 2
     for _ in range(5):
         inp = _random_inputs(rng, 5)
         x = np.concatenate([rng.uniform(-3, 3, 5), rng.uniform(0, 1, 5)])
@@ -546,9 +548,24 @@ def test_a_discrete_step_is_the_exponential_euler_step_of_the_equations():
         expected = x + (1.0 - np.exp(-rates * h)) / rates * xdot
         d_context = discrete.CreateDefaultContext()
         fix_inputs(discrete, d_context, **inp)
-        d_context.SetDiscreteState(x)
-        updated = discrete.EvalUniquePeriodicDiscreteUpdate(d_context).value()
+        discrete.SetStateVector(d_context, x)
+        values = discrete.EvalUniquePeriodicDiscreteUpdate(d_context)
+        updated = values.get_vector(0).CopyToVector()
         np.testing.assert_allclose(updated, expected, rtol=1e-12, atol=1e-14)
+        # The held outputs: those of the continuous system at the new state.
+        context.SetContinuousState(updated)
+        d_context.SetDiscreteState(values)
+        for port in ("child_activation", "signals"):
+            np.testing.assert_allclose(discrete.GetOutputPort(port).Eval(d_context),
+                                       system.GetOutputPort(port).Eval(context),
+                                       rtol=1e-12, atol=1e-15, err_msg=port)
+        context.SetContinuousState(x)
+        discrete.SetStateVector(d_context, x)
+        discrete.UpdateHeldOutputs(d_context)
+        for port in ("child_activation", "signals"):
+            np.testing.assert_allclose(discrete.GetOutputPort(port).Eval(d_context),
+                                       system.GetOutputPort(port).Eval(context),
+                                       rtol=1e-12, atol=1e-15, err_msg=port)
 
 
 def test_discrete_steps_follow_the_continuous_solution():

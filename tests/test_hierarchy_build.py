@@ -47,37 +47,50 @@ def first_second(request, tmp_path_factory):
 def test_the_discrete_hierarchy_follows_the_continuous_equations(first_second):
     """On the undisturbed scenario's first second (the root activation at 0.5 s, Frontal and
     its first primitives coming on, the arm moving), the hierarchy stepping with the plant
-    (exponential-Euler steps of 1 ms) follows the continuous one: every on event at the same
-    logged sample, g and r within 0.01, p within 0.03 and the activations within 0.05 (the
-    largest differences fall on the steepest part of a neuron's switch, a fraction of a plant
-    step apart), with and without gated children."""
+    (exponential-Euler steps of 1 ms) follows the continuous one: every on and off event
+    within one logged sample (4 ms), g and r within 0.01, p within 0.03 and the activations
+    within 0.06, with and without gated children. The discrete MPs hold their outputs for a
+    step, so each is one plant step (1 ms) old: the largest differences fall on the steepest
+    part of a neuron's switch (up to 0.052), and in the first 20 ms, where the fingers settle
+    at a rate of g of up to 30/s, g is within 0.04."""
     (built, discrete), (_, continuous) = first_second["discrete"], first_second["continuous"]
     t = discrete["t"]
     np.testing.assert_array_equal(t, continuous["t"])
     spec = built.spec
     names = [*spec.primitives, *spec.skills]
+    settled = t >= 0.02
     on = 0
     for name in names:
-        for kind, atol in (("activation", 0.05), ("g", 0.01), ("r", 0.01), ("p", 0.03)):
+        for kind, atol in (("activation", 0.06), ("g", 0.01), ("r", 0.01), ("p", 0.03)):
             key = f"{name}.{kind}"
-            np.testing.assert_allclose(discrete[key], continuous[key], rtol=0, atol=atol,
-                                       err_msg=key)
+            np.testing.assert_allclose(discrete[key][settled], continuous[key][settled],
+                                       rtol=0, atol=atol, err_msg=key)
+            np.testing.assert_allclose(discrete[key], continuous[key], rtol=0,
+                                       atol=max(atol, 0.04), err_msg=key)
         a, b = discrete[f"{name}.activation"] > 0.5, continuous[f"{name}.activation"] > 0.5
-        np.testing.assert_array_equal(np.flatnonzero(np.diff(a)), np.flatnonzero(np.diff(b)),
-                                      err_msg=name)
+        switches, reference = np.flatnonzero(np.diff(a)), np.flatnonzero(np.diff(b))
+        assert len(switches) == len(reference), name
+        assert np.all(np.abs(switches - reference) <= 1), (name, switches, reference)
         on += a.any()
     assert on >= 4  # Grasp-Box, Frontal, Pre-Grasp and Fingers-Open
+    # The arm's path within 0.01 rad (about 15 ms of its motion at the end of the second:
+    # a step held at each level adds up to a few ms on each switch).
     nq = built.scene.plant.num_positions()
     np.testing.assert_allclose(discrete["plant.state"][:nq], continuous["plant.state"][:nq],
-                               rtol=0, atol=5e-3)
-    # Pre-Grasp (Frontal's first child, no other parent) gets Frontal's child activation:
-    # f(u_0), or a_Frontal f(u_0).
-    np.testing.assert_array_equal(discrete["Pre-Grasp.activation"],
-                                  discrete["Frontal.child_activation"][0])
+                               rtol=0, atol=1e-2)
+    # Pre-Grasp (Frontal's first child, no other parent) gets Frontal's child activation,
+    # f(u_0) or a_Frontal f(u_0), and holds it with its command for a step: equal to the
+    # activations' tolerance. Ungated, the held child activation is f(u_0) of the state
+    # exactly; gated, it takes a_Frontal of the step before.
+    np.testing.assert_allclose(discrete["Pre-Grasp.activation"],
+                               discrete["Frontal.child_activation"][0], rtol=0, atol=0.06)
     f = 1.0 / (1.0 + np.exp(-spec.skills["Frontal"].beta * discrete["Frontal.potential"][0]))
-    a = discrete["Frontal.activation"] if spec.skills["Frontal"].gate_children else 1.0
-    np.testing.assert_allclose(discrete["Frontal.child_activation"][0], a * f, rtol=1e-12,
-                               atol=1e-15)
+    if spec.skills["Frontal"].gate_children:
+        np.testing.assert_allclose(discrete["Frontal.child_activation"][0],
+                                   discrete["Frontal.activation"] * f, rtol=0, atol=0.06)
+    else:
+        np.testing.assert_allclose(discrete["Frontal.child_activation"][0], f, rtol=1e-12,
+                                   atol=1e-15)
     # Something happened: the root came on, Frontal rose and the hand moved.
     assert discrete[f"{spec.root}.activation"][-1] == 1.0
     assert discrete["Frontal.activation"].max() > 0.5
@@ -89,7 +102,8 @@ def test_one_output_pass_and_one_update_per_plant_step():
     """Over 100 plant steps (the root on, Frontal's reach under way, the predictor off), every
     MP, AD, the task kinematics and the controller compute each output they are read for
     once per step and update once per step: the plant's step and the hierarchy's read one
-    context."""
+    context. An MP's update computes its command and signals too, and an AD's its child
+    activation, held in discrete state: no callback reads them."""
     scenario = load_scenario("undisturbed", ["predictor.enabled=false", "duration=2.0"])
     with counting() as counts:
         built = build_scenario_diagram(scenario, log_signals=False)
@@ -108,11 +122,10 @@ def test_one_output_pass_and_one_update_per_plant_step():
         return {label: n for label, n in systems[(kind, name)].items() if n}
 
     for name in hierarchy.primitives:
-        assert calls("MovementPrimitive", name) == {
-            "command": steps, "signals": steps, "update": steps}, name
+        assert calls("MovementPrimitive", name) == {"update": steps}, name
     for name in hierarchy.skills:
         # The root's signals go to no parent.
-        expected = {"child_activation": steps, "update": steps}
+        expected = {"update": steps}
         if name != hierarchy.spec.root:
             expected["signals"] = steps
         assert calls("ActivationDynamics", name) == expected, name
@@ -148,8 +161,15 @@ def test_state_vector_layout_and_round_trip():
     systems = {**hierarchy.mp_systems, **hierarchy.ad_systems}
     for block in layout:
         system = systems[block.name]
-        own = system.GetMyContextFromRoot(context).get_discrete_state_vector().CopyToVector()
+        own = system.GetMyContextFromRoot(context).get_discrete_state(0).CopyToVector()
         np.testing.assert_array_equal(own, x[block.start : block.start + block.size])
+    # The held outputs follow the states set: each AD's child activation is f(u).
+    for name, ad in hierarchy.ad_systems.items():
+        u = ad.GetStateVector(ad.GetMyContextFromRoot(context))[: ad.num_neurons]
+        f = 1.0 / (1.0 + np.exp(-hierarchy.spec.skills[name].beta * u))
+        np.testing.assert_allclose(
+            ad.get_child_activation_output_port().Eval(ad.GetMyContextFromRoot(context)), f,
+            rtol=1e-12, err_msg=name)
     with pytest.raises(ValueError, match="expected .* finite numbers"):
         hierarchy.SetStateVector(context, x[:-1])
 

@@ -306,11 +306,13 @@ def test_diverging_run_stops_with_its_time_and_keeps_what_was_logged(tmp_path):
 def test_book_pushed_off_the_table_comes_to_rest_on_the_floor(tmp_path):
     """A 2 N s sideways push (20 N for 0.1 s) at the upright book's centre towards the
     table's near (-y) edge throws it off; it lands on the floor (world z = 0), 0.75 m below
-    the table top, and lies still there. The skills stay off (activated after the run)."""
+    the table top, and lies still there. The skills stay off (activated after the run). How
+    it tumbles and bounces is chaotic (a change at the level of rounding moves the landing by
+    centimetres), so the run is long enough for any landing to have come to rest."""
     out = tmp_path / "out"
     push = "disturbances=[{body: book, start: 0.0, duration: 0.1, force: [0, -20, 0]}]"
     result = _drake_hds(
-        "simulate", "undisturbed", "--set", "duration=1", "--set", "activation_time=10",
+        "simulate", "undisturbed", "--set", "duration=1.5", "--set", "activation_time=10",
         "--set", push, "--out", out, "--no-progress",
     )
     assert result.returncode == 1, result.stderr

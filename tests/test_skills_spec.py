@@ -356,6 +356,10 @@ def test_situation_and_responsibilities_at_the_start(built):
     context = diagram.CreateDefaultContext()
     scene = hierarchy.scene
     set_robot_configuration(scene, scene.plant.GetMyMutableContextFromRoot(context))
+    # The MPs' initialisation events set y_hat = y; the MPs and ADs hold their outputs in
+    # discrete state, which UpdateHeldOutputs sets at these states (as the first update does).
+    diagram.ExecuteInitializationEvents(context)
+    hierarchy.UpdateHeldOutputs(context)
     situation = hierarchy.situation
     situation_context = situation.GetMyContextFromRoot(context)
     book = scene.book_body

@@ -223,9 +223,15 @@ def ActivationDynamics_(T):
         exactly, the rest of the rates explicit
         (:func:`~drake_hds.interface.exponential_step_factor`). As h -> 0 this is explicit
         Euler; unlike it, it stays accurate at a look-ahead's 20 ms step against the 10 ms
-        cost rise. Advancing with the plant's step, the update reads the same context (the
-        same plant state, the same cached inputs) as the outputs that the controller read
-        for that step, so each output is computed once per step.
+        cost rise. The update also computes ``child_activation`` at the new state and holds
+        it in a second group of discrete state that the port shows, so that the children
+        read it with no callback: ungated it is f(u) of the state exactly; gated, it uses
+        the activation of the step before, one step (1 ms with the plant) behind the
+        neurons' tau of about 100 ms. It starts at rest (f(h), gated 0);
+        :meth:`UpdateHeldOutputs` recomputes it after :meth:`SetStateVector`. ``signals``
+        is computed from the state and the children's signals when read, so that it is
+        right from the start, before any update (a held value would need the children's
+        first).
 
         **Activation.** a is the probabilistic OR of the parents' activations
         (:func:`~drake_hds.interface.activation_or`); each parent's is read from its input
@@ -316,14 +322,18 @@ def ActivationDynamics_(T):
                                  else kernels.COMPETITION)
             self._gate = bool(p.gate_children)
             self._rates = km.for_scalar(kernels.rates, T)
-            self._step = km.for_scalar(kernels.step, T)
             self._child_activations = km.for_scalar(kernels.child_activations, T)
             self._signals = km.for_scalar(kernels.signals, T)
             self._stimulus_terms = km.for_scalar(kernels.stimulus_terms, T)
+            self._update_kernel = km.for_scalar(kernels.update, T)
 
             initial = np.concatenate([np.full(n, p.h), np.zeros(n)])
             if self._time_step > 0:
+                # The state, then the held child activation (at rest: f(h), gated 0).
                 self._state_index = self.DeclareDiscreteState(BasicVector_[T](initial))
+                child = np.zeros(n)
+                kernels.child_activations(initial[:n], p.beta, self._gate, 0.0, child)
+                self._child_index = self.DeclareDiscreteState(BasicVector_[T](child))
                 self.DeclarePeriodicDiscreteUpdateEvent(
                     period_sec=self._time_step, offset_sec=0.0,
                     update=callback(self, "update", self._update))
@@ -337,9 +347,15 @@ def ActivationDynamics_(T):
             self._activation_ports = [
                 self.DeclareVectorInputPort(parent.name, parent.size) for parent in self._parents
             ]
+            self._single_parent = ((self._activation_ports[0], self._parents[0].index)
+                                   if len(self._parents) == 1 else None)
             self._child_ports = [
                 self.DeclareVectorInputPort(f"{child}.signals", 3) for child in p.children
             ]
+            # Scratch of the kernels: float arrays, reused (object arrays are made per call).
+            if self._is_float:
+                self._grp = np.zeros((n, 3))
+                self._work = [np.zeros(n) for _ in range(3)]
             self._predicted_cost = self.DeclareVectorInputPort("predicted_cost", 1)
             activation = {port.ticket() for port in self._activation_ports}
             children = {port.ticket() for port in self._child_ports}
@@ -349,9 +365,13 @@ def ActivationDynamics_(T):
                 return self.DeclareVectorOutputPort(
                     name, size, callback(self, name, calc), prerequisites_of_calc=prerequisites)
 
-            self._child_activation = output(
-                "child_activation", n, self._calc_child_activation,
-                state | activation if self._gate else state)
+            if self._time_step > 0:
+                self._child_activation = self.DeclareStateOutputPort(
+                    "child_activation", self._child_index)
+            else:
+                self._child_activation = output(
+                    "child_activation", n, self._calc_child_activation,
+                    state | activation if self._gate else state)
             self._signals_port = output("signals", 3, self._calc_signals, state | children)
             output("activation", 1, self._calc_activation, activation)
             output("potential", n, lambda context, out: out.SetFromVector(
@@ -360,8 +380,12 @@ def ActivationDynamics_(T):
                 self._state(context)[n:]), state)
             output("stimulus", n, self._calc_stimulus, everything)
             output("stimulus_terms", 6 * n, self._calc_stimulus_terms, everything)
-            self._state_port = output("state", 2 * n, lambda context, out: out.SetFromVector(
-                self._state(context)), state)
+            if self._time_step > 0:
+                self._state_port = self.DeclareStateOutputPort("state", self._state_index)
+            else:
+                self._state_port = output(
+                    "state", 2 * n, lambda context, out: out.SetFromVector(
+                        self._state(context)), state)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._params, parents=other._parents,
@@ -419,11 +443,23 @@ def ActivationDynamics_(T):
             return np.array(self._state(context))
 
         def SetStateVector(self, context, x) -> None:
-            """Sets [u; c] in ``context`` (this system's own)."""
+            """Sets [u; c] in ``context`` (this system's own). With a time step the held
+            outputs stay as they are until the next update or :meth:`UpdateHeldOutputs`."""
             if self._state_index is None:
                 context.SetContinuousState(x)
             else:
                 context.SetDiscreteState(self._state_index, x)
+
+        def UpdateHeldOutputs(self, context) -> None:
+            """With a time step: sets the held ``child_activation`` to its value at the
+            state in ``context`` (this system's own), with the activation as it is (what an
+            update computes at the state it makes). Without: nothing to do."""
+            if self._state_index is None:
+                return
+            values = self.AllocateDiscreteVariables()
+            self._advance(context, values, 0.0)
+            context.SetDiscreteState(self._child_index,
+                                     values.get_vector(self._child_index).CopyToVector())
 
         # --- evaluation -----------------------------------------------------------------
 
@@ -435,11 +471,20 @@ def ActivationDynamics_(T):
             return vector.get_value() if self._is_float else vector.CopyToVector()
 
         def _activation(self, context):
+            if self._single_parent is not None and self._is_float:
+                port, index = self._single_parent
+                return min(1.0, max(0.0, port.Eval(context)[index]))
             return activation_or([port.Eval(context)[parent.index] for port, parent
                                   in zip(self._activation_ports, self._parents, strict=True)])
 
         def _children(self, context) -> np.ndarray:
-            return np.array([port.Eval(context) for port in self._child_ports])
+            """The children's (g, r, p), (N, 3)."""
+            if not self._is_float:
+                return np.array([port.Eval(context) for port in self._child_ports])
+            grp = self._grp
+            for i, port in enumerate(self._child_ports):
+                grp[i] = port.Eval(context)
+            return grp
 
         def _cost(self, context):
             port = self._predicted_cost
@@ -473,28 +518,48 @@ def ActivationDynamics_(T):
                 self._calc_derivatives(context, derivatives)
 
         def _update(self, context, discrete_state):
+            self._advance(context, discrete_state, self._time_step)
+
+        def _advance(self, context, discrete_state, dt: float) -> None:
+            """The next state (``dt`` 0: the state as it is) and the held child activation
+            at it into ``discrete_state``."""
             n = self._n
             x = self._state(context)
-            o, du, dc, u_next, c_next = self._scratch(5)
-            self._step(x[:n], x[n:], self._activation(context), self._children(context),
-                       self._cost(context), self._W_i, self._W_g, self._inv_tau, self._k,
-                       self._time_step, o, du, dc, u_next, c_next)
-            x_next = np.concatenate([u_next, c_next])
-            self._check(context, x_next, "state update")
-            discrete_state.set_value(self._state_index, x_next)
+            groups = (self._state_index, self._child_index)
+            if self._is_float:
+                x_next, child = (discrete_state.get_mutable_value(i) for i in groups)
+                work = self._work
+            else:
+                x_next, child = km.scalar_array(T, 2 * n), km.scalar_array(T, n)
+                work = self._scratch(3)
+            finite = self._update_kernel(
+                x[:n], x[n:], self._activation(context), self._children(context),
+                self._cost(context), self._W_i, self._W_g, self._inv_tau, self._k, dt,
+                self._gate, *work, x_next, child)
+            if not finite:
+                self._check(context, x_next, "state update")
+            if not self._is_float:
+                for index, value in zip(groups, (x_next, child), strict=True):
+                    discrete_state.set_value(index, value)
+
+        def _output(self, output, size: int):
+            """The port's vector in place (float), or an object array to copy in."""
+            return output.get_mutable_value() if self._is_float else km.scalar_array(T, size)
 
         def _calc_child_activation(self, context, output):
             x = self._state(context)
             a = self._activation(context) if self._gate else 1.0
-            out = km.scalar_array(T, self._n)
+            out = self._output(output, self._n)
             self._child_activations(x[: self._n], self._params.beta, self._gate, a, out)
-            output.SetFromVector(out)
+            if not self._is_float:
+                output.SetFromVector(out)
 
         def _calc_signals(self, context, output):
-            out = km.scalar_array(T, 3)
+            out = self._output(output, 3)
             self._signals(self._state(context)[: self._n], self._children(context),
                           self._params.beta, self._aggregation, out)
-            output.SetFromVector(out)
+            if not self._is_float:
+                output.SetFromVector(out)
 
         def _calc_activation(self, context, output):
             output.SetFromVector([self._activation(context)])

@@ -87,13 +87,18 @@ def step(u, c, a, grp, C, W_i, W_g, inv_tau, k, dt, o, du, dc, u_next, c_next):
     """The state after one exponential-Euler step of ``dt``: each u_i with its leak 1/tau_i
     (:func:`~drake_hds.interface.exponential_step_factor`), each c_i with the decay of its
     branch of Eq. 11 (1/rise + 1/decay while c_i rises to f(u_i) C, 1/decay otherwise); the
-    rest of the rates explicit. ``o``, ``du``, ``dc`` are scratch (N each)."""
+    rest of the rates explicit. ``o``, ``du``, ``dc`` are scratch (N each). Returns whether
+    every value is finite (always True for a symbolic scalar type)."""
     rates(u, c, a, grp, C, W_i, W_g, inv_tau, k, o, du, dc)
     inv_rise, inv_decay = k[7], k[8]
+    finite = True
     for i in range(u.shape[0]):
         u_next[i] = u[i] + exponential_step_factor(inv_tau[i], dt) * du[i]
         decay = km.where(o[i] * C > c[i], inv_rise + inv_decay, inv_decay)
         c_next[i] = c[i] + exponential_step_factor(decay, dt) * dc[i]
+        if not (km.isfinite(u_next[i]) and km.isfinite(c_next[i])):
+            finite = False
+    return finite
 
 
 @kernel
@@ -131,6 +136,25 @@ def signals(u, grp, beta, aggregation, out):
     out[2] = p
 
 
+@kernel
+def update(u, c, a, grp, C, W_i, W_g, inv_tau, k, dt, gate, o, du, dc, x_next, child):
+    """One step of a discrete AD in one call: the next state [u; c] into ``x_next``
+    (:func:`step`; with ``dt`` 0 the state as it is) and the children's activations at it
+    (:func:`child_activations`, with this step's a) into ``child``. Returns whether the
+    next state is finite."""
+    n = u.shape[0]
+    if dt > 0.0:
+        finite = step(u, c, a, grp, C, W_i, W_g, inv_tau, k, dt, o, du, dc, x_next[:n],
+                      x_next[n:])
+    else:
+        finite = True
+        for i in range(n):
+            x_next[i] = u[i]
+            x_next[n + i] = c[i]
+    child_activations(x_next[:n], k[1], gate, a, child)
+    return finite
+
+
 __all__ = [
     "COMPETITION",
     "SCALARS",
@@ -142,4 +166,5 @@ __all__ = [
     "signals",
     "step",
     "stimulus_terms",
+    "update",
 ]

@@ -357,12 +357,13 @@ class Lookahead:
             v = x[plant.num_positions():].copy()
             v[self._environment_v] = 0.0  # the perceived environment stands still
             plant.SetPositionsAndVelocities(pc, np.concatenate([x[: plant.num_positions()], v]))
-        self.hierarchy.SetStateVector(context, hierarchy_state)
         self._root_input.FixValue(context, [float(root_activation)])
         if self._contact_input is not None:
             self._contact_input.FixValue(
                 context, contact_results if contact_results is not None else ContactResults()
             )
+        # The held outputs too, from these states and inputs.
+        self.hierarchy.SetStateVector(context, hierarchy_state)
         N = self.num_steps
         times = h * np.arange(1, N + 1)
         costs, distances = np.full(N, np.nan), np.full(N, np.nan)

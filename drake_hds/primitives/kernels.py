@@ -39,27 +39,27 @@ CONSTANT, GAUSSIAN_MIXTURE, SIGMOID = 0, 1, 2
 
 
 @kernel
-def responsibility(kind, s, centers, inv_widths, weights, direction, threshold, steepness,
-                   value):
-    """r in [0, 1] for the situation s: ``value`` (CONSTANT); the unnormalised Gaussian
-    mixture min(1, sum_k w_k exp(-1/2 |(s - c_k) / sigma_k|^2)) (GAUSSIAN_MIXTURE); or the
-    logistic function of steepness (direction . s - threshold), written so that exp never
-    overflows (SIGMOID)."""
+def responsibility(kind, s, model, K, d):
+    """r in [0, 1] for the situation s (d) and the model's constants ``model``: [value]
+    (CONSTANT); [centers (K d); 1/widths (K d); weights (K)] for the unnormalised Gaussian
+    mixture min(1, sum_k w_k exp(-1/2 |(s - c_k) / sigma_k|^2)) (GAUSSIAN_MIXTURE); or
+    [direction (d); threshold; steepness] for the logistic function of steepness
+    (direction . s - threshold), written so that exp never overflows (SIGMOID)."""
     if kind == CONSTANT:
-        return value
+        return model[0]
     if kind == GAUSSIAN_MIXTURE:
         r = 0.0
-        for j in range(centers.shape[0]):
+        for j in range(K):
             q = 0.0
-            for d in range(centers.shape[1]):
-                e = (s[d] - centers[j, d]) * inv_widths[j, d]
+            for i in range(d):
+                e = (s[i] - model[j * d + i]) * model[K * d + j * d + i]
                 q = q + e * e
-            r = r + weights[j] * km.exp(-0.5 * q)
+            r = r + model[2 * K * d + j] * km.exp(-0.5 * q)
         return km.minimum(1.0, r)
     z = 0.0
-    for d in range(direction.shape[0]):
-        z = z + direction[d] * s[d]
-    z = steepness * (z - threshold)
+    for i in range(d):
+        z = z + model[i] * s[i]
+    z = model[d + 1] * (z - model[d])
     e = km.exp(-km.fabs(z))
     return km.where(z >= 0.0, 1.0 / (1.0 + e), e / (1.0 + e))
 
@@ -384,3 +384,124 @@ def dmp_advance(goal, y, ydot, x, a, cmd, k, W, basis, scaling, dt, out):
                    + dmp_forcing(phase, goal, y0, W, basis, scaling, j)) / tau
         out[n + 1 + j] = follow(z, f_z, a * alpha_z / tau, 0.0, dt) if dt > 0.0 else f_z
         out[2 * n + 1 + j] = x[2 * n + 1 + j] if dt > 0.0 else 0.0 * z
+
+
+# ------------------------------------------------------------------------------ a whole primitive
+# A primitive of P parts is a table ``ints`` (P x NUM_INTS, the columns below) and one flat
+# array ``data`` of every part's constants; the drivers run each part's kernels on its slices
+# of the inputs and the state and combine the parts, in one call per output or update.
+
+LINEAR, FINGERS, ORIENTATION, DMP = 0, 1, 2, 3
+(KIND, N, M, NUM_DS, Y0, S0, X0, C0, G0, K0, K_LEN, BOX0, R_KIND, R0, R_LEN, R_K, R_D, R_SRC,
+ DMP_N, DMP_W0, DMP_BASIS0, DMP_SCALING0) = range(22)
+NUM_INTS = 22
+#: Sources of a part's situation (R_SRC).
+FROM_SITUATION, FROM_TASK_STATE, FROM_NOTHING = 0, 1, 2
+#: The scratch a driver needs, per call.
+SCRATCH = 16
+
+
+@kernel
+def primitive_command(ints, data, goals, task, x, scratch, out):
+    """ydot_des of every part into ``out`` (sum_k m_k)."""
+    for p in range(ints.shape[0]):
+        kind, n = ints[p, KIND], ints[p, N]
+        y0, x0, c0, g0 = ints[p, Y0], ints[p, X0], ints[p, C0], ints[p, G0]
+        k = data[ints[p, K0] : ints[p, K0] + ints[p, K_LEN]]
+        y = task[y0 : y0 + n]
+        xs = x[x0 : x0 + n + ints[p, NUM_DS]]
+        goal = goals[g0 : g0 + n]
+        o = out[c0 : c0 + ints[p, M]]
+        if kind == LINEAR or kind == FINGERS:
+            box0 = ints[p, BOX0]
+            box = data[box0 : box0 + 2 * n] if box0 >= 0 else data[0:0]
+            attractor_command(goal, y, xs, k, box, o)
+        elif kind == ORIENTATION:
+            orientation_command(goal, y, xs, k, scratch[:8], o)
+        else:
+            dmp_command(xs, k, o)
+
+
+@kernel
+def primitive_signals(ints, data, goals, task, situation, grasp, x, scratch, out):
+    """(g, r, p) into ``out``: g = max, r = min and p = max over the parts."""
+    for p in range(ints.shape[0]):
+        kind, n = ints[p, KIND], ints[p, N]
+        y0, x0, g0 = ints[p, Y0], ints[p, X0], ints[p, G0]
+        k = data[ints[p, K0] : ints[p, K0] + ints[p, K_LEN]]
+        y = task[y0 : y0 + n]
+        xs = x[x0 : x0 + n + ints[p, NUM_DS]]
+        goal = goals[g0 : g0 + n]
+        source, d = ints[p, R_SRC], ints[p, R_D]
+        if source == FROM_SITUATION:
+            s = situation[ints[p, S0] : ints[p, S0] + d]
+        elif source == FROM_TASK_STATE:
+            s = y
+        else:
+            s = y[0:0]
+        r = responsibility(ints[p, R_KIND], s, data[ints[p, R0] : ints[p, R0] + ints[p, R_LEN]],
+                           ints[p, R_K], d)
+        grp = scratch[:3]
+        if kind == LINEAR:
+            attractor_signals(goal, y, xs, k, r, grp)
+        elif kind == FINGERS:
+            fingers_signals(goal, y, xs, k, r, grasp, grp)
+        elif kind == ORIENTATION:
+            orientation_signals(goal, y, xs, k, r, scratch[3:11], grp)
+        else:
+            dmp_signals(goal, y, xs, k, r, grp)
+        if p == 0:
+            out[0], out[1], out[2] = grp[0], grp[1], grp[2]
+        else:
+            out[0] = km.maximum(out[0], grp[0])
+            out[1] = km.minimum(out[1], grp[1])
+            out[2] = km.maximum(out[2], grp[2])
+
+
+@kernel
+def primitive_advance(ints, data, goals, task, x, a, cmd, grasp, dt, scratch, out):
+    """Every part's state rates (dt 0) or next state (dt > 0) into ``out``; returns whether
+    every value is finite (always True for a symbolic scalar type)."""
+    for p in range(ints.shape[0]):
+        kind, n, m = ints[p, KIND], ints[p, N], ints[p, M]
+        y0, x0, c0 = ints[p, Y0], ints[p, X0], ints[p, C0]
+        size = n + ints[p, NUM_DS]
+        k = data[ints[p, K0] : ints[p, K0] + ints[p, K_LEN]]
+        y = task[y0 : y0 + n]
+        ydot = task[y0 + n : y0 + n + m]
+        xs = x[x0 : x0 + size]
+        c = cmd[c0 : c0 + m]
+        o = out[x0 : x0 + size]
+        if kind == LINEAR:
+            attractor_advance(y, ydot, xs, a, c, k, dt, o)
+        elif kind == FINGERS:
+            fingers_advance(y, ydot, xs, a, c, k, grasp, dt, o)
+        elif kind == ORIENTATION:
+            orientation_advance(y, ydot, xs, a, c, k, scratch[:3], dt, o)
+        else:
+            num_basis = ints[p, DMP_N]
+            W = data[ints[p, DMP_W0] : ints[p, DMP_W0] + n * num_basis].reshape((n, num_basis))
+            basis = data[ints[p, DMP_BASIS0] : ints[p, DMP_BASIS0] + 2 * num_basis]
+            scaling = data[ints[p, DMP_SCALING0] : ints[p, DMP_SCALING0] + 2 * n]
+            goal = goals[ints[p, G0] : ints[p, G0] + n]
+            dmp_advance(goal, y, ydot, xs, a, c, k, W, basis, scaling, dt, o)
+    finite = True
+    for i in range(out.shape[0]):
+        if not km.isfinite(out[i]):
+            finite = False
+    return finite
+
+
+@kernel
+def primitive_update(ints, data, goals, task, next_task, situation, grasp, x, a, dt, scratch,
+                     command, signals, x_next):
+    """One step of a discrete primitive in one call: its outputs for the step that follows
+    (``command`` = [ydot_des; a] and ``signals`` = (g, r, p), from the state x and the inputs
+    of this step) and its next state (from ``next_task``, the task state with the rate of y
+    over the step); returns whether the next state is finite."""
+    m = command.shape[0] - 1
+    primitive_command(ints, data, goals, task, x, scratch, command[:m])
+    command[m] = a
+    primitive_signals(ints, data, goals, task, situation, grasp, x, scratch, signals)
+    return primitive_advance(ints, data, goals, next_task, x, a, command, grasp, dt, scratch,
+                             x_next)

@@ -14,9 +14,9 @@ and calls its kernels (:mod:`drake_hds.primitives.kernels`):
   angular velocity (:class:`~drake_hds.primitives.OrientationAttractorConfig`);
 - :class:`DmpLaw`: a discrete dynamic movement primitive (:class:`~drake_hds.primitives.DmpConfig`).
 
-:func:`make_law` picks the law of a config. A law is bound to a scalar type with
-:meth:`PartLaw.bind`, which returns the three calls a system makes per part (command,
-signals, advance), with the constants converted once for the kernels of that type.
+:func:`make_law` picks the law of a config. :func:`pack` lays the parts of one primitive out
+for the kernels' drivers (:func:`~drake_hds.primitives.kernels.primitive_command`, ...): a
+table of integers per part and one flat array of every part's constants.
 """
 
 from __future__ import annotations
@@ -26,7 +26,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_hds import kernel as km
 from drake_hds.primitives import kernels as k
 from drake_hds.primitives.config import (
     ConstantResponsibility,
@@ -42,76 +41,46 @@ from drake_hds.primitives.config import (
 _MIN_AMPLITUDE = 1e-9
 
 
-def _data(T, values) -> np.ndarray:
-    """Constants for the kernels of scalar type T: a float array, or an object array of
-    Python floats."""
-    array = np.ascontiguousarray(values, dtype=float)
-    return array if T is float else array.astype(object)
-
-
 class Responsibility:
-    """r(s) of a responsibility config (:mod:`drake_hds.primitives.config`).
+    """r(s) of a responsibility config (:mod:`drake_hds.primitives.config`), as the kernel
+    :func:`~drake_hds.primitives.kernels.responsibility` reads it.
 
     Attributes:
         source: ``"situation"`` (the primitive's ``situation`` input), ``"task_state"`` (the
             part's own y) or ``"none"`` (a constant).
-        size: the size of s that it reads (0 for a constant).
+        size: the size d of s that it reads (0 for a constant).
+        kind: the kernel's code of the model; components: K of a Gaussian mixture.
+        model: the model's constants, flat (see the kernel).
     """
 
     def __init__(self, config: ResponsibilityConfig):
         config.validate()
         self.size = config.situation_size()
         self.source = getattr(config, "source", "situation") if self.size else "none"
-        centers = np.zeros((0, 0))
-        inv_widths = np.zeros((0, 0))
-        weights = np.zeros(0)
-        direction = np.zeros(0)
-        threshold = steepness = value = 0.0
+        self.components = 0
         if isinstance(config, ConstantResponsibility):
-            kind, value = k.CONSTANT, float(config.value)
+            self.kind, self.model = k.CONSTANT, [float(config.value)]
         elif isinstance(config, GaussianMixtureResponsibility):
-            kind = k.GAUSSIAN_MIXTURE
+            self.kind = k.GAUSSIAN_MIXTURE
             centers = np.asarray(config.centers, dtype=float)
-            inv_widths = 1.0 / np.asarray(config.widths, dtype=float)
+            self.components = len(centers)
             weights = (np.asarray(config.weights, dtype=float) if config.weights
                        else np.ones(len(centers)))
+            self.model = np.concatenate([
+                centers.ravel(), (1.0 / np.asarray(config.widths, dtype=float)).ravel(),
+                weights]).tolist()
         elif isinstance(config, SigmoidResponsibility):
-            kind = k.SIGMOID
-            direction = np.asarray(config.direction, dtype=float)
-            threshold, steepness = float(config.threshold), float(config.steepness)
+            self.kind = k.SIGMOID
+            self.model = [*map(float, config.direction), float(config.threshold),
+                          float(config.steepness)]
         else:  # pragma: no cover - validate() rejects other types first.
             raise ValueError(f"responsibility: unknown model {config!r}")
-        self._kind = kind
-        self._arrays = (centers, inv_widths, weights, direction)
-        self._scalars = (threshold, steepness, value)
 
-    def bind(self, T):
-        """r(s) for kernels of scalar type T (s: a vector of T, empty for a constant)."""
-        kernel = km.for_scalar(k.responsibility, T)
-        arrays = tuple(_data(T, a) for a in self._arrays)
-        kind, (threshold, steepness, value) = self._kind, self._scalars
-        empty = km.scalar_array(T, 0)
-
-        def evaluate(s=None):
-            return kernel(kind, empty if s is None else s, *arrays, threshold, steepness,
-                          value)
-
-        return evaluate
-
-
-@dataclass(frozen=True)
-class BoundLaw:
-    """A law's calls for one scalar type (see :meth:`PartLaw.bind`):
-
-    - ``command(goal, y, x, out)``: ydot_des (m) into ``out``;
-    - ``signals(goal, y, x, r, grasp, out)``: (g, r, p) into ``out``, given r;
-    - ``advance(goal, y, ydot, x, a, cmd, grasp, dt, out)``: the state's rates (dt 0) or its
-      next value (dt > 0) into ``out``.
-    """
-
-    command: object
-    signals: object
-    advance: object
+    def __call__(self, s=None) -> float:
+        """r(s) for a float situation s (None for a model that reads none)."""
+        s = np.zeros(0) if s is None else np.asarray(s, dtype=float)
+        return float(k.responsibility(self.kind, s, np.asarray(self.model, dtype=float),
+                                      self.components, self.size))
 
 
 class PartLaw:
@@ -129,6 +98,7 @@ class PartLaw:
         responsibility: the part's :class:`Responsibility`.
     """
 
+    kind: int = k.LINEAR
     num_ds: int = 0
     reads_grasp: bool = False
     command_reads_y: bool = True
@@ -152,8 +122,17 @@ class PartLaw:
         """The DS state at initialisation, for the measured y (and grasp [F, L])."""
         return []
 
-    def bind(self, T) -> BoundLaw:  # pragma: no cover - every law overrides it
-        raise NotImplementedError
+    def constants(self) -> list[float]:
+        """The constants k of the part's kernels (their layout: the kernels' module)."""
+        return list(self._k)
+
+    def box(self) -> list[float] | None:
+        """An avoided box's [center; half extents], or None."""
+        return None
+
+    def dmp_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """A DMP's (W (n x N), basis [c; h] (2 N), scaling [scaled; 1/amplitude] (2 n))."""
+        return None
 
 
 class LinearAttractorLaw(PartLaw):
@@ -180,17 +159,8 @@ class LinearAttractorLaw(PartLaw):
     def initial_ds(self, y, grasp):
         return [float(v) for v in y] if self.latched else []
 
-    def bind(self, T) -> BoundLaw:
-        command = km.for_scalar(k.attractor_command, T)
-        signals = km.for_scalar(k.attractor_signals, T)
-        advance = km.for_scalar(k.attractor_advance, T)
-        data, box = _data(T, self._k), _data(T, self._box)
-        return BoundLaw(
-            command=lambda goal, y, x, out: command(goal, y, x, data, box, out),
-            signals=lambda goal, y, x, r, grasp, out: signals(goal, y, x, data, r, out),
-            advance=lambda goal, y, ydot, x, a, cmd, grasp, dt, out: advance(
-                y, ydot, x, a, cmd, data, dt, out),
-        )
+    def box(self):
+        return self._box.tolist() if self._box.size else None
 
 
 class FingersCloseLaw(LinearAttractorLaw):
@@ -209,6 +179,7 @@ class FingersCloseLaw(LinearAttractorLaw):
     [F_hat; L_hat (with load_error_scale)], started at the measured F and L.
     """
 
+    kind = k.FINGERS
     reads_grasp = True
 
     def __init__(self, config: FingersConfig):
@@ -230,18 +201,6 @@ class FingersCloseLaw(LinearAttractorLaw):
             raise ValueError(f"{self.name}: the initial state needs the measured grasp [F, L]")
         return [float(grasp[0])] + ([float(grasp[1])] if self.reads_load else [])
 
-    def bind(self, T) -> BoundLaw:
-        command = km.for_scalar(k.attractor_command, T)
-        signals = km.for_scalar(k.fingers_signals, T)
-        advance = km.for_scalar(k.fingers_advance, T)
-        data, box = _data(T, self._k), _data(T, self._box)
-        return BoundLaw(
-            command=lambda goal, y, x, out: command(goal, y, x, data, box, out),
-            signals=lambda goal, y, x, r, grasp, out: signals(goal, y, x, data, r, grasp, out),
-            advance=lambda goal, y, ydot, x, a, cmd, grasp, dt, out: advance(
-                y, ydot, x, a, cmd, data, grasp, dt, out),
-        )
-
 
 class OrientationAttractorLaw(PartLaw):
     """The saturated attractor on an orientation (see
@@ -254,6 +213,8 @@ class OrientationAttractorLaw(PartLaw):
     1/2 (0, v_exp) y_hat + (y - y_hat) / T_p, and p = min(1, angle(y, y_hat) / error_scale).
     y and -y are the same orientation; p and e take that into account. A latched goal keeps
     q_L (4) as DS state."""
+
+    kind = k.ORIENTATION
 
     def __init__(self, config: OrientationAttractorConfig):
         config.validate()
@@ -269,23 +230,6 @@ class OrientationAttractorLaw(PartLaw):
 
     def initial_ds(self, y, grasp):
         return [float(v) for v in y] if self.latched else []
-
-    def bind(self, T) -> BoundLaw:
-        command = km.for_scalar(k.orientation_command, T)
-        signals = km.for_scalar(k.orientation_signals, T)
-        advance = km.for_scalar(k.orientation_advance, T)
-        data = _data(T, self._k)
-
-        def scratch(size):
-            return km.scalar_array(T, size)
-
-        return BoundLaw(
-            command=lambda goal, y, x, out: command(goal, y, x, data, scratch(8), out),
-            signals=lambda goal, y, x, r, grasp, out: signals(
-                goal, y, x, data, r, scratch(8), out),
-            advance=lambda goal, y, ydot, x, a, cmd, grasp, dt, out: advance(
-                y, ydot, x, a, cmd, data, scratch(3), dt, out),
-        )
 
 
 def rotation_vector_between(q_from: Sequence[float], q_to: Sequence[float]) -> np.ndarray:
@@ -326,6 +270,7 @@ class DmpLaw(PartLaw):
     a = 0 the phase and the velocity state stand still. DS state [x (1); z (n); y0 (n)], y0 the
     y at initialisation (for the amplitude scaling of f)."""
 
+    kind = k.DMP
     command_reads_y = False
     command_reads_state = True
     advance_reads_goal = True
@@ -349,18 +294,8 @@ class DmpLaw(PartLaw):
     def initial_ds(self, y, grasp):
         return [1.0] + [0.0] * self.num_y + [float(v) for v in y]
 
-    def bind(self, T) -> BoundLaw:
-        command = km.for_scalar(k.dmp_command, T)
-        signals = km.for_scalar(k.dmp_signals, T)
-        advance = km.for_scalar(k.dmp_advance, T)
-        data, W = _data(T, self._k), _data(T, self._W)
-        basis, scaling = _data(T, self._basis), _data(T, self._scaling)
-        return BoundLaw(
-            command=lambda goal, y, x, out: command(x, data, out),
-            signals=lambda goal, y, x, r, grasp, out: signals(goal, y, x, data, r, out),
-            advance=lambda goal, y, ydot, x, a, cmd, grasp, dt, out: advance(
-                goal, y, ydot, x, a, cmd, data, W, basis, scaling, dt, out),
-        )
+    def dmp_arrays(self):
+        return self._W, self._basis, self._scaling
 
     def forcing(self, x: float, goal: Sequence[float], y0: Sequence[float]) -> np.ndarray:
         """f(x) (n) for the phase x, goal y* and start y0 (floats)."""
@@ -368,6 +303,68 @@ class DmpLaw(PartLaw):
         goal, y0 = np.asarray(goal, dtype=float), np.asarray(y0, dtype=float)
         return np.array([k.dmp_forcing(float(x), goal, y0, self._W, self._basis,
                                        self._scaling, j) for j in range(n)])
+
+
+@dataclass(frozen=True)
+class PackedParts:
+    """The parts of one primitive as the kernels' drivers read them (see :func:`pack`).
+
+    Attributes:
+        ints: (P, NUM_INTS) the table of the parts (the columns of
+            :mod:`drake_hds.primitives.kernels`).
+        data: every part's constants, flat.
+        num_states, num_commands, num_goals: the sizes of the state, command and goal
+            vectors of the primitive.
+    """
+
+    ints: np.ndarray
+    data: np.ndarray
+    num_states: int
+    num_commands: int
+    num_goals: int
+
+
+def pack(parts: Sequence[PartLaw], task_starts: Sequence[int],
+         situation_starts: Sequence[int]) -> PackedParts:
+    """Lays out the parts of one primitive: part p reads its [y; ydot] at ``task_starts[p]``
+    of the task state and its situation at ``situation_starts[p]`` (-1: none); its state,
+    command and goal follow those of the parts before it."""
+    ints = np.zeros((len(parts), k.NUM_INTS), dtype=np.int64)
+    data: list[float] = []
+
+    def put(values) -> int:
+        start = len(data)
+        data.extend(float(v) for v in np.ravel(values))
+        return start
+
+    x0 = c0 = g0 = 0
+    for p, part in enumerate(parts):
+        row = ints[p]
+        row[k.KIND], row[k.N], row[k.M], row[k.NUM_DS] = (
+            part.kind, part.num_y, part.num_ydot, part.num_ds)
+        row[k.Y0], row[k.S0], row[k.X0], row[k.C0], row[k.G0] = (
+            task_starts[p], situation_starts[p], x0, c0, g0)
+        constants = part.constants()
+        row[k.K0], row[k.K_LEN] = put(constants), len(constants)
+        box = part.box()
+        row[k.BOX0] = put(box) if box is not None else -1
+        r = part.responsibility
+        row[k.R_KIND], row[k.R_LEN], row[k.R_K], row[k.R_D] = (
+            r.kind, len(r.model), r.components, r.size)
+        row[k.R0] = put(r.model)
+        row[k.R_SRC] = {"situation": k.FROM_SITUATION, "task_state": k.FROM_TASK_STATE,
+                        "none": k.FROM_NOTHING}[r.source]
+        dmp = part.dmp_arrays()
+        if dmp is not None:
+            W, basis, scaling = dmp
+            row[k.DMP_N] = W.shape[1]
+            row[k.DMP_W0], row[k.DMP_BASIS0], row[k.DMP_SCALING0] = (
+                put(W), put(basis), put(scaling))
+        x0 += part.num_states
+        c0 += part.num_ydot
+        g0 += part.num_y
+    return PackedParts(ints=ints, data=np.array(data, dtype=float), num_states=x0,
+                       num_commands=c0, num_goals=g0)
 
 
 def make_law(config) -> PartLaw:
@@ -388,14 +385,15 @@ def make_law(config) -> PartLaw:
 
 
 __all__ = [
-    "BoundLaw",
     "DmpLaw",
     "FingersCloseLaw",
     "LinearAttractorLaw",
     "OrientationAttractorLaw",
+    "PackedParts",
     "PartLaw",
     "Responsibility",
     "dmp_basis",
     "make_law",
+    "pack",
     "rotation_vector_between",
 ]

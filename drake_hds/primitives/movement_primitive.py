@@ -16,7 +16,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import BasicVector_, DiagramBuilder, LeafSystem_, OutputPort
+from pydrake.systems.framework import (
+    BasicVector_,
+    ContinuousStateIndex,
+    DiagramBuilder,
+    LeafSystem_,
+    OutputPort,
+)
 from pydrake.systems.primitives import Multiplexer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
@@ -24,6 +30,7 @@ from drake_hds import kernel as km
 from drake_hds.errors import SimulationDivergedError
 from drake_hds.instrument import callback
 from drake_hds.interface import ActivationInput, activation_or, check_activation_inputs
+from drake_hds.primitives import kernels
 from drake_hds.primitives.config import (
     DmpConfig,
     FingersConfig,
@@ -36,7 +43,12 @@ from drake_hds.primitives.laws import (
     LinearAttractorLaw,
     OrientationAttractorLaw,
     PartLaw,
+    pack,
 )
+
+#: The signals a discrete primitive reports before its first update: not at its goal,
+#: responsible, no prediction error.
+NEUTRAL_SIGNALS = (1.0, 1.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -147,11 +159,15 @@ def MovementPrimitive_(T):
         **Time.** With ``time_step`` 0 the state is continuous and its derivatives are the
         parts' equations. With ``time_step`` h > 0 it is discrete and advances by one
         exponential-Euler step of h at every multiple of h (:mod:`drake_hds.primitives.kernels`:
-        each linear decay exact, the rest explicit); with the plant's step, the update reads
-        the same context as the outputs that the controller read, so each output is computed
-        once per step. Either way an initialisation event sets y_hat = y and each part's DS
-        state from the task state (and the grasp), so that p starts at 0; a look-ahead that
-        copies states in suppresses it.
+        each linear decay exact, the rest explicit). The update computes the step's
+        ``command`` and ``signals`` from the state and inputs it reads, as the continuous
+        outputs would, and holds them, with the next state, in two more groups of discrete
+        state that the output ports show until the next update: one callback per step and
+        none per output, and the plant, the controller and the ADs read outputs one step
+        (1 ms with the plant) old, as from a sampled sensor. Either way an initialisation
+        event sets y_hat = y and each part's DS state from the task state (and the grasp),
+        so that p starts at 0, and the held outputs at that state; a look-ahead that copies
+        states in suppresses it and calls :meth:`UpdateHeldOutputs` instead.
 
         **Goals** are one numeric parameter: every part's goal y* one after the other
         (:meth:`SetGoal`, :meth:`GetGoal`).
@@ -177,7 +193,6 @@ def MovementPrimitive_(T):
                                  f">= 0 s (0: continuous), got {time_step!r}")
             self._time_step = float(time_step)
             self._parts = parts
-            self._bound = [part.bind(T) for part in parts]
             self._is_float = T is float
             self._parents = check_activation_inputs(
                 f"MovementPrimitive '{name}'.parents",
@@ -195,7 +210,17 @@ def MovementPrimitive_(T):
                     f"MovementPrimitive '{name}'.situation",
                     situation if situation is not None else _default_layout(situation_sizes),
                     situation_sizes)
-            self._responsibility = [p.responsibility.bind(T) for p in parts]
+            packed = pack(parts, self._task_layout.starts,
+                          self._situation_layout.starts if self._situation_layout is not None
+                          else [-1] * len(parts))
+            self._ints = packed.ints
+            self._data = packed.data if self._is_float else packed.data.astype(object)
+            self._update_kernel = km.for_scalar(kernels.primitive_update, T)
+            self._command_kernel = km.for_scalar(kernels.primitive_command, T)
+            self._signals_kernel = km.for_scalar(kernels.primitive_signals, T)
+            self._advance_kernel = km.for_scalar(kernels.primitive_advance, T)
+            self._scratch = km.scalar_array(T, kernels.SCRATCH)
+            self._empty = km.scalar_array(T, 0)
 
             # Per part: slices of the task state (y, ydot), the situation (or None) and the
             # state; of the command (m) and the goals (n).
@@ -223,6 +248,8 @@ def MovementPrimitive_(T):
             self._activation_ports = [
                 self.DeclareVectorInputPort(parent.name, parent.size) for parent in self._parents
             ]
+            self._single_parent = ((self._activation_ports[0], self._parents[0].index)
+                                   if len(self._parents) == 1 else None)
             self._task_state = self.DeclareVectorInputPort("task_state", self._task_layout.size)
             self._next_task_state = (
                 self.DeclareVectorInputPort("next_task_state", self._task_layout.size)
@@ -236,14 +263,37 @@ def MovementPrimitive_(T):
             goals = np.concatenate([p.goal for p in parts])
             self._goal_index = self.DeclareNumericParameter(BasicVector_[T](goals))
             initial = np.zeros(self._num_states)
+            self._command_reads_y = any(p.command_reads_y for p in parts)
+            self._command_reads_state = any(p.command_reads_state for p in parts)
+            self._advance_reads_goal = any(p.advance_reads_goal for p in parts)
+            m = self._num_commands
+
+            def output(port_name, size, calc, prerequisites):
+                return self.DeclareVectorOutputPort(
+                    port_name, size, callback(self, port_name, calc),
+                    prerequisites_of_calc=prerequisites)
+
             if self._time_step > 0:
+                # The state and this step's outputs, each a group that an output port shows.
                 self._state_index = self.DeclareDiscreteState(BasicVector_[T](initial))
+                self._command_index = self.DeclareDiscreteState(BasicVector_[T](np.zeros(m + 1)))
+                self._signals_index = self.DeclareDiscreteState(
+                    BasicVector_[T](np.array(NEUTRAL_SIGNALS)))
                 self.DeclarePeriodicDiscreteUpdateEvent(
                     period_sec=self._time_step, offset_sec=0.0,
                     update=callback(self, "update", self._update))
                 self.DeclareInitializationDiscreteUpdateEvent(
                     update=callback(self, "initialize", self._initialize_discrete))
                 state = self.xd_ticket()
+                self._command = self.DeclareStateOutputPort("command", self._command_index)
+                self._signals = self.DeclareStateOutputPort("signals", self._signals_index)
+                self._state_port = self.DeclareStateOutputPort("state", self._state_index)
+                on_command = on_signals = {state}
+                self._task_command = output("task_command", m, lambda c, out: out.SetFromVector(
+                    self._command.Eval(c)[:m]), on_command)
+                self._command_weight = output(
+                    "command_weight", 1, lambda c, out: out.SetFromVector(
+                        self._command.Eval(c)[m:]), on_command)
             else:
                 self._state_index = None
                 self.DeclareContinuousState(BasicVector_[T](initial))
@@ -251,38 +301,31 @@ def MovementPrimitive_(T):
                 self.DeclareInitializationUnrestrictedUpdateEvent(
                     update=callback(self, "initialize", self._initialize_continuous))
                 state = self.xc_ticket()
-
-            # Outputs, with the dependencies that each really has.
-            task = self._task_state.ticket()
-            params = self.all_parameters_ticket()
-            activation = {port.ticket() for port in self._activation_ports}
-            command_prereqs = {params}
-            self._command_reads_y = any(p.command_reads_y for p in parts)
-            self._command_reads_state = any(p.command_reads_state for p in parts)
-            if self._command_reads_y:
-                command_prereqs.add(task)
-            if self._command_reads_state:
-                command_prereqs.add(state)
-            signal_prereqs = {state, task, params}
-            if self._situation is not None:
-                signal_prereqs.add(self._situation.ticket())
-            if self._grasp is not None:
-                signal_prereqs.add(self._grasp.ticket())
-
-            def output(port_name, size, calc, prerequisites):
-                return self.DeclareVectorOutputPort(
-                    port_name, size, callback(self, port_name, calc),
-                    prerequisites_of_calc=prerequisites)
-
-            m = self._num_commands
-            self._command = output("command", m + 1, self._calc_command,
-                                   command_prereqs | activation)
-            self._signals = output("signals", 3, self._calc_signals, signal_prereqs)
-            on_signals = {self._signals.cache_entry().ticket()}
-            self._task_command = output("task_command", m, self._calc_task_command,
-                                        command_prereqs)
-            self._command_weight = output("command_weight", 1, lambda c, out: out.SetFromVector(
-                [self._activation(c)]), activation)
+                # Outputs with the dependencies that each really has.
+                task = self._task_state.ticket()
+                params = self.all_parameters_ticket()
+                activation = {port.ticket() for port in self._activation_ports}
+                command_prereqs = {params}
+                if self._command_reads_y:
+                    command_prereqs.add(task)
+                if self._command_reads_state:
+                    command_prereqs.add(state)
+                signal_prereqs = {state, task, params}
+                if self._situation is not None:
+                    signal_prereqs.add(self._situation.ticket())
+                if self._grasp is not None:
+                    signal_prereqs.add(self._grasp.ticket())
+                self._command = output("command", m + 1, self._calc_command,
+                                       command_prereqs | activation)
+                self._signals = output("signals", 3, self._calc_signals, signal_prereqs)
+                on_signals = {self._signals.cache_entry().ticket()}
+                self._task_command = output("task_command", m, self._calc_task_command,
+                                            command_prereqs)
+                self._command_weight = output(
+                    "command_weight", 1, lambda c, out: out.SetFromVector(
+                        [self._activation(c)]), activation)
+                self._state_port = self.DeclareStateOutputPort(
+                    "state", ContinuousStateIndex(0))
             self._signal_ports = [
                 output(kind, 1, lambda c, out, i=i: out.SetFromVector(
                     self._signals.Eval(c)[i : i + 1]), on_signals)
@@ -292,8 +335,6 @@ def MovementPrimitive_(T):
                                     for s, p in zip(self._slices, parts, strict=True)])
             self._y_hat = output("y_hat", len(y_hat), lambda c, out: out.SetFromVector(
                 self._state(c)[y_hat]), {state})
-            self._state_port = output("state", self._num_states, lambda c, out: out.SetFromVector(
-                self._state(c)), {state})
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, **other._construct_args, converter=converter)
@@ -407,7 +448,8 @@ def MovementPrimitive_(T):
             return np.array(x)
 
         def SetStateVector(self, context, x) -> None:
-            """Sets the state (this system's own context)."""
+            """Sets the state (this system's own context). With a time step the held
+            outputs stay as they are until the next update or :meth:`UpdateHeldOutputs`."""
             if self._state_index is None:
                 context.SetContinuousState(x)
             else:
@@ -415,6 +457,17 @@ def MovementPrimitive_(T):
 
         def GetStateVector(self, context) -> np.ndarray:
             return np.array(self._state(context))
+
+        def UpdateHeldOutputs(self, context) -> None:
+            """With a time step: sets the held ``command`` and ``signals`` to their values at
+            the state in ``context`` (this system's own) with its inputs as they are.
+            Without: nothing to do."""
+            if self._state_index is None:
+                return
+            values = self.AllocateDiscreteVariables()
+            self._step(context, values, 0.0)
+            for index in (self._command_index, self._signals_index):
+                context.SetDiscreteState(index, values.get_vector(index).CopyToVector())
 
         # --- evaluation ------------------------------------------------------------------
 
@@ -426,6 +479,9 @@ def MovementPrimitive_(T):
             return vector.get_value() if self._is_float else vector.CopyToVector()
 
         def _activation(self, context):
+            if self._single_parent is not None and self._is_float:
+                port, index = self._single_parent
+                return min(1.0, max(0.0, port.Eval(context)[index]))
             return activation_or([port.Eval(context)[parent.index] for port, parent
                                   in zip(self._activation_ports, self._parents, strict=True)])
 
@@ -433,76 +489,67 @@ def MovementPrimitive_(T):
             vector = context.get_numeric_parameter(self._goal_index)
             return vector.get_value() if self._is_float else vector.CopyToVector()
 
+        def _output(self, output, size: int):
+            """Where to write an output: the port's vector in place (float), or a scratch
+            array that :meth:`_done` copies in (object arrays cannot be referenced)."""
+            return output.get_mutable_value() if self._is_float else km.scalar_array(T, size)
+
+        def _done(self, output, out) -> None:
+            if not self._is_float:
+                output.SetFromVector(out)
+
         def _calc_command(self, context, output):
-            out = km.scalar_array(T, self._num_commands + 1)
+            out = self._output(output, self._num_commands + 1)
             self._fill_command(context, out[:-1])
             out[-1] = self._activation(context)
-            output.SetFromVector(out)
+            self._done(output, out)
 
         def _calc_task_command(self, context, output):
-            out = km.scalar_array(T, self._num_commands)
+            out = self._output(output, self._num_commands)
             self._fill_command(context, out)
-            output.SetFromVector(out)
+            self._done(output, out)
 
         def _fill_command(self, context, out):
             """ydot_des of every part into ``out`` (sum_k m_k)."""
-            goals = self._goals(context)
             # The task state only where a part's command reads it (a DMP's does not), as
             # declared; the state is read whole (a kernel reads the part it depends on).
-            task = self._task_state.Eval(context) if self._command_reads_y else None
-            x = self._state(context)
-            for part, bound, (y, _, _, xs, cs, gs) in zip(self._parts, self._bound,
-                                                          self._slices, strict=True):
-                bound.command(goals[gs], task[y] if part.command_reads_y else None, x[xs],
-                              out[cs])
+            task = self._task_state.Eval(context) if self._command_reads_y else self._empty
+            self._command_kernel(self._ints, self._data, self._goals(context), task,
+                                 self._state(context), self._scratch, out)
 
         def _calc_signals(self, context, output):
-            goals = self._goals(context)
-            task = self._task_state.Eval(context)
-            x = self._state(context)
-            situation = self._situation.Eval(context) if self._situation is not None else None
-            grasp = self._grasp.Eval(context) if self._grasp is not None else None
-            grp = km.scalar_array(T, 3)
-            g = r = p = None
-            for part, bound, responsibility, (y, _, s, xs, _, gs) in zip(
-                    self._parts, self._bound, self._responsibility, self._slices, strict=True):
-                source = part.responsibility.source
-                r_k = responsibility(situation[s] if source == "situation" else
-                                     task[y] if source == "task_state" else None)
-                bound.signals(goals[gs], task[y], x[xs], r_k, grasp, grp)
-                if g is None:
-                    g, r, p = grp[0], grp[1], grp[2]
-                else:
-                    mx, mn = (km.maximum, km.minimum) if self._is_float else (
-                        km.generic.maximum, km.generic.minimum)
-                    g, r, p = mx(g, grp[0]), mn(r, grp[1]), mx(p, grp[2])
-            output.SetFromVector([g, r, p])
+            out = self._output(output, 3)
+            self._signals_kernel(
+                self._ints, self._data, self._goals(context), self._task_state.Eval(context),
+                self._situation.Eval(context) if self._situation is not None else self._empty,
+                self._grasp.Eval(context) if self._grasp is not None else self._empty,
+                self._state(context), self._scratch, out)
+            self._done(output, out)
 
-        def _advance(self, context, dt):
-            goals = self._goals(context) if any(
-                p.advance_reads_goal for p in self._parts) else None
+        def _advance(self, context, dt, out):
+            """The state's rates (dt 0) or next value (dt > 0) into ``out``."""
             port = self._task_state
             if dt > 0 and self._next_task_state.HasValue(context):
                 port = self._next_task_state
             task = port.Eval(context)
             x = self._state(context)
-            a = self._activation(context)
-            command = self._command.Eval(context)
-            grasp = self._grasp.Eval(context) if self._grasp is not None else None
-            out = km.scalar_array(T, self._num_states)
-            for bound, (y, ydot, _, xs, cs, gs) in zip(self._bound, self._slices, strict=True):
-                bound.advance(goals[gs] if goals is not None else None, task[y], task[ydot],
-                              x[xs], a, command[cs], grasp, dt, out[xs])
-            if self._is_float and not np.isfinite(out).all():
+            finite = self._advance_kernel(
+                self._ints, self._data,
+                self._goals(context) if self._advance_reads_goal else self._empty, task, x,
+                self._activation(context), self._command.Eval(context),
+                self._grasp.Eval(context) if self._grasp is not None else self._empty, dt,
+                self._scratch, out)
+            if not finite:
                 raise SimulationDivergedError(
                     f"t = {context.get_time():.6g} s: movement primitive '{self.get_name()}' "
                     f"has a non-finite state {'update' if dt > 0 else 'derivative'} "
                     f"(task_state = {task}, state = {np.asarray(x)})"
                 )
-            return out
 
         def _derivatives(self, context, derivatives):
-            derivatives.get_mutable_vector().SetFromVector(self._advance(context, 0.0))
+            out = km.scalar_array(T, self._num_states)
+            self._advance(context, 0.0, out)
+            derivatives.get_mutable_vector().SetFromVector(out)
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             # A Diagram asks every subsystem, also one whose state is discrete.
@@ -510,7 +557,40 @@ def MovementPrimitive_(T):
                 self._calc_derivatives(context, derivatives)
 
         def _update(self, context, discrete_state):
-            discrete_state.set_value(self._state_index, self._advance(context, self._time_step))
+            self._step(context, discrete_state, self._time_step)
+
+        def _step(self, context, discrete_state, dt: float, x=None) -> None:
+            """The outputs of this step and the state of the next (dt 0: the outputs only,
+            the state as it is) into ``discrete_state``; the state is ``x`` if given, else
+            the context's."""
+            task = self._task_state.Eval(context)
+            next_task = (self._next_task_state.Eval(context)
+                         if dt > 0 and self._next_task_state.HasValue(context) else task)
+            if x is None:
+                x = self._state(context)
+            groups = (self._command_index, self._signals_index, self._state_index)
+            if self._is_float:
+                command, signals, x_next = (discrete_state.get_mutable_value(i) for i in groups)
+            else:
+                command, signals, x_next = (
+                    km.scalar_array(T, size) for size in (self._num_commands + 1, 3,
+                                                          self._num_states))
+            finite = self._update_kernel(
+                self._ints, self._data, self._goals(context), task, next_task,
+                self._situation.Eval(context) if self._situation is not None else self._empty,
+                self._grasp.Eval(context) if self._grasp is not None else self._empty, x,
+                self._activation(context), dt, self._scratch, command, signals, x_next)
+            if dt == 0:
+                x_next[:] = x
+            if not finite:
+                raise SimulationDivergedError(
+                    f"t = {context.get_time():.6g} s: movement primitive '{self.get_name()}' "
+                    f"has a non-finite state update (task_state = {task}, state = "
+                    f"{np.asarray(x)})"
+                )
+            if not self._is_float:
+                for i, value in zip(groups, (command, signals, x_next), strict=True):
+                    discrete_state.set_value(i, value)
 
         def _initial(self, context):
             grasp = self._grasp.Eval(context) if self._grasp is not None else None
@@ -518,7 +598,10 @@ def MovementPrimitive_(T):
                                      grasp)
 
         def _initialize_discrete(self, context, discrete_state):
-            discrete_state.set_value(self._state_index, self._initial(context))
+            # The initial state, then this step's outputs from it.
+            x = self._initial(context)
+            discrete_state.set_value(self._state_index, x)
+            self._step(context, discrete_state, 0.0, x)
 
         def _initialize_continuous(self, context, state):
             state.get_mutable_continuous_state().get_mutable_vector().SetFromVector(

@@ -399,6 +399,24 @@ class SkillHierarchyDiagram:
                 context.SetDiscreteState(value)
             else:
                 system.SetStateVector(context, value)
+        self.UpdateHeldOutputs(root_context)
+
+    def UpdateHeldOutputs(self, root_context) -> None:
+        """Sets every MP's and AD's held outputs (with a time step) to their values at the
+        states in ``root_context``, as :meth:`SetStateVector` does after setting them.
+
+        In the order of what each reads: the MPs (their signals read the plant only), the
+        ADs from the root down (a gated child_activation reads the parent's) and the MPs
+        again (their command reads their ADs' child_activation), so that every held output
+        is what an update at these states computes.
+        """
+        if self.time_step == 0:
+            return
+        mps = list(self.mp_systems.values())
+        top_down = [self.ad_systems[s] for s in self.graph.top_down() if s in self.ad_systems]
+        for systems in (mps, top_down, mps):
+            for system in systems:
+                system.UpdateHeldOutputs(system.GetMyMutableContextFromRoot(root_context))
 
 
 def BuildSkillHierarchyDiagram(

@@ -60,6 +60,20 @@ class HierarchyGraph:
                    for m, s in spec.primitives.items()},
         )
 
+    def top_down(self) -> list[str]:
+        """The skills with each after every skill that lists it (the root first)."""
+        order, placed = [], set()
+        waiting = list(self.skills)
+        while waiting:
+            ready = [s for s in waiting
+                     if all(parent in placed for parent, _ in self.parents.get(s, ()))]
+            if not ready:
+                raise ValueError(f"HierarchyGraph: the skills {waiting} form a cycle")
+            order += ready
+            placed.update(ready)
+            waiting = [s for s in waiting if s not in placed]
+        return order
+
     def activation_inputs(self, name: str) -> list[ActivationInput]:
         """How the primitive or skill ``name`` reads its activation: element i of each parent
         skill's ``child_activation`` (input ``<parent>.child_activation``); the root reads one
