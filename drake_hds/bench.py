@@ -32,17 +32,25 @@ time in the timed run), ``ms_per_horizon`` (wall milliseconds per second of hori
 ``share`` (of the hierarchy's wall time); ``overhead_ratio_without_predictor`` is the overhead
 ratio of the rest.
 
+``callbacks_per_step`` is the table of the project's callbacks in the recording run, per kind
+of system: calls and exclusive microseconds per plant step (:mod:`drake_hds.instrument`; the
+look-ahead's copies of the systems under ``"Predictor/<kind>"``). The counting wrappers cost
+about a microsecond per call, which is why the timed run has none.
+
 ``profile`` gives the functions where the timed hierarchy run spends its time (cProfile, by
 own time).
 """
 
 from __future__ import annotations
 
+import contextlib
 import cProfile
 import dataclasses
 import io
 import pstats
+import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,6 +63,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_hds.disturbances import FrictionChange, FrictionChanges, Push, advance_with_changes
 from drake_hds.errors import InputError, SimulationDivergedError
+from drake_hds.instrument import counting
 from drake_hds.robot import (
     JointPdController,
     JointPdGains,
@@ -63,6 +72,7 @@ from drake_hds.robot import (
     hand_contact_forces_on_book,
 )
 from drake_hds.scenario import (
+    ProgressBar,
     Scenario,
     build_scenario_diagram,
     initialize_context,
@@ -146,6 +156,9 @@ class ActuationRecording:
             (a hand-book pair in the plant's contact results), or None.
         final_positions: (nq,) the plant's generalized positions at the end.
         wall_time: wall seconds of the recording run (with its monitor).
+        callbacks: with ``count_callbacks``, the project's callbacks in the recording run per
+            kind of system (``instrument.CallbackCounts.table``): ``calls`` and exclusive
+            ``us`` per plant step, the look-ahead's under ``"Predictor/<kind>"``; else None.
     """
 
     time_step: float
@@ -154,6 +167,7 @@ class ActuationRecording:
     contact_time: float | None
     final_positions: np.ndarray
     wall_time: float
+    callbacks: dict[str, dict[str, float]] | None = None
 
     @property
     def duration(self) -> float:
@@ -203,16 +217,21 @@ def _push_generalized_force(scene: RobotScene, scenario: Scenario, plant_context
     return tau
 
 
-def record_actuation(scenario: Scenario, *, duration: float | None = None) -> ActuationRecording:
+def record_actuation(scenario: Scenario, *, duration: float | None = None,
+                     count_callbacks: bool = False,
+                     progress: Callable[[float], None] | None = None) -> ActuationRecording:
     """Runs the scenario's hierarchy once and records the plant's actuation at every plant
-    step (and the contact start, see :class:`ActuationRecording`).
+    step (and the contact start, see :class:`ActuationRecording`); ``count_callbacks`` also
+    counts and times the project's callbacks (:mod:`drake_hds.instrument`), ``progress`` is
+    called with the time after every plant step.
 
     Raises:
         SimulationDivergedError: the run diverged.
     """
     duration = scenario.duration if duration is None else duration
     scenario = dataclasses.replace(scenario, duration=duration)
-    built = build_scenario_diagram(scenario, meshcat=None, log_signals=False)
+    with counting() if count_callbacks else contextlib.nullcontext() as counts:
+        built = build_scenario_diagram(scenario, meshcat=None, log_signals=False)
     plant = built.scene.plant
     h = float(scenario.plant_config.time_step)
     num_steps = int(round(duration / h))
@@ -237,11 +256,15 @@ def record_actuation(scenario: Scenario, *, duration: float | None = None) -> Ac
             forces[k] = _push_generalized_force(built.scene, scenario, plant_context, t)
         if contact[0] is None and hand_contact_forces_on_book(built.scene, plant_context):
             contact[0] = round(k * h, 12)
+        if progress is not None:
+            progress(t)
         return EventStatus.Succeeded()
 
     simulator.set_monitor(monitor)
     start = time.perf_counter()
     simulator.Initialize()
+    if counts is not None:
+        counts.reset()  # the initialisation is not a step
     advance_with_changes(simulator, duration, built.friction_changes)
     wall = time.perf_counter() - start
     q = plant.GetPositions(plant.GetMyContextFromRoot(context))
@@ -250,6 +273,7 @@ def record_actuation(scenario: Scenario, *, duration: float | None = None) -> Ac
     return ActuationRecording(
         time_step=h, actuation=actuation, generalized_force=forces, contact_time=contact[0],
         final_positions=q, wall_time=wall,
+        callbacks=counts.table(num_steps) if counts is not None else None,
     )
 
 
@@ -356,9 +380,13 @@ def _split(timed: dict, has_contact: bool) -> dict:
     return timed
 
 
-def run_bench(scenario: Scenario, *, duration: float | None = None, profile: int = 0) -> dict:
+def run_bench(scenario: Scenario, *, duration: float | None = None, profile: int = 0,
+              progress: bool = False) -> dict:
     """Measures the plant alone, the full hierarchy and the physics floor on ``scenario``;
-    returns the figures (see the module docstring and ``drake-hds bench --help``)."""
+    returns the figures (see the module docstring and ``drake-hds bench --help``).
+    ``progress`` names each run on stderr as it starts and draws the recording run's
+    progress bar (on a terminal only)."""
+    stage = _stage_printer(progress)
     for k, d in enumerate(scenario.disturbances):
         if d.after:
             raise InputError(
@@ -367,12 +395,21 @@ def run_bench(scenario: Scenario, *, duration: float | None = None, profile: int
     duration = scenario.duration if duration is None else duration
     scenario = dataclasses.replace(scenario, duration=duration)
     h = float(scenario.plant_config.time_step)
+    stage("the plant alone")
     plant_wall = _plant_alone_wall_time(scenario, duration)
-    recording = record_actuation(scenario)
+    stage("recording the hierarchy's actuation (callbacks counted)")
+    bar = ProgressBar(duration) if progress else None
+    try:
+        recording = record_actuation(scenario, count_callbacks=True,
+                                     progress=bar.update if bar else None)
+    finally:
+        if bar:
+            bar.close()
     t_contact = recording.contact_time
     has_contact = t_contact is not None and 0.0 < t_contact < duration
     boundaries = [t_contact, duration] if has_contact else [duration]
 
+    stage("timing the hierarchy")
     built = build_scenario_diagram(scenario, meshcat=None, log_signals=False)
     simulator = make_simulator(built)
     initialize_context(scenario, built.scene, simulator.get_mutable_context())
@@ -387,6 +424,7 @@ def run_bench(scenario: Scenario, *, duration: float | None = None, profile: int
     if not np.all(np.isfinite(q_hierarchy)):
         raise SimulationDivergedError("the timed hierarchy run did not reach its end finitely")
 
+    stage("timing the physics floor")
     replay = build_replay(scenario, recording)
     floor = time_segments(replay.simulator, boundaries, h, replay.friction_changes)
     floor_plant = replay.scene.plant
@@ -409,6 +447,7 @@ def run_bench(scenario: Scenario, *, duration: float | None = None, profile: int
         "cost_ratio": hierarchy["wall_time"] / plant_wall,
         "overhead_ratio": hierarchy["wall_time"] / floor["wall_time"],
         "num_python_systems": count_python_systems(built.diagram),
+        "callbacks_per_step": recording.callbacks,
     }
     predictor = built.predictor
     if predictor is not None and predictor.num_predictions:
@@ -436,6 +475,18 @@ def run_bench(scenario: Scenario, *, duration: float | None = None, profile: int
         pstats.Stats(profiler, stream=stream).sort_stats("tottime").print_stats(profile)
         figures["profile"] = stream.getvalue()
     return figures
+
+
+def _stage_printer(enabled: bool) -> Callable[[str], None]:
+    """A function that prints ``bench: <stage> ...`` on stderr when ``enabled`` and stderr is a
+    terminal."""
+    if not (enabled and sys.stderr.isatty()):
+        return lambda _: None
+
+    def stage(text: str) -> None:
+        print(f"bench: {text} ...", file=sys.stderr, flush=True)
+
+    return stage
 
 
 def format_figures(figures: dict) -> str:
@@ -474,6 +525,11 @@ def format_figures(figures: dict) -> str:
             f"{f['ms_per_horizon']:.1f} ms per 1 s of horizon, {100 * f['share']:.0f}% of the "
             f"hierarchy's wall time (overhead ratio without it "
             f"{figures['overhead_ratio_without_predictor']:.2f})")
+    table = figures.get("callbacks_per_step")
+    if table:
+        lines.append("  the project's callbacks per plant step (recording run; exclusive time):")
+        lines += [f"    {kind:<44} {row['calls']:6.1f} calls {row['us']:8.1f} us"
+                  for kind, row in table.items() if row["calls"]]
     lines.append(f"  (the recording run with its monitor: {figures['recording']['wall_time']:.1f} "
                  f"s wall; the floor's final positions differ from the hierarchy's by "
                  f"{figures['physics_floor']['final_position_error']:.1e})")

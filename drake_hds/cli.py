@@ -213,9 +213,19 @@ def _add_bench_parser(subparsers) -> None:
         "only) back to back, each split at the contact start. --json writes plant_alone, "
         "hierarchy and physics_floor ({wall_time, real_time_factor, ms_per_step, "
         "before_contact, in_contact}), overhead_ratio (hierarchy / floor wall), cost_ratio "
-        "(hierarchy / plant alone) and contact_time.",
+        "(hierarchy / plant alone), contact_time, with the predictor on predictor "
+        "{num_predictions, wall_time, ms_per_horizon, share} and "
+        "overhead_ratio_without_predictor, and callbacks_per_step (per kind of system: calls "
+        "and exclusive us per plant step in the recording run). The run starts as simulate "
+        "starts it.",
     )
-    parser.add_argument("--scenario", default="undisturbed", metavar="NAME|FILE")
+    parser.add_argument("--scenario", default="undisturbed", metavar="NAME|FILE",
+                        help="a scenario in diagrams/scenarios/ or a file (default undisturbed)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        dest="overrides", help="override a scenario field, as in simulate "
+                        "(repeatable)")
+    parser.add_argument("--no-progress", action="store_true",
+                        help="do not name the runs or draw a progress bar on a terminal")
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="simulated seconds (default the scenario's)")
     parser.add_argument("--profile", type=int, default=0, metavar="N",
@@ -233,8 +243,10 @@ def _run_bench(args) -> int:
         check_writable(args.json, key="--json")
     if args.duration is not None and not args.duration > 0:
         raise InputError(f"--duration: expected a time > 0 s, got {args.duration}")
-    figures = run_bench(load_scenario(args.scenario), duration=args.duration,
-                        profile=args.profile)
+    if args.profile < 0:
+        raise InputError(f"--profile: expected a number of functions >= 0, got {args.profile}")
+    figures = run_bench(load_scenario(args.scenario, args.overrides), duration=args.duration,
+                        profile=args.profile, progress=not args.no_progress)
     from drake_hds.bench import format_figures
 
     print(format_figures(figures))

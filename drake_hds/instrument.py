@@ -11,6 +11,10 @@ off, e.g. the output of another system that an input port evaluation computed)::
     simulator.AdvanceTo(1.0)
     counts.table()                 # per kind of system and callback: calls, seconds
 
+A callback set off inside a callback of a *scope* kind (by default ``Predictor``: its
+look-ahead runs a copy of the hierarchy) is recorded under ``"<scope>/<kind>"``, so that the
+live run's systems and the look-ahead's copies of them are told apart.
+
 ``drake-hds bench`` and the test that checks one output pass per step use it.
 """
 
@@ -29,22 +33,27 @@ class CallbackCounts:
     """Calls and exclusive seconds per (system kind, system name, callback label)."""
 
     records: dict[tuple[str, str, str], list] = field(default_factory=dict)
-    _stack: list[list[float]] = field(default_factory=list)
+    scopes: frozenset[str] = frozenset({"Predictor"})
+    _stack: list[list] = field(default_factory=list)
 
     def _wrap(self, system, label: str, fn: Callable) -> Callable:
-        # The record is found at the first call: a system is usually named after its
-        # callbacks are declared.
+        # The record is found at the first call in each scope: a system is usually named after
+        # its callbacks are declared.
         # A TemplateSystem's instantiation is named "<Template>_𝓣float𝓤": its template's name.
         kind = type(system).__name__.split("_𝓣")[0].split("_[")[0]
-        found: list = []
+        opens_scope = kind in self.scopes
+        found: dict[str, list] = {}
         stack = self._stack
         clock = time.perf_counter
 
         def counted(*args):
-            if not found:
-                found.append(self.records.setdefault((kind, system.get_name(), label), [0, 0.0]))
-            record = found[0]
-            frame = [clock(), 0.0]  # start, time of nested callbacks
+            scope = stack[-1][2] if stack else ""
+            record = found.get(scope)
+            if record is None:
+                key = (f"{scope}/{kind}" if scope else kind, system.get_name(), label)
+                record = found[scope] = self.records.setdefault(key, [0, 0.0])
+            # start, time of nested callbacks, scope of nested callbacks
+            frame = [clock(), 0.0, kind if opens_scope and not scope else scope]
             stack.append(frame)
             try:
                 return fn(*args)
