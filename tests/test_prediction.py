@@ -243,7 +243,6 @@ def _live_and_lookahead(name: str, overrides=(), **predictor):
     simulator = make_simulator(built)
     context = simulator.get_mutable_context()
     initialize_context(scenario, built.scene, context)
-    built.hierarchy.InitializeState(context)
     simulator.Initialize()
     lookahead = Lookahead(
         load_skill_spec(resolve_skill_spec(scenario)), scenario.scene,

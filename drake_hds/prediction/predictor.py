@@ -39,7 +39,7 @@ from drake_hds.control import TaskSpaceControllerConfig
 from drake_hds.coordination import BehaviourTreeConfig
 from drake_hds.errors import InputError, SimulationDivergedError
 from drake_hds.instrument import callback
-from drake_hds.prediction.cost import PredictionCost, StepCost
+from drake_hds.prediction.cost import MotionBound, PredictionCost, StepCost
 from drake_hds.prediction.robot_model import KinematicRobot, acceleration_limits
 from drake_hds.robot import RobotScene, add_robot_scene
 from drake_hds.skills.build import (
@@ -53,6 +53,12 @@ from drake_hds.skills.spec import SkillSpec
 
 #: The robot models of the look-ahead; see PredictorConfig.robot_model.
 ROBOT_MODELS: tuple[str, ...] = ("kinematic", "dynamic")
+
+
+#: How far beyond the collision margin a look-ahead's distance query looks [m]: the gap that
+#: lets the steps after it skip their query while the robot cannot have closed it
+#: (:meth:`Lookahead._cost_of`). At the hand's 0.5 m/s, 5 cm are five 20 ms steps.
+QUERY_CLEARANCE: float = 0.05
 
 
 @dataclass
@@ -87,6 +93,10 @@ class PredictorConfig:
             :class:`Predictor`).
         stop_when_saturated: end a look-ahead once C has reached 1 (the rest of the horizon
             cannot change it); its ``first_collision_time`` then covers the steps simulated.
+        prune_distance_queries: with the kinematic model, skip the distance query of a step
+            at which no robot-environment pair can be within ``collision_margin`` (the bound
+            of :class:`~drake_hds.prediction.cost.MotionBound` on the robot's motion since
+            the last query); the costs are those of a query at every step.
         support_models: the scene's model instances that the hand may touch at no cost: the
             table the object is taken from (a flat book is grasped with the fingertips on
             the table top, and Slide-and-Grasp slides it along). The arm touching them is a
@@ -102,6 +112,7 @@ class PredictorConfig:
     joint_limit_margin: float = 0.03
     saturation_time: float = 0.1
     stop_when_saturated: bool = True
+    prune_distance_queries: bool = True
     support_models: list[str] = dataclasses.field(default_factory=lambda: ["table"])
 
     def validate(self) -> None:
@@ -121,8 +132,9 @@ class PredictorConfig:
             fail("horizon", f"at least the period ({self.period:g} s)", self.horizon)
         if self.step > self.horizon:
             fail("step", f"at most the horizon ({self.horizon:g} s)", self.step)
-        if not isinstance(self.stop_when_saturated, bool):
-            fail("stop_when_saturated", "true or false", self.stop_when_saturated)
+        for key in ("stop_when_saturated", "prune_distance_queries"):
+            if not isinstance(getattr(self, key), bool):
+                fail(key, "true or false", getattr(self, key))
         if self.robot_model not in ROBOT_MODELS:
             fail("robot_model", f"one of {list(ROBOT_MODELS)}", self.robot_model)
         if not isinstance(self.support_models, list) or not all(
@@ -198,7 +210,7 @@ class Lookahead:
             hierarchy = BuildSkillHierarchyDiagram(
                 spec, robot_scene, time_step=step, controller_config=controller_config,
                 logging_outputs=False, name="skill_hierarchy_copy", coordinator=coordinator,
-                behaviour_tree=behaviour_tree,
+                behaviour_tree=behaviour_tree, next_task_rates=True,
             )
             sub = builder.AddSystem(hierarchy.diagram)
             plant = robot_scene.plant
@@ -216,6 +228,8 @@ class Lookahead:
             ))
             builder.Connect(sub.GetOutputPort("acceleration"), robot.get_acceleration_input_port())
             builder.Connect(robot.get_plant_state_output_port(), sub.GetInputPort("plant_state"))
+            builder.Connect(robot.get_generalized_acceleration_output_port(),
+                            sub.GetInputPort("generalized_acceleration"))
             self._robot = robot
         else:
             prediction_plant_config = copy.copy(plant_config)
@@ -238,6 +252,9 @@ class Lookahead:
             sub = builder.AddSystem(hierarchy.diagram)
             plant = robot_scene.plant
             builder.Connect(plant.get_state_output_port(), sub.GetInputPort("plant_state"))
+            if sub.HasInputPort("generalized_acceleration"):
+                builder.Connect(plant.get_generalized_acceleration_output_port(),
+                                sub.GetInputPort("generalized_acceleration"))
             builder.Connect(sub.GetOutputPort("actuation"), plant.get_actuation_input_port())
             hold = builder.AddNamedSystem("hold_environment", ConstantValueSource(
                 AbstractValue.Make(_gravity_compensation(robot_scene))
@@ -278,6 +295,10 @@ class Lookahead:
             joint_limit_margin=config.joint_limit_margin, allowed_contacts=supports,
         )
         self.cost.ApplyFilters(self._scene_graph_context())
+        self._motion_bound = (
+            MotionBound.Make(plant, robot_scene.scene_graph, [robot_scene.arm, robot_scene.hand])
+            if self._robot is not None and config.prune_distance_queries else None)
+        self._last_query = None
         # The velocities that are not the robot's: the dynamic model starts them at rest.
         robot_v = np.zeros(plant.num_velocities(), dtype=bool)
         for joint in [*robot_scene.arm_joints, *robot_scene.hand_actuated_joints,
@@ -302,14 +323,31 @@ class Lookahead:
         return self.scene.plant.get_state_output_port().Eval(
             self.scene.plant.GetMyContextFromRoot(self.context))
 
-    def _cost_of(self, x: np.ndarray) -> StepCost:
+    def _cost_of(self, x: np.ndarray, *, first: bool = False) -> StepCost:
         """The cost of the predicted plant state ``x`` (the kinematic model's geometry is
-        posed from it first; the dynamic model's plant already holds it)."""
-        nq = self.scene.plant.num_positions()
+        posed from it first; the dynamic model's plant already holds it).
+
+        The distance query looks QUERY_CLEARANCE beyond the collision margin; until the
+        robot's geometry may have moved (:class:`MotionBound`) by more than the gap between
+        the nearest distance found there and the margin, no pair can be within the margin,
+        and the steps that follow are costed without a query (or posing the geometry). The
+        environment stands still in the kinematic model; the dynamic model queries every
+        step. ``first`` starts a look-ahead: always a query."""
+        q = x[: self.scene.plant.num_positions()]
+        bound = self._motion_bound
+        if bound is not None and not first:
+            q0, nearest = self._last_query
+            if nearest - bound(q, q0) > self.cost.collision_margin:
+                return self.cost.EvaluateFree(q)
         if self._robot is not None:
-            self.scene.plant.SetPositions(self._plant_context(), x[:nq])
-        return self.cost.Evaluate(self.scene.scene_graph.get_query_output_port().Eval(
-            self._scene_graph_context()), x[:nq])
+            self.scene.plant.SetPositions(self._plant_context(), q)
+        cost = self.cost.Evaluate(
+            self.scene.scene_graph.get_query_output_port().Eval(self._scene_graph_context()),
+            q, clearance=QUERY_CLEARANCE if bound is not None else 0.0)
+        if bound is not None:
+            self._last_query = (q.copy(), min(cost.nearest,
+                                              self.cost.collision_margin + QUERY_CLEARANCE))
+        return cost
 
     def Predict(
         self,
@@ -373,7 +411,7 @@ class Lookahead:
         excess = 0.0
         try:
             self.simulator.Initialize(self._initialize)
-            present = self._cost_of(self._predicted_plant_state())
+            present = self._cost_of(self._predicted_plant_state(), first=True)
             for k in range(N):
                 self.simulator.AdvanceTo(times[k])
                 x_k = self._predicted_plant_state()
@@ -409,20 +447,23 @@ def prediction_controller_config(
     spec: SkillSpec, controller_config: TaskSpaceControllerConfig, step: float
 ) -> TaskSpaceControllerConfig:
     """The copy's controller config: the live one's (with the spec's task gains), every task
-    gain k capped at 0.5 / ``step``.
+    gain k replaced by k_h = (1 - exp(-k h)) / h for the prediction's step h = ``step``.
 
-    A task's velocity loop a_y = -k (ydot - ydot_des) has the time constant 1 / k; the
-    prediction's explicit step h resolves it only for k h well below 2 (Lift's k = 600 1/s,
-    1.7 ms, needs h < 3 ms). At k h = 0.5 the capped loop settles within a few steps, so
-    the predicted task velocity lags the command by about 2 h instead of 1 / k: 20 ms at
-    the default step, small against the 1 s horizon. The live controller keeps its gains.
+    A task's velocity loop a_y = -k (ydot - ydot_des) has the time constant 1 / k. One
+    explicit step of it with k_h moves ydot by (1 - exp(-k h)) of the gap, as the loop does
+    over h (an exponential step, exact for a ydot_des held over the step): k_h is about k
+    for k h << 1 and at most 1 / h, so the stiff loops (Lift's k = 600 1/s, 1.7 ms) settle
+    within one step instead of diverging. The live controller keeps its gains.
     """
     config = controller_config_of(spec, controller_config)
-    cap = 0.5 / step
+
+    def stepped(k: float) -> float:
+        return -math.expm1(-k * step) / step
+
     return dataclasses.replace(
         config,
-        task_gain=min(config.task_gain, cap),
-        task_gains={name: min(k, cap) for name, k in config.task_gains.items()},
+        task_gain=stepped(config.task_gain),
+        task_gains={name: stepped(k) for name, k in config.task_gains.items()},
     )
 
 

@@ -23,6 +23,7 @@ class KinematicRobot(LeafSystem):
         - acceleration
         output_ports:
         - plant_state
+        - generalized_acceleration
 
     The state is [q_R; v_R] of the controlled joints R (``arm_joints`` then
     ``hand_joints``, the order of the controller's ``acceleration`` output):
@@ -30,11 +31,14 @@ class KinematicRobot(LeafSystem):
         d/dt q_R = sat_v(v_R),    d/dt v_R = sat_a(vdot_R)  (vdot_R: the ``acceleration``
                                                               input)
 
-    continuous with ``time_step`` 0; with ``time_step`` h > 0 discrete, advanced by an
-    explicit Euler step at every multiple of h (q with the velocity before the step), so
-    that y moves by h J v over a step, the rate with which the hierarchy's primitives advance
-    their predictions; the controller's velocity loop is stable up to k h = 2 (the
-    look-ahead caps its gains at k h = 0.5, see prediction_controller_config).
+    continuous with ``time_step`` 0; with ``time_step`` h > 0 discrete, advanced by a
+    semi-implicit Euler step at every multiple of h (v first, then q with the new v), as
+    the SAP plant steps: y moves by h J v_next over a step, the rate that the
+    ``generalized_acceleration`` output gives the hierarchy's task kinematics
+    (``next_task_states``) for the primitives' predictions. The controller's velocity loop
+    a = k (ydot_des - ydot) then moves ydot by h k of the gap per step; the look-ahead gives
+    it the gain (1 - exp(-k h)) / h, which makes that step the exact one of the loop (see
+    prediction_controller_config).
 
     This is what the robot would do if the controller's inverse dynamics (paper Eq. 2) were
     exact and nothing touched it: the torques T = M vdot_R + h + g realise vdot_R on the
@@ -50,6 +54,10 @@ class KinematicRobot(LeafSystem):
     explicit step that cannot resolve the controller's stiffest terms: the joint-limit
     barrier's stiffness grows without bound towards a limit, and a 10 ms Euler step of it
     would otherwise diverge.
+
+    ``generalized_acceleration`` (nv) is the acceleration of every plant velocity over the
+    coming step: the saturated vdot_R, the coupled joints' ratio times their leader's, and 0
+    for the rest; it depends on the state and the input.
 
     ``plant_state`` (nq + nv) is a full state vector of the plant, the input the hierarchy's
     task coordinates read: the held vector (:meth:`SetFromPlantState`, a numeric parameter)
@@ -134,6 +142,11 @@ class KinematicRobot(LeafSystem):
             callback(self, "plant_state", self._calc_plant_state),
             prerequisites_of_calc={state, self.all_parameters_ticket()},
         )
+        self._generalized_acceleration = self.DeclareVectorOutputPort(
+            "generalized_acceleration", self._nv,
+            callback(self, "generalized_acceleration", self._calc_generalized_acceleration),
+            prerequisites_of_calc={state, self._acceleration.ticket()},
+        )
 
     @property
     def num_controlled_joints(self) -> int:
@@ -144,6 +157,9 @@ class KinematicRobot(LeafSystem):
 
     def get_plant_state_output_port(self):
         return self._plant_state
+
+    def get_generalized_acceleration_output_port(self):
+        return self._generalized_acceleration
 
     def SetFromPlantState(self, context: Context, x_plant: np.ndarray) -> None:
         """Holds the plant state ``x_plant`` ([q; v]) in ``context`` (this system's own):
@@ -186,6 +202,22 @@ class KinematicRobot(LeafSystem):
         vdot[stop & (v * vdot > 0)] = 0.0
         return qdot, vdot
 
+    def _position_rate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """qdot = sat_v(v), zero into a position limit."""
+        qdot = np.clip(v, -self._v_max, self._v_max)
+        qdot[((q >= self._upper) & (qdot > 0)) | ((q <= self._lower) & (qdot < 0))] = 0.0
+        return qdot
+
+    def _calc_generalized_acceleration(self, context: Context, output: BasicVector) -> None:
+        x = self._state(context)
+        n = self._n
+        _, vdot = self._rates(context, x[:n], x[n:])
+        out = np.zeros(self._nv)
+        out[self._v_R] = vdot
+        for _, iv, k, ratio in self._followers:
+            out[iv] = ratio * vdot[k]
+        output.SetFromVector(out)
+
     def DoCalcTimeDerivatives(self, context: Context, derivatives) -> None:
         if self._state_index is not None:
             return  # discrete state: a Diagram asks every subsystem
@@ -197,9 +229,9 @@ class KinematicRobot(LeafSystem):
         x = self._state(context)
         n, h = self._n, self._time_step
         q, v = x[:n], x[n:]
-        qdot, vdot = self._rates(context, q, v)
+        _, vdot = self._rates(context, q, v)
         v_next = v + h * vdot
-        q_next = q + h * qdot
+        q_next = q + h * self._position_rate(q, v_next)
         # The mechanical stops: no position beyond a limit, no velocity into it.
         v_next[((q_next >= self._upper) & (v_next > 0))
                | ((q_next <= self._lower) & (v_next < 0))] = 0.0

@@ -431,6 +431,7 @@ def BuildSkillHierarchyDiagram(
     coordinator: str = "activation_dynamics",
     behaviour_tree: BehaviourTreeConfig | None = None,
     predicted_cost_period: float = 0.0,
+    next_task_rates: bool | None = None,
 ) -> SkillHierarchyDiagram:
     """Builds the hierarchy of ``spec`` for ``scene``'s plant as one sub-Diagram (see the
     module docstring).
@@ -452,6 +453,10 @@ def BuildSkillHierarchyDiagram(
         behaviour_tree: the tree's settings (coordinator ``"behaviour_tree"``).
         predicted_cost_period: the period of the predictor that feeds ``predicted_cost``
             [s], for the tree (see :class:`~drake_hds.coordination.BehaviourTreeCoordinator`).
+        next_task_rates: whether the primitives read the rate of y over the coming step (the
+            kinematics' ``next_task_states``, from the input ``generalized_acceleration``) for
+            a semi-implicit robot model; None: where the hierarchy steps with a discrete
+            plant (``time_step`` is the plant's).
 
     Raises:
         InputError: the spec is invalid, or names a frame, body or joint the scene lacks.
@@ -487,7 +492,9 @@ def BuildSkillHierarchyDiagram(
                                                   time_step=time_step or None))
     # The primitives' updates read the rate of y over the coming plant step where they step
     # with the plant: the plant's acceleration, an input of the sub-Diagram.
-    with_plant = time_step > 0 and abs(time_step - plant.time_step()) < 1e-12
+    with_plant = time_step > 0 and (
+        abs(time_step - plant.time_step()) < 1e-12 if next_task_rates is None
+        else bool(next_task_rates))
     situated = situation_bodies(spec, plant)
     situation = builder.AddSystem(BodySituation(plant, [
         (body, spec.primitives[mp].parts[k].situation.signal) for (mp, k), body in situated.items()
