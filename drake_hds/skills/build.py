@@ -442,7 +442,8 @@ def BuildSkillHierarchyDiagram(
         time_step: the MPs' and ADs' step [s]; None: the plant's; 0: continuous state.
         controller_config: the controller's gains (the spec's task gains are added).
         controller_period: 0 for a controller evaluated whenever the plant needs actuation;
-            > 0 for one sampled by a zero-order hold with this period (s).
+            > 0 for one sampled by a zero-order hold with this period (s); the plant's own
+            step is the same as 0 (a hold at that period would only delay the actuation).
         logging_outputs: whether to export the logging outputs. Unread outputs are never
             evaluated, so this only keeps a look-ahead's diagram small.
         coordinator: ``"activation_dynamics"`` (the paper's); ``"behaviour_tree"``: a
@@ -604,7 +605,10 @@ def BuildSkillHierarchyDiagram(
     for mp_name, mp in mp_systems.items():
         builder.Connect(mp.get_command_output_port(), controller.get_command_input_port(mp_name))
     actuation = controller.get_actuation_output_port()
-    if controller_period > 0:
+    # A hold at the plant's own step would only delay the actuation by that step: its sample
+    # and the plant's step are simultaneous updates, so the plant would apply the sample of
+    # the step before. The controller is evaluated once per plant step without one.
+    if controller_period > 0 and abs(controller_period - plant.time_step()) > 1e-12:
         hold = builder.AddNamedSystem(
             "controller_hold", ZeroOrderHold(controller_period, actuation.size())
         )
