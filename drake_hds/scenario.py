@@ -47,7 +47,12 @@ from drake_hds.disturbances import (
 )
 from drake_hds.errors import InputError, SimulationDivergedError
 from drake_hds.outputs import metrics
-from drake_hds.outputs.metrics import CONTACT_FORCE, SUCCESS_FINGERS, SUCCESS_HEIGHT
+from drake_hds.outputs.metrics import (
+    CONTACT_FORCE,
+    LEFT_TABLE_DEPTH,
+    SUCCESS_FINGERS,
+    SUCCESS_HEIGHT,
+)
 from drake_hds.prediction import AddPredictor, PredictionCost, Predictor, PredictorConfig
 from drake_hds.primitives.task_coordinates import HeightAboveTable
 from drake_hds.robot import (
@@ -109,6 +114,41 @@ def _default_simulator_config() -> SimulatorConfig:
 
 
 @dataclass
+class StopWhen:
+    """When a run ends before its ``duration``: once its outcome cannot change.
+
+    Checked every :data:`STOP_CHECK_PERIOD` of simulated time, and only once every
+    disturbance of the scenario has happened and its window has ended (a disturbance still
+    to come could change the outcome):
+
+    - ``lifted_for``: the object has been held for this long [s]: at every check, its lowest
+      point at least SUCCESS_HEIGHT above the table top and at least SUCCESS_FINGERS fingers
+      touching it (the summary's ``success`` condition). Null: not checked.
+    - ``off_table``: the object has fallen LEFT_TABLE_DEPTH below the table top (the
+      summary's ``left_table``): out of every skill's reach.
+
+    A stopped run's summary says so (``stopped``: when and why). Its outcome keys are those of
+    the full run (``success``, ``skill``, ``lift_time``, ``left_table``, ``dropped``,
+    ``disturbance_time``, ``disturbance_windows``, ``reaction_time``, ``regrasp_count`` and the
+    events, all of which happen before the stop: ``tests/test_scenario.py`` checks it);
+    ``final_object_height``, ``fingers_in_contact``, ``sim_time`` and ``hand_rms_jerk`` are
+    those at the stop.
+    """
+
+    lifted_for: float | None = 1.0
+    off_table: bool = True
+
+    def validate(self, fail: Callable[[str, str, object], NoReturn]) -> None:
+        if self.lifted_for is not None and not (
+                math.isfinite(self.lifted_for) and self.lifted_for >= 0):
+            fail("stop_when.lifted_for", "null or a time >= 0 s", self.lifted_for)
+
+
+#: How often [s of simulated time] a run with ``stop_when`` checks whether it is decided.
+STOP_CHECK_PERIOD: float = 0.01
+
+
+@dataclass
 class Scenario:
     """One simulation run.
 
@@ -143,7 +183,8 @@ class Scenario:
             with the 1 ms value throws the book.
         controller_period: 0: the controller is evaluated whenever the plant steps; > 0: it
             is sampled by a zero-order hold with this period [s], like the real WAM's 500 Hz
-            loop.
+            loop (the plant's own step is the same as 0: the hold's sample and the plant's
+            step are simultaneous updates, so a hold would only delay the actuation a step).
         hierarchy_time_step: the step [s] at which the MP and AD states advance: null (the
             default) the plant's, so that each of their outputs is computed once per plant
             step (:mod:`drake_hds.skills.build`); 0: continuous state, integrated by
@@ -162,6 +203,9 @@ class Scenario:
             (a period between plant steps would add integrator steps of its own; the default
             4 ms suits a 1 and a 2 ms step).
         random_seed: seed of every random choice of the run.
+        stop_when: null (the default): the run goes on to ``duration``; a
+            :class:`StopWhen`: it ends once its outcome cannot change (``drake-hds sweep``
+            sets ``{lifted_for: 1.0, off_table: true}`` where a scenario has none).
     """
 
     name: str = ""
@@ -186,6 +230,7 @@ class Scenario:
     behaviour_tree: BehaviourTreeConfig = field(default_factory=BehaviourTreeConfig)
     log_period: float = 0.004
     random_seed: int = 0
+    stop_when: StopWhen | None = None
 
     #: Keys that scenarios no longer have -> what replaced them (the loader's error says it).
     REMOVED_KEYS: typing.ClassVar[dict[str, str]] = {
@@ -249,6 +294,8 @@ class Scenario:
         except ValueError as e:
             message = str(e).removeprefix("TaskSpaceControllerConfig.")
             raise InputError(f"{where}: controller.{message}") from None
+        if self.stop_when is not None:
+            self.stop_when.validate(fail)
         self._validate_plant_config(fail)
         self._validate_simulator_config(fail)
         for key, value in (("log_period", self.log_period),
@@ -666,6 +713,7 @@ def simulate(
     initialize_context(scenario, built.scene, context)
     plant = built.scene.plant
     start = time.perf_counter()
+    decided = _OutcomeCheck(built) if scenario.stop_when is not None else None
 
     def monitor(root_context):
         t = root_context.get_time()
@@ -674,6 +722,8 @@ def simulate(
             raise SimulationDivergedError(
                 f"t = {t:.4f} s: the plant state of '{plant.get_name()}' is not finite"
             )
+        if decided is not None and decided(root_context):
+            raise _RunDecidedError
         if wall_timeout is not None and time.perf_counter() - start > wall_timeout:
             raise SimulationDivergedError(
                 f"t = {t:.4f} s: the run exceeded its wall-clock limit of {wall_timeout:g} s"
@@ -687,6 +737,8 @@ def simulate(
     try:
         simulator.Initialize()
         advance_with_changes(simulator, scenario.duration, built.friction_changes)
+    except _RunDecidedError:
+        pass
     except SimulationDivergedError as e:
         error = e
     except RuntimeError as e:
@@ -698,6 +750,59 @@ def simulate(
             f"t = {context.get_time():.4f} s: the simulation stopped in Drake: {message}"
         )
     return simulator, time.perf_counter() - start, error
+
+
+class _RunDecidedError(Exception):
+    """Raised by the monitor of :func:`simulate` to end a run whose outcome is decided."""
+
+
+class _OutcomeCheck:
+    """Whether a run's outcome is decided (:class:`StopWhen`), checked every
+    STOP_CHECK_PERIOD from the monitor, after every plant step."""
+
+    def __init__(self, built: ScenarioDiagram):
+        self._built = built
+        self._stop = built.scenario.stop_when
+        self._height = object_height(built.scene)
+        self._next_check = 0.0
+        self._held_since: float | None = None
+
+    def __call__(self, root_context) -> bool:
+        t = root_context.get_time()
+        if t < self._next_check:
+            return False
+        self._next_check = t + STOP_CHECK_PERIOD - 1e-9
+        built, stop = self._built, self._stop
+        expected = len(built.scenario.disturbances)
+        happened = built.disturbances(root_context)
+        if len(happened) < expected or any(t < d.start + d.duration for d in happened):
+            self._held_since = None
+            return False
+        plant = built.scene.plant
+        plant_context = plant.GetMyContextFromRoot(root_context)
+        height = self._height.CalcY(plant, plant_context)[0]
+        if stop.off_table and height <= -LEFT_TABLE_DEPTH:
+            return True
+        if stop.lifted_for is None:
+            return False
+        held = height >= SUCCESS_HEIGHT and len(
+            _fingers_touching_book(built.scene, plant_context)) >= SUCCESS_FINGERS
+        if not held:
+            self._held_since = None
+            return False
+        if self._held_since is None:
+            self._held_since = t
+        return t - self._held_since >= stop.lifted_for - 1e-9
+
+
+def object_height(scene: RobotScene) -> HeightAboveTable:
+    """The book's lowest point above the table top, as a task coordinate."""
+    plant = scene.plant
+    return HeightAboveTable(
+        plant, name="book_height", body=scene.book_body,
+        table_top_height=scene.table_top_height,
+        p_BQ_B=box_corners(scene.scene_graph, plant, scene.book_body),
+    )
 
 
 def collect_signals(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
@@ -742,11 +847,7 @@ def collect_signals(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
     signals["plant.state"] = x
     start = scene.book_body.floating_positions_start()
     signals["book.pose"] = x[start : start + 7]
-    height = HeightAboveTable(
-        plant, name="book_height", body=scene.book_body,
-        table_top_height=scene.table_top_height,
-        p_BQ_B=box_corners(scene.scene_graph, plant, scene.book_body),
-    )
+    height = object_height(scene)
     work = plant.CreateDefaultContext()
     nq = plant.num_positions()
     heights = np.empty(len(t))
@@ -871,7 +972,9 @@ def summarize(
     off event [N m]); ``hand_rms_jerk`` (the RMS jerk of the hand's grasp centre from the
     activation time on [m/s^3]); ``final_object_height`` (its lowest
     point above the table top at the end [m]); ``fingers_in_contact`` (the fingers touching it
-    at the end); ``sim_time`` and ``wall_time`` [s]; ``real_time_factor``; with a predictor,
+    at the end); ``sim_time`` and ``wall_time`` [s]; ``stopped`` (null, or when and why the
+    scenario's ``stop_when`` ended the run, ``{"time", "reason"}``); ``real_time_factor``;
+    with a predictor,
     ``predicted_cost_rise_time`` (when C first exceeded PREDICTED_COST_RISE, or null) and
     ``max_predicted_cost``; in a scene with obstacles, ``robot_obstacle_contact`` (the first
     logged time any robot geometry touches one, or null) and ``min_obstacle_distance`` [m];
@@ -920,6 +1023,8 @@ def summarize(
         "final_object_height": final_height,
         "fingers_in_contact": fingers,
         "sim_time": sim_time,
+        "stopped": _stop_reason(built, summary_time=sim_time, error=error,
+                                left_table=metrics.left_table_time(t, height)),
         "wall_time": float(wall_time),
         "real_time_factor": sim_time / wall_time if wall_time > 0 else None,
     }
@@ -936,6 +1041,18 @@ def summarize(
     if error is not None:
         summary["error"] = str(error)
     return summary
+
+
+def _stop_reason(built: ScenarioDiagram, *, summary_time: float,
+                 error: SimulationDivergedError | None, left_table: float | None) -> dict | None:
+    """``{"time", "reason"}`` of a run that its ``stop_when`` ended before ``duration``."""
+    scenario = built.scenario
+    h = scenario.plant_config.time_step
+    if scenario.stop_when is None or error is not None or summary_time > scenario.duration - h / 2:
+        return None
+    reason = ("off the table" if left_table is not None and scenario.stop_when.off_table
+              else f"held for {scenario.stop_when.lifted_for:g} s")
+    return {"time": summary_time, "reason": reason}
 
 
 def run_scenario(

@@ -242,7 +242,8 @@ def test_bad_scenario_file_names_file_and_key(tmp_path):
         "'book_rpy_deg', 'controller', 'controller_period', 'coordinator', 'disturbances', "
         "'duration', 'hierarchy_time_step', "
         "'log_period', 'name', 'plant_config', 'predictor', 'q_arm_start', 'q_hand_start', "
-        "'random_seed', 'scene', 'simulator_config', 'skill_spec', 'start_posture'])"
+        "'random_seed', 'scene', 'simulator_config', 'skill_spec', 'start_posture', "
+        "'stop_when'])"
     )
 
 
@@ -377,3 +378,22 @@ def test_a_book_that_starts_inside_another_body_is_one_input_error(tmp_path):
     scenario = load_scenario("obstacle")
     built = build_scenario_diagram(scenario, log_signals=False)
     initialize_context(scenario, built.scene, built.diagram.CreateDefaultContext())
+
+
+@pytest.mark.slow
+def test_a_run_stops_once_the_book_is_off_the_table(tmp_path):
+    """With stop_when's off_table, the push of the test above ends the run within one check
+    (10 ms) of the book's leaving the table, after the push's window; the summary says why."""
+    scenario = load_scenario("undisturbed", [
+        "duration=1.5", "activation_time=10", "stop_when={lifted_for: null, off_table: true}",
+        "disturbances=[{body: book, start: 0.0, duration: 0.1, force: [0, -20, 0]}]"])
+    summary = run_scenario(scenario, out_dir=tmp_path, progress=False, figures=False)
+    left = summary["left_table"]
+    assert left is not None and summary["success"] is False
+    assert summary["stopped"] == {"time": summary["sim_time"], "reason": "off the table"}
+    assert left <= summary["sim_time"] <= max(left, 0.1) + 0.011
+
+
+def test_stop_when_is_checked_with_the_scenario():
+    with pytest.raises(InputError, match=r"stop_when.lifted_for: expected null or a time >= 0"):
+        load_scenario("undisturbed", ["stop_when={lifted_for: -1}"])

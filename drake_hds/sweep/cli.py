@@ -61,6 +61,10 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--figures", action="store_true",
                         help="write each trial's figures and diagram graph into trials/<k>/ "
                         "(default: its summary.json and signals.npz only)")
+    parser.add_argument("--no-stop", action="store_true",
+                        help="run every trial to its duration (default: a scenario without "
+                        "stop_when ends each trial once its outcome is decided, "
+                        "stop_when={lifted_for: 1.0, off_table: true})")
     parser.add_argument("--no-progress", action="store_true", help="no progress line")
 
 
@@ -88,7 +92,8 @@ def _run(args) -> int:
     from drake_hds.sweep.runner import SweepCancelledError, SweepInterruptedError, run_sweep
 
     plan = make_plan(args.scenario, trials=args.trials, vary=args.vary,
-                     overrides=args.overrides, seed=args.seed, compare=args.compare)
+                     overrides=args.overrides, seed=args.seed, compare=args.compare,
+                     stop=not args.no_stop)
     if args.trial is not None:
         if not 0 <= args.trial < plan.trials:
             raise InputError(f"--trial {args.trial}: expected a trial index from 0 to "

@@ -216,6 +216,8 @@ class SweepPlan:
         compare: the --compare option, or None.
         base: the scenario with the --set options applied.
         draws_seed: whether each trial gets a drawn ``random_seed`` (fact 3).
+        stop_overrides: the ``--set stop_when=...`` the sweep added to ``base`` (none when the
+            scenario has its own ``stop_when`` or with ``--no-stop``).
         checked: the (skill spec, scene) pairs already found to load (each is checked once,
             not per trial).
     """
@@ -228,6 +230,7 @@ class SweepPlan:
     compare: Compare | None
     base: Any
     draws_seed: bool
+    stop_overrides: list[str] = field(default_factory=list)
     checked: set[tuple[str, str]] = field(default_factory=set, repr=False)
 
     def parameters(self) -> dict:
@@ -328,7 +331,7 @@ class SweepPlan:
         commands = []
         for run in self.trial_runs(index, self._positions()):
             words = ["drake-hds", "simulate", self.scenario]
-            for override in [*self.overrides, *run.overrides]:
+            for override in [*self.overrides, *self.stop_overrides, *run.overrides]:
                 words += ["--set", override]
             commands.append(shlex.join(words))
         return commands
@@ -351,14 +354,17 @@ def make_plan(
     overrides: list[str],
     seed: int,
     compare: str | None,
+    stop: bool = True,
 ) -> SweepPlan:
     """Reads and checks a sweep's options and loads its scenario with the ``--set`` options
-    (each trial's own values are checked by :meth:`SweepPlan.runs`).
+    (each trial's own values are checked by :meth:`SweepPlan.runs`). With ``stop``, a
+    scenario without ``stop_when`` gets the default :class:`~drake_hds.scenario.StopWhen`:
+    each trial ends once its outcome is decided.
 
     Raises:
         InputError: the first bad option, as one line.
     """
-    from drake_hds.scenario import load_scenario
+    from drake_hds.scenario import StopWhen, load_scenario
 
     if trials < 1:
         raise InputError(f"--trials: expected a number of trials >= 1, got {trials}")
@@ -375,7 +381,14 @@ def make_plan(
         if key in set_keys:
             raise InputError(f"{option}: {key} is also given with --set")
     base = load_scenario(scenario, overrides)
+    stop_overrides: list[str] = []
+    if stop and base.stop_when is None:
+        default = StopWhen()
+        stop_overrides = [f"stop_when={{lifted_for: {default.lifted_for!r}, "
+                          f"off_table: {str(default.off_table).lower()}}}"]
+        base = apply_overrides(base, stop_overrides, key="--set")
     return SweepPlan(
         scenario=scenario, trials=trials, vary=varied, overrides=list(overrides), seed=seed,
         compare=compared, base=base, draws_seed=RANDOM_SEED not in set_keys | set(keys),
+        stop_overrides=stop_overrides,
     )
