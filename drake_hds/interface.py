@@ -49,6 +49,36 @@ class ActivationInput:
                 f"{where}.index: expected an integer in [0, {self.size}), got {self.index!r}")
 
 
+class ActivationInputs:
+    """A system's activation input ports, one per parent (:class:`ActivationInput`), declared
+    on ``system``; calling it gives the activation in a context: the probabilistic OR of the
+    parents' elements (:func:`activation_or`), the one parent's clipped to [0, 1] at once for
+    a float system."""
+
+    def __init__(self, system, parents, *, is_float: bool):
+        self._parents = tuple(parents)
+        self.ports = [system.DeclareVectorInputPort(p.name, p.size) for p in self._parents]
+        self._single = ((self.ports[0], self._parents[0].index)
+                        if is_float and len(self._parents) == 1 else None)
+
+    def __call__(self, context):
+        if self._single is not None:
+            port, index = self._single
+            return min(1.0, max(0.0, port.Eval(context)[index]))
+        return activation_or([port.Eval(context)[parent.index] for port, parent
+                              in zip(self.ports, self._parents, strict=True)])
+
+
+def state_vector(context, index: int | None, *, is_float: bool):
+    """A system's state in its ``context``: the continuous state (index None, a copy) or the
+    discrete group ``index`` (for a float system Drake's vector in place; object arrays must
+    be copied)."""
+    if index is None:
+        return context.get_continuous_state_vector().CopyToVector()
+    vector = context.get_discrete_state(index)
+    return vector.get_value() if is_float else vector.CopyToVector()
+
+
 def check_activation_inputs(where: str, inputs) -> tuple[ActivationInput, ...]:
     """The activation inputs as a tuple, each checked, with distinct port names.
 
@@ -113,6 +143,8 @@ def exponential_step_factor_float(rate: float, h: float) -> float:
 
 
 __all__ = [
+    "ActivationInputs",
+    "state_vector",
     "ActivationInput",
     "SIGNALS",
     "activation_or",

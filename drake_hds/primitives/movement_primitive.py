@@ -29,7 +29,12 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from drake_hds import kernel as km
 from drake_hds.errors import SimulationDivergedError
 from drake_hds.instrument import callback
-from drake_hds.interface import ActivationInput, activation_or, check_activation_inputs
+from drake_hds.interface import (
+    ActivationInput,
+    ActivationInputs,
+    check_activation_inputs,
+    state_vector,
+)
 from drake_hds.primitives import kernels
 from drake_hds.primitives.config import (
     DmpConfig,
@@ -245,11 +250,8 @@ def MovementPrimitive_(T):
             self._reads_grasp = any(p.reads_grasp for p in parts)
 
             # Inputs.
-            self._activation_ports = [
-                self.DeclareVectorInputPort(parent.name, parent.size) for parent in self._parents
-            ]
-            self._single_parent = ((self._activation_ports[0], self._parents[0].index)
-                                   if len(self._parents) == 1 else None)
+            self._activations = ActivationInputs(self, self._parents, is_float=self._is_float)
+            self._activation_ports = self._activations.ports
             self._task_state = self.DeclareVectorInputPort("task_state", self._task_layout.size)
             self._next_task_state = (
                 self.DeclareVectorInputPort("next_task_state", self._task_layout.size)
@@ -472,18 +474,10 @@ def MovementPrimitive_(T):
         # --- evaluation ------------------------------------------------------------------
 
         def _state(self, context):
-            if self._state_index is None:
-                return context.get_continuous_state_vector().CopyToVector()
-            vector = context.get_discrete_state(self._state_index)
-            # A float vector is read in place; object arrays must be copied.
-            return vector.get_value() if self._is_float else vector.CopyToVector()
+            return state_vector(context, self._state_index, is_float=self._is_float)
 
         def _activation(self, context):
-            if self._single_parent is not None and self._is_float:
-                port, index = self._single_parent
-                return min(1.0, max(0.0, port.Eval(context)[index]))
-            return activation_or([port.Eval(context)[parent.index] for port, parent
-                                  in zip(self._activation_ports, self._parents, strict=True)])
+            return self._activations(context)
 
         def _goals(self, context):
             vector = context.get_numeric_parameter(self._goal_index)
