@@ -16,6 +16,7 @@ import types
 import typing
 from pathlib import Path
 
+import yaml
 from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load_data, yaml_load_typed
 
 from drake_hds.errors import InputError
@@ -173,6 +174,7 @@ def load_typed(
         raise InputError(f"{where}: not valid YAML ({first})") from None
     if raw is None:
         raw = {}
+    check_unique_keys(text, where)
     try:
         check_yaml_data(raw, schema)
     except ValueError as e:
@@ -184,6 +186,29 @@ def load_typed(
         )
     except (RuntimeError, ValueError, TypeError) as e:
         raise InputError(f"{where}: {e}") from None
+
+
+def check_unique_keys(text: str, where: str) -> None:
+    """Raises InputError naming the first mapping key that ``text`` gives twice (a YAML parser
+    keeps the last one silently)."""
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError:
+        return  # not valid YAML: the loader says so
+    stack = [(root, "")]
+    while stack:
+        node, path = stack.pop()
+        if isinstance(node, yaml.MappingNode):
+            seen = set()
+            for key_node, value in node.value:
+                key = key_node.value if isinstance(key_node, yaml.ScalarNode) else None
+                if key in seen and key != "<<":
+                    raise InputError(f"{where}: {_key(path, key)}: the key is given twice "
+                                     f"(again on line {key_node.start_mark.line + 1})")
+                seen.add(key)
+                stack.append((value, _key(path, key)))
+        elif isinstance(node, yaml.SequenceNode):
+            stack.extend((value, _key(path, k)) for k, value in enumerate(node.value))
 
 
 def parse_override(text: str, *, key: str = "--set") -> tuple[list[str], typing.Any]:

@@ -384,8 +384,8 @@ def run_bench(scenario: Scenario, *, duration: float | None = None, profile: int
               progress: bool = False) -> dict:
     """Measures the plant alone, the full hierarchy and the physics floor on ``scenario``;
     returns the figures (see the module docstring and ``drake-hds bench --help``).
-    ``progress`` names each run on stderr as it starts and draws the recording run's
-    progress bar (on a terminal only)."""
+    ``progress`` names each run on stderr as it starts and shows the recording run's
+    progress (:class:`~drake_hds.scenario.ProgressBar`)."""
     stage = _stage_printer(progress)
     for k, d in enumerate(scenario.disturbances):
         if d.after:
@@ -398,7 +398,7 @@ def run_bench(scenario: Scenario, *, duration: float | None = None, profile: int
     stage("the plant alone")
     plant_wall = _plant_alone_wall_time(scenario, duration)
     stage("recording the hierarchy's actuation (callbacks counted)")
-    bar = ProgressBar(duration) if progress else None
+    bar = ProgressBar(duration, label="bench: recording") if progress else None
     try:
         recording = record_actuation(scenario, count_callbacks=True,
                                      progress=bar.update if bar else None)
@@ -478,9 +478,8 @@ def run_bench(scenario: Scenario, *, duration: float | None = None, profile: int
 
 
 def _stage_printer(enabled: bool) -> Callable[[str], None]:
-    """A function that prints ``bench: <stage> ...`` on stderr when ``enabled`` and stderr is a
-    terminal."""
-    if not (enabled and sys.stderr.isatty()):
+    """A function that prints ``bench: <stage> ...`` on stderr when ``enabled``."""
+    if not enabled:
         return lambda _: None
 
     def stage(text: str) -> None:

@@ -2,7 +2,8 @@
 
 Each sub-command has an ``_add_<name>_parser`` function that declares its arguments and sets
 ``func`` to the function that runs it. A run function returns the exit code. Bad input raises
-:class:`drake_hds.errors.InputError`, which is printed as one line with exit code 2.
+:class:`drake_hds.errors.InputError`, printed as one line with exit code 2; a diverged
+simulation exits 3 and Ctrl-C 130 (:data:`EXIT_CODES`, under every ``--help``).
 """
 
 from __future__ import annotations
@@ -66,7 +67,10 @@ def _add_compile_parser(subparsers) -> None:
 
 def _add_view_parser(subparsers) -> None:
     parser = subparsers.add_parser(
-        "view", help="Show a robot scene in Meshcat; --html FILE writes a static HTML of it."
+        "view", help="Show a robot scene in Meshcat; --html FILE writes a static HTML of it.",
+        description="Builds a scene (a name of drake_hds.robot's scenes or a *.dmd.yaml file) "
+        "in its default pose and shows it in Meshcat (the URL is printed), or with --html "
+        "writes a static HTML page of it that a browser opens without a server.",
     )
     from drake_hds.robot.view import add_view_arguments, run_view
 
@@ -192,11 +196,14 @@ def _run_render(args) -> int:
     out = check_writable(args.out, key="--out", suffixes=(".dot",))
     if args.max_depth is not None and args.max_depth < 0:
         raise InputError(f"--max-depth: expected an integer >= 0, got {args.max_depth}")
-    scenario = Scenario(name="render", skill_spec=args.spec, scene=args.scene,
+    from drake_hds.scenario import find_skill_spec
+
+    spec = find_skill_spec(args.spec, key=f"SPEC {args.spec}")
+    scenario = Scenario(name="render", skill_spec=str(spec), scene=args.scene,
                         predictor=PredictorConfig(enabled=True))
     built = build_scenario_diagram(scenario, meshcat=None, log_signals=False)
     svg = write_diagram_graph(built.diagram, out, max_depth=args.max_depth)
-    print(f"wrote {out}" + (f" and {svg}" if svg else ""))
+    print(f"wrote {out.resolve()}" + (f" and {svg.resolve()}" if svg else ""))
     if svg is None:
         print(GRAPHVIZ_HINT, file=sys.stderr)
     return 0
@@ -225,7 +232,7 @@ def _add_bench_parser(subparsers) -> None:
                         dest="overrides", help="override a scenario field, as in simulate "
                         "(repeatable)")
     parser.add_argument("--no-progress", action="store_true",
-                        help="do not name the runs or draw a progress bar on a terminal")
+                        help="do not name the runs or show the recording's progress on stderr")
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="simulated seconds (default the scenario's)")
     parser.add_argument("--profile", type=int, default=0, metavar="N",
@@ -265,10 +272,30 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+#: The exit codes of every command but ``sweep`` (which documents its own).
+EXIT_CODES = (
+    "exit codes: 0 done (simulate: and the task achieved); 1 done, not achieved (simulate: no "
+    "success; analyse skill: a deadlock, cycle or tie; compile: a relation not realised); 2 "
+    "bad input, or a file that cannot be read or written; 3 the simulation diverged; 130 "
+    "interrupted (Ctrl-C)."
+)
+
+
+def _add_exit_codes(parser: argparse.ArgumentParser) -> None:
+    """Puts EXIT_CODES under the help of ``parser`` and of every sub-command below it."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                if name != "sweep":
+                    sub.epilog = EXIT_CODES
+                _add_exit_codes(sub)
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="drake-hds",
         description="Robot skills from movement primitives and hierarchical dynamical systems.",
+        epilog=EXIT_CODES,
     )
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_analyse_parser(subparsers)
@@ -278,6 +305,7 @@ def make_parser() -> argparse.ArgumentParser:
     _add_sweep_parser(subparsers)
     _add_render_parser(subparsers)
     _add_bench_parser(subparsers)
+    _add_exit_codes(parser)
     return parser
 
 
@@ -286,9 +314,19 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (InputError, SimulationDivergedError) as e:
+    except InputError as e:
         print(f"drake-hds: error: {e}", file=sys.stderr)
         return 2
+    except SimulationDivergedError as e:
+        print(f"drake-hds: diverged: {e}", file=sys.stderr)
+        return 3
+    except OSError as e:
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"drake-hds: error: {where}{e.strerror or e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("drake-hds: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -65,6 +65,9 @@ class Push:
             value = getattr(self, key)
             if len(value) != 3 or not all(math.isfinite(v) for v in value):
                 raise ValueError(f"{where}.{key}: expected 3 finite numbers, got {value!r}")
+        if not any(self.force) and not any(self.torque):
+            raise ValueError(f"{where}.force: expected a force or a torque that is not zero, "
+                             f"got force {self.force!r} and torque {self.torque!r}")
 
 
 def _validate_window(obj, where: str) -> None:

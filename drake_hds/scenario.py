@@ -12,6 +12,7 @@ import math
 import sys
 import time
 import typing
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -156,8 +157,9 @@ class Scenario:
         name: shown in the summary and figures (default: the file's stem).
         skill_spec: the skill hierarchy, a file name in ``diagrams/`` or a path.
         scene: a scene name of :mod:`drake_hds.robot` or a ``*.dmd.yaml`` path.
-        activation_time: when the root skill's activation steps from 0 to 1 [s]; the only
-            time-based input of the hierarchy.
+        activation_time: when the root skill's activation steps from 0 to 1 [s], before
+            ``duration``; the only time-based input of the hierarchy. ``.inf``: the root is
+            never activated (the scene alone, e.g. to watch a disturbance).
         duration: simulated time [s].
         start_posture: the named arm posture at t = 0 (:data:`drake_hds.robot.POSTURES`;
             ``"ready"``: the hand raised in front of the robot, at least 30 cm from the book
@@ -250,12 +252,18 @@ class Scenario:
 
         for key in ("activation_time", "book_position_noise"):
             value = getattr(self, key)
+            if key == "activation_time" and value == math.inf:
+                continue
             if not math.isfinite(value) or value < 0:
                 fail(key, "a finite number >= 0", value)
         for key in ("duration", "log_period"):
             value = getattr(self, key)
             if not math.isfinite(value) or value <= 0:
                 fail(key, "a finite number > 0", value)
+        if math.isfinite(self.activation_time) and self.activation_time >= self.duration:
+            fail("activation_time", f"a time before the end of the run (duration "
+                 f"{self.duration:g} s), or .inf for a root that is never activated",
+                 self.activation_time)
         if not math.isfinite(self.controller_period) or self.controller_period < 0:
             fail("controller_period", "a finite period >= 0 s (0: every plant step)",
                  self.controller_period)
@@ -378,22 +386,30 @@ def load_scenario(name_or_path: str | Path, overrides: Sequence[str] = ()) -> Sc
     return scenario
 
 
-def resolve_skill_spec(scenario: Scenario) -> Path:
-    """The skill spec file of ``scenario``: a path, or a file name in ``diagrams/``."""
-    path = Path(scenario.skill_spec)
+def find_skill_spec(name_or_path: str | Path, *, key: str = "skill_spec") -> Path:
+    """A skill spec file: a path, or a file name in ``diagrams/`` (a shipped spec, found from
+    any directory). Raises InputError naming ``key`` if there is none."""
+    path = Path(name_or_path)
     if not path.is_absolute() and not path.is_file():
-        path = DIAGRAMS_DIR / scenario.skill_spec
+        path = DIAGRAMS_DIR / name_or_path
     if not path.is_file():
         raise InputError(
-            f"scenario: skill_spec: expected a file in {DIAGRAMS_DIR} or a path, "
-            f"got {scenario.skill_spec!r}"
+            f"{key}: expected a skill spec file in {DIAGRAMS_DIR} or a path, "
+            f"got {str(name_or_path)!r}"
         )
     return path
 
 
+def resolve_skill_spec(scenario: Scenario) -> Path:
+    """The skill spec file of ``scenario``: a path, or a file name in ``diagrams/``."""
+    return find_skill_spec(scenario.skill_spec, key="scenario: skill_spec")
+
+
 def _add_root_activation(builder: DiagramBuilder, t_on: float):
     """The root skill's activation: 0 before ``t_on``, 1 from then on (a C++ zero-order-hold
-    trajectory: the only time-based input of the hierarchy)."""
+    trajectory: the only time-based input of the hierarchy); ``t_on`` inf: always 0."""
+    if not math.isfinite(t_on):
+        return builder.AddNamedSystem("root_activation", ConstantVectorSource([0.0]))
     t_end = max(t_on, 0.0) + 1.0
     step = PiecewisePolynomial.ZeroOrderHold(
         [0.0, t_on, t_end] if t_on > 0 else [0.0, t_end], [[0.0, 1.0, 1.0]] if t_on > 0 else
@@ -636,23 +652,35 @@ def _check_book_is_clear(scenario: Scenario, scene: RobotScene, context) -> None
 
 
 class ProgressBar:
-    """A one-line progress bar on a terminal (stderr); silent when stderr is not a terminal."""
+    """Progress on stderr: a one-line bar on a terminal; elsewhere (a log, a pipe) a line at
+    each tenth of the run."""
 
-    def __init__(self, total: float, *, stream=None, width: int = 30):
+    def __init__(self, total: float, *, stream=None, width: int = 30, label: str = "simulate"):
         self._total = total
         self._stream = stream if stream is not None else sys.stderr
-        self._enabled = bool(getattr(self._stream, "isatty", lambda: False)())
+        self._tty = bool(getattr(self._stream, "isatty", lambda: False)())
         self._width = width
+        self._label = label
         self._start = time.perf_counter()
         self._last = -1.0
+        self._tenths = 0
 
     def update(self, t: float) -> None:
-        if not self._enabled or t - self._last < 0.05 and t < self._total:
+        wall = time.perf_counter() - self._start
+        rate = t / wall if wall > 0 else 0.0
+        if not self._tty:
+            tenths = int(10 * min(t / self._total, 1.0) + 1e-9)
+            if tenths > self._tenths:
+                self._tenths = tenths
+                self._stream.write(f"{self._label}: {10 * tenths}% ({t:.2f} of "
+                                   f"{self._total:.2f} s simulated, real-time factor "
+                                   f"{rate:.2f})\n")
+                self._stream.flush()
+            return
+        if t - self._last < 0.05 and t < self._total:
             return
         self._last = t
-        wall = time.perf_counter() - self._start
         filled = int(self._width * min(t / self._total, 1.0))
-        rate = t / wall if wall > 0 else 0.0
         self._stream.write(
             f"\r[{'#' * filled}{'.' * (self._width - filled)}] {t:6.2f}/{self._total:.2f} s"
             f"  real-time factor {rate:5.2f}"
@@ -660,7 +688,7 @@ class ProgressBar:
         self._stream.flush()
 
     def close(self) -> None:
-        if self._enabled:
+        if self._tty:
             self._stream.write("\n")
             self._stream.flush()
 
@@ -1074,15 +1102,18 @@ def run_scenario(
     errors and activations and the book's height), ``diagram.dot``
     and, where Graphviz is installed, ``diagram.svg``; ``replay.html`` with a Meshcat.
     Without ``figures`` (a sweep's trial) only the summary and the signals, from which every
-    figure can be drawn later. Each file is written whole or not at all, and bad input raises
-    :class:`InputError` before ``out_dir`` is created. If the simulation diverges, what was
-    logged up to then is still written, the summary says ``"success": false`` with the
-    error, and the error is raised afterwards.
+    figure can be drawn later. Bad input raises :class:`InputError` before ``out_dir`` is
+    created. The files are written into a staged directory that replaces ``out_dir`` only
+    when all are written (:func:`drake_hds._io.staged_directory`): ``out_dir`` holds either
+    the whole previous run or the whole new one (Ctrl-C leaves the previous), and files in it
+    that no run wrote are kept. If the simulation diverges, what was logged up to then is
+    still written, the summary says ``"success": false`` with the error, and the error is
+    raised afterwards.
 
     Returns:
         The summary.
     """
-    from drake_hds._io import write_atomically, write_json
+    from drake_hds._io import staged_directory, write_atomically, write_json
     from drake_hds.outputs.diagram_graph import GRAPHVIZ_HINT, write_diagram_graph
 
     out_dir = Path(out_dir)
@@ -1091,31 +1122,37 @@ def run_scenario(
     built = build_scenario_diagram(scenario, meshcat=meshcat)
     simulator = make_simulator(built)
     initialize_context(scenario, built.scene, simulator.get_mutable_context())  # the start pose
-    out_dir.mkdir(parents=True, exist_ok=True)
-    if figures and write_diagram_graph(built.diagram, out_dir / "diagram.dot") is None:
-        print(GRAPHVIZ_HINT, file=sys.stderr)
-    if meshcat is not None:
-        meshcat.StartRecording(frames_per_second=30.0, set_visualizations_while_recording=True)
-    bar = ProgressBar(scenario.duration) if progress else None
-    simulator, wall_time, error = simulate(
-        built, simulator=simulator, progress=bar.update if bar else None,
-        wall_timeout=wall_timeout,
-    )
-    if bar:
-        bar.close()
-    context = simulator.get_context()
-    signals = collect_signals(built, context)
-    summary = summarize(built, signals, context, wall_time=wall_time, error=error)
-    write_atomically(out_dir / "signals.npz", lambda tmp: np.savez_compressed(
-        tmp.open("wb"), **signals))
-    if figures:
-        write_figures(built, signals, summary, out_dir)
-    if meshcat is not None:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
-        html = meshcat.StaticHtml()
-        write_atomically(out_dir / "replay.html", lambda tmp: tmp.write_text(html))
-    write_json(out_dir / "summary.json", summary)
+    with staged_directory(out_dir) as stage:
+        if figures and write_diagram_graph(built.diagram, stage / "diagram.dot") is None:
+            print(GRAPHVIZ_HINT, file=sys.stderr)
+        if meshcat is not None:
+            meshcat.StartRecording(frames_per_second=30.0,
+                                   set_visualizations_while_recording=True)
+        bar = ProgressBar(scenario.duration) if progress else None
+        simulator, wall_time, error = simulate(
+            built, simulator=simulator, progress=bar.update if bar else None,
+            wall_timeout=wall_timeout,
+        )
+        if bar:
+            bar.close()
+        context = simulator.get_context()
+        # A diverged run's signals end in NaN; its summary and figures say so without
+        # numpy's warnings.
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            if error is not None:
+                warnings.simplefilter("ignore", RuntimeWarning)
+            signals = collect_signals(built, context)
+            summary = summarize(built, signals, context, wall_time=wall_time, error=error)
+            write_atomically(stage / "signals.npz", lambda tmp: np.savez_compressed(
+                tmp.open("wb"), **signals))
+            if figures:
+                write_figures(built, signals, summary, stage)
+        if meshcat is not None:
+            meshcat.StopRecording()
+            meshcat.PublishRecording()
+            html = meshcat.StaticHtml()
+            write_atomically(stage / "replay.html", lambda tmp: tmp.write_text(html))
+        write_json(stage / "summary.json", summary)
     if error is not None:
         raise error
     return summary

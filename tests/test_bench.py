@@ -90,7 +90,7 @@ def test_bench_json_has_the_floor_the_hierarchy_and_their_split(tmp_path,
 
 
 def test_without_contact_the_in_contact_segment_is_empty():
-    figures = run_bench(load_scenario("undisturbed"), duration=0.05)
+    figures = run_bench(load_scenario("undisturbed", ["activation_time=.inf"]), duration=0.05)
     assert figures["contact_time"] is None
     assert _positive(figures["physics_floor"]["before_contact"]["ms_per_step"])
     assert figures["physics_floor"]["in_contact"]["num_steps"] == 0
@@ -117,7 +117,7 @@ def test_recording_round_trips_and_replays_the_run(tmp_path, dropped_book_scenar
 
 def test_pushes_are_replayed_as_generalized_forces():
     scenario = load_scenario("undisturbed", [
-        "duration=0.1",
+        "duration=0.1", "activation_time=.inf",
         "disturbances=[{body: book, start: 0.02, duration: 0.05, force: [0.0, 6.0, 0.0], "
         "point: [0.0, 0.0, 0.11]}]",
     ])

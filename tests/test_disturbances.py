@@ -55,7 +55,7 @@ def test_unknown_friction_change_body_is_named_when_built(item, message):
     """Bodies are known once the scene is built; the error names the item by its place in the
     list, after a push."""
     scenario = load_scenario("undisturbed", [
-        f"disturbances=[{{body: book}}, {item}]", "predictor.enabled=false"
+        f"disturbances=[{{body: book, force: [0, 1, 0]}}, {item}]", "predictor.enabled=false"
     ])
     with pytest.raises(InputError, match=message):
         build_scenario_diagram(scenario, log_signals=False)
@@ -72,7 +72,8 @@ def test_friction_change_holds_for_its_window_only():
     """The hand's geometries get mu during [start, start + duration) and their own friction
     before and after; other bodies keep theirs."""
     scenario = load_scenario("undisturbed", [
-        f"disturbances=[{SLIPPERY_HAND}]", "predictor.enabled=false", "duration=0.01"
+        f"disturbances=[{SLIPPERY_HAND}]", "predictor.enabled=false", "duration=0.01",
+        "activation_time=.inf"
     ])
     built = build_scenario_diagram(scenario, log_signals=False)
     plant = built.scene.plant
@@ -93,7 +94,8 @@ def test_friction_change_holds_for_its_window_only():
 
 def test_friction_change_holds_when_the_run_starts_within_its_window():
     scenario = load_scenario("undisturbed", [
-        f"disturbances=[{SLIPPERY_HAND}]", "predictor.enabled=false", "duration=0.01"
+        f"disturbances=[{SLIPPERY_HAND}]", "predictor.enabled=false", "duration=0.01",
+        "activation_time=.inf"
     ])
     built = build_scenario_diagram(scenario, log_signals=False)
     plant = built.scene.plant
@@ -268,7 +270,7 @@ def test_a_trigger_keeps_the_simulators_own_monitor():
 @pytest.mark.parametrize(
     "item, message",
     [
-        ("{body: book, after: Lfit}",
+        ("{body: book, after: Lfit, force: [0, 1, 0]}",
          r"disturbances\[0\]\.after: expected \"\" or a primitive or skill of grasp_box\.yaml"),
         ("!FrictionChange {body: book, after: 3}",
          r"disturbances\[0\]\.after: expected a string, got 3"),
@@ -303,6 +305,7 @@ def test_bench_refuses_a_triggered_disturbance():
     from drake_hds.bench import run_bench
 
     scenario = load_scenario("undisturbed", [
-        "disturbances=[{body: book, after: Lift, start: 0.1}]", "predictor.enabled=false"])
+        "disturbances=[{body: book, after: Lift, start: 0.1, force: [0, 1, 0]}]",
+        "predictor.enabled=false"])
     with pytest.raises(InputError, match=r"bench: disturbances\[0\]\.after: expected \"\""):
         run_bench(scenario, duration=0.01)

@@ -1,6 +1,7 @@
 """Scenarios and 'drake-hds simulate / render / bench': loading, overrides, bad input."""
 
 import json
+import math
 import re
 import subprocess
 import sys
@@ -128,7 +129,7 @@ def test_listed_contact_settings_are_the_ones_drake_accepts():
 
 
 def test_run_scenario_writes_nothing_on_bad_input(tmp_path):
-    scenario = Scenario(name="bad", duration=0.1,
+    scenario = Scenario(name="bad", duration=0.1, activation_time=math.inf,
                         simulator_config=SimulatorConfig(integration_scheme="euler"))
     with pytest.raises(InputError, match=r"simulator_config\.integration_scheme: expected one of"):
         run_scenario(scenario, out_dir=tmp_path / "out", progress=False)
@@ -206,7 +207,7 @@ def _bad_spec(tmp_path: Path, old: str, new: str) -> Path:
     spec = tmp_path / "bad_spec.yaml"
     spec.write_text(text.replace(old, new, 1))
     scenario = tmp_path / "bad.yaml"
-    scenario.write_text(f"skill_spec: {spec}\nduration: 0.1\n")
+    scenario.write_text(f"skill_spec: {spec}\nduration: 0.1\nactivation_time: .inf\n")
     return scenario
 
 
@@ -265,7 +266,8 @@ def test_render_writes_the_diagram_graph_named_after_the_spec(tmp_path):
 def test_simulate_writes_every_result(tmp_path):
     out = tmp_path / "out"
     result = _drake_hds(
-        "simulate", "undisturbed", "--set", "duration=0.3", "--out", out, "--no-progress",
+        "simulate", "undisturbed", "--set", "duration=0.3", "--set", "activation_time=.inf",
+        "--out", out, "--no-progress",
     )
     # 0.3 s is too short to grasp: the run completes without success.
     assert result.returncode == 1, result.stderr
@@ -289,12 +291,13 @@ def test_diverging_run_stops_with_its_time_and_keeps_what_was_logged(tmp_path):
     out = tmp_path / "out"
     push = "disturbances=[{body: book, start: 0.05, duration: 0.05, force: [0, 0, 1e300]}]"
     result = _drake_hds(
-        "simulate", "undisturbed", "--set", "duration=0.3", "--set", push, "--out", out,
+        "simulate", "undisturbed", "--set", "duration=0.3", "--set", "activation_time=.inf",
+        "--set", push, "--out", out,
         "--no-progress",
     )
-    assert result.returncode == 2
+    assert result.returncode == 3
     lines = _error_lines(result.stderr)
-    assert len(lines) == 1 and lines[0].startswith("drake-hds: error: t = 0.05"), lines
+    assert len(lines) == 1 and lines[0].startswith("drake-hds: diverged: t = 0.05"), lines
     summary = json.loads((out / "summary.json").read_text())
     assert summary["success"] is False
     assert summary["error"].startswith("t = 0.05")
@@ -307,13 +310,13 @@ def test_diverging_run_stops_with_its_time_and_keeps_what_was_logged(tmp_path):
 def test_book_pushed_off_the_table_comes_to_rest_on_the_floor(tmp_path):
     """A 2 N s sideways push (20 N for 0.1 s) at the upright book's centre towards the
     table's near (-y) edge throws it off; it lands on the floor (world z = 0), 0.75 m below
-    the table top, and lies still there. The skills stay off (activated after the run). How
-    it tumbles and bounces is chaotic (a change at the level of rounding moves the landing by
+    the table top, and lies still there. The skills stay off (the root is never activated).
+    How it tumbles and bounces is chaotic (a change at the level of rounding moves the landing by
     centimetres), so the run is long enough for any landing to have come to rest."""
     out = tmp_path / "out"
     push = "disturbances=[{body: book, start: 0.0, duration: 0.1, force: [0, -20, 0]}]"
     result = _drake_hds(
-        "simulate", "undisturbed", "--set", "duration=1.5", "--set", "activation_time=10",
+        "simulate", "undisturbed", "--set", "duration=1.5", "--set", "activation_time=.inf",
         "--set", push, "--out", out, "--no-progress",
     )
     assert result.returncode == 1, result.stderr
@@ -344,7 +347,8 @@ def test_meshcat_does_not_change_the_run():
 
     from drake_hds.scenario import make_simulator
 
-    scenario = load_scenario("undisturbed", ["predictor.enabled=false", "duration=0.1"])
+    scenario = load_scenario("undisturbed", ["predictor.enabled=false", "duration=0.1",
+                                             "activation_time=.inf"])
     runs = []
     for meshcat in (None, Meshcat()):
         built = build_scenario_diagram(scenario, meshcat=meshcat, log_signals=False)
@@ -385,7 +389,7 @@ def test_a_run_stops_once_the_book_is_off_the_table(tmp_path):
     """With stop_when's off_table, the push of the test above ends the run within one check
     (10 ms) of the book's leaving the table, after the push's window; the summary says why."""
     scenario = load_scenario("undisturbed", [
-        "duration=1.5", "activation_time=10", "stop_when={lifted_for: null, off_table: true}",
+        "duration=1.5", "activation_time=.inf", "stop_when={lifted_for: null, off_table: true}",
         "disturbances=[{body: book, start: 0.0, duration: 0.1, force: [0, -20, 0]}]"])
     summary = run_scenario(scenario, out_dir=tmp_path, progress=False, figures=False)
     left = summary["left_table"]

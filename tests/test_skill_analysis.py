@@ -283,7 +283,7 @@ def test_cli_reports_a_deadlock_with_exit_1(tmp_path, capsys):
     "args, message",
     [
         (["{spec}", "--skill", "Frontl"], "--skill Frontl: not a skill of"),
-        (["{tmp}/missing.yaml"], "{tmp}/missing.yaml: cannot read the file"),
+        (["{tmp}/missing.yaml"], "SPEC {tmp}/missing.yaml: expected a skill spec file in "),
         (["{spec}", "--grid", "1"], "--grid: expected at least 2 levels, got 1"),
         (["{spec}", "--plot", "{tmp}/stages.jpg"], "expected a file name ending in .png"),
         (["{spec}", "--goals", "sticky"], "argument --goals: invalid choice: 'sticky'"),

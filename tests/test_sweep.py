@@ -30,7 +30,8 @@ from drake_hds.sweep.report import (
 )
 
 #: A trial of a few seconds: 0.2 s of simulated time, no look-ahead.
-SHORT = ["--set", "duration=0.2", "--set", "predictor.enabled=false"]
+SHORT = ["--set", "duration=0.2", "--set", "predictor.enabled=false", "--set",
+         "activation_time=.inf"]
 #: One push whose start the sweeps vary through the list index.
 PUSH = ["--set", "disturbances=[{body: book, start: 0.1, duration: 0.05, force: [0, 1, 0]}]"]
 VARY = ["--vary", "disturbances.0.start=uniform(0.05,0.15)"]
@@ -99,8 +100,8 @@ def test_draws_depend_on_seed_index_and_key_alone():
 
 @pytest.mark.parametrize("x", [0.1, 1e-05, -2.5e-12, 1e22, 3.0])
 def test_drawn_numbers_read_back_exactly(x):
-    assert load_scenario("undisturbed", [f"activation_time={yaml_number(abs(x))}"]) \
-        .activation_time == abs(x)
+    assert load_scenario("undisturbed", [f"activation_time={yaml_number(abs(x))}",
+                                         "duration=1e30"]).activation_time == abs(x)
 
 
 def test_trial_prints_a_simulate_command_of_the_same_scenario(capsys):
@@ -170,7 +171,9 @@ BAD_INPUT = [
                          ids=[case[0] for case in BAD_INPUT])
 def test_bad_input_is_one_line_and_exit_code_2(tmp_path, capsys, extra, message):
     out = tmp_path / "sweep"
-    args = ["sweep", "undisturbed", *SHORT, "--out", str(out), *extra]
+    # Nothing runs: a duration that any activation_time drawn here comes before.
+    args = ["sweep", "undisturbed", "--set", "duration=5", "--set", "predictor.enabled=false",
+            "--out", str(out), *extra]
     if "--trials" not in extra:
         args += ["--trials", "2"]
     assert main(args) == 2

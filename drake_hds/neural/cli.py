@@ -272,9 +272,10 @@ def run_analyse_skill(args: argparse.Namespace) -> int:
         figure_skill_analyses,
         walk_sequence,
     )
+    from drake_hds.scenario import find_skill_spec
     from drake_hds.skills import load_skill_spec
 
-    spec = load_skill_spec(args.spec)
+    spec = load_skill_spec(find_skill_spec(args.spec, key=f"SPEC {args.spec}"))
     if args.skill is not None and args.skill not in spec.skills:
         raise InputError(f"--skill {args.skill}: not a skill of {args.spec} (expected one of "
                          f"{sorted(spec.skills)})")

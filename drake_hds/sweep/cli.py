@@ -28,6 +28,10 @@ Trial k's values come from (--seed, k) alone: --trial k prints its simulate comm
 random_seed is given, each trial also gets its own random_seed. The same command run again
 into the same --out skips the runs that have a record (after Ctrl-C or a crash it runs the
 rest); other parameters into the same --out are refused.
+
+Exit codes: 0 every run recorded and the report written (whatever the success rate; the
+report gives it); 1 the scheduler cancelled a run; 2 bad input, or a file that cannot be
+written; 130 interrupted (Ctrl-C; the recorded runs are kept).
 """
 
 
