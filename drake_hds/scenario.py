@@ -959,6 +959,14 @@ def _fingers_touching_book(scene: RobotScene, plant_context) -> list[str]:
     return sorted(fingers)
 
 
+def grasping_primitives(spec) -> list[str]:
+    """The primitives that close the hand on the object: those with a Fingers Close part."""
+    from drake_hds.skills.spec import FingersCloseConfig
+
+    return [name for name, mp in spec.primitives.items()
+            if any(isinstance(part.primitive, FingersCloseConfig) for part in mp.parts)]
+
+
 def completed_skill(built: ScenarioDiagram, signals: dict[str, np.ndarray]) -> str | None:
     """The sequence skill under the root that completed (see
     :func:`drake_hds.outputs.metrics.completed_skill`)."""
@@ -983,8 +991,9 @@ def summarize(
 
     Keys: ``scenario`` (name); ``success`` (no error, the book at least SUCCESS_HEIGHT above
     the table at the end and touched by at least SUCCESS_FINGERS fingers); ``skill`` (the
-    completed sequence skill, or null); ``events`` (each skill's and MP's activation crossings
-    of 0.5, ``{"on": [t...], "off": [t...]}``); ``lift_time`` (when [s] the book was lifted:
+    completed sequence skill, or null); ``events`` (each skill's and MP's activation
+    switches, on above EVENT_ON (0.6) and off below EVENT_OFF (0.4),
+    ``{"on": [t...], "off": [t...]}``); ``lift_time`` (when [s] the book was lifted:
     from then on to the end its lowest point stayed more than LIFT_HEIGHT above the table top;
     null if it is not lifted at the end; a book that tips over or bounces is not lifted);
     ``left_table`` (the first time [s] it was more than LEFT_TABLE_DEPTH below the table top,
@@ -994,8 +1003,9 @@ def summarize(
     ``disturbance_windows`` (each disturbance's [start, end] as it happened; one whose
     trigger never fired is left out); ``reaction_time`` (from then to the first rise through
     0.5 of an activation that was below it, i.e. a new skill or a re-entered stage, or null);
-    ``regrasp_count`` (how often a sequence re-entered an earlier stage: on events of a child
-    after a later child of its sequence had come on); ``max_torque_jump`` (the largest change
+    ``regrasp_count`` (grasp episodes after the first: on events of the primitives with a
+    Fingers Close part, less one); ``reentry_count`` (how often a sequence re-entered an
+    earlier stage: on events of a child after a later child of its sequence had come on); ``max_torque_jump`` (the largest change
     of an arm joint torque from one control step to the next within SWITCH_WINDOW of an on or
     off event [N m]); ``hand_rms_jerk`` (the RMS jerk of the hand's grasp centre from the
     activation time on [m/s^3]); ``final_object_height`` (its lowest
@@ -1038,7 +1048,8 @@ def summarize(
         "disturbance_time": disturbance_time,
         "disturbance_windows": [[d.start, d.start + d.duration] for d in disturbances],
         "reaction_time": metrics.reaction_time(t, activations, disturbance_time),
-        "regrasp_count": metrics.regrasp_count(events, sequences),
+        "regrasp_count": metrics.regrasp_count(events, grasping_primitives(spec)),
+        "reentry_count": metrics.reentry_count(events, sequences),
         "max_torque_jump": (
             metrics.max_torque_jump(
                 signals["actuation.t"], signals["actuation"][_arm_torque_rows(built.scene)],
@@ -1200,7 +1211,7 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
     windows = [tuple(w) for w in summary["disturbance_windows"]]
     for name, skill in built.spec.skills.items():
         children = list(skill.children)
-        if skill.aggregation != "sequence" or not metrics.regrasp_count(
+        if skill.aggregation != "sequence" or not metrics.reentry_count(
                 summary["events"], {name: children}):
             continue
         fig = figure_sequence_reentry(

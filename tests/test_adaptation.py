@@ -96,7 +96,9 @@ def test_slipped_book_is_regrasped_after_the_sequence_re_enters(tmp_path):
     assert result.returncode == 0, result.stderr
     assert summary["success"] is True
     assert summary["skill"] == "Frontal"
-    assert summary["regrasp_count"] >= 1
+    # One re-grasp: Fingers-Close closes on the book a second time.
+    assert summary["regrasp_count"] == 1
+    assert len(summary["events"]["Fingers-Close"]["on"]) == 2
     events = summary["events"]
     t_lift = events["Lift"]["on"][0]
     assert _after(events["Grasp"]["on"], t_lift) or _after(events["Fingers-Close"]["on"], t_lift)

@@ -40,7 +40,8 @@ def _book_above_finger() -> list[float]:
 @pytest.fixture(scope="module")
 def dropped_book_scenario():
     return load_scenario(
-        "undisturbed", [f"book_position={_book_above_finger()}", f"duration={DURATION}"]
+        "undisturbed", [f"book_position={_book_above_finger()}", f"duration={DURATION}",
+                        "activation_time=.inf"]
     )
 
 
@@ -53,6 +54,7 @@ def test_bench_json_has_the_floor_the_hierarchy_and_their_split(tmp_path,
     scenario_file = tmp_path / "dropped.yaml"
     scenario_file.write_text(
         f"book_position: {dropped_book_scenario.book_position}\nduration: {DURATION}\n"
+        "activation_time: .inf\n"
     )
     out = tmp_path / "bench.json"
     assert main(["bench", "--scenario", str(scenario_file), "--json", str(out)]) == 0

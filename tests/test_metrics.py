@@ -28,20 +28,37 @@ def test_reaction_time_is_the_first_rise_of_something_that_was_off():
     assert metrics.reaction_time(T, {"Frontal": _step(0.6, 1.5)}, 1.2) is None
 
 
-def test_regrasp_count_counts_re_entries_of_a_sequence():
+def test_regrasp_count_counts_grasp_episodes_after_the_first():
+    events = {"Close": {"on": [2.0, 3.3], "off": [3.0]}, "Grasp": {"on": [1.0, 3.2]}}
+    assert metrics.regrasp_count(events, ["Close"]) == 1
+    assert metrics.regrasp_count({"Close": {"on": [2.0]}}, ["Close"]) == 0
+    assert metrics.regrasp_count({"Close": {"on": []}}, ["Close"]) == 0
+    # Two grasping primitives (two skills' own): each episode counts.
+    assert metrics.regrasp_count({"A": {"on": [1.0]}, "B": {"on": [4.0]}}, ["A", "B"]) == 1
+
+
+def test_chatter_between_the_event_levels_is_no_event():
+    t = np.arange(8) * 0.1
+    a = np.array([0.0, 0.55, 0.45, 0.7, 0.5, 0.45, 0.3, 0.65])
+    assert metrics.activation_events(t, {"X": a}) == {"X": {"on": [0.3, 0.7], "off": [0.6]}}
+    assert metrics.activation_events(t[:2], {"X": np.array([0.9, 0.1])})["X"] == {
+        "on": [], "off": [0.1]}
+
+
+def test_reentry_count_counts_re_entries_of_a_sequence():
     on = {"Grasp": [1.0, 3.2], "Close": [2.0, 3.3], "Lift": [2.6], "Other": [0.5]}
     events = {name: {"on": times, "off": []} for name, times in on.items()}
     sequences = {"Frontal": ["Grasp", "Close", "Lift"], "Top": ["Close", "Lift"]}
     # Grasp at 3.2 and Close at 3.3 come on after Lift (2.6): two re-entries, Close's counted
     # once though it re-enters both sequences.
-    assert metrics.regrasp_count(events, sequences) == 2
+    assert metrics.reentry_count(events, sequences) == 2
     events["Grasp"]["on"] = [1.0]
     events["Close"]["on"] = [2.0]
-    assert metrics.regrasp_count(events, sequences) == 0
+    assert metrics.reentry_count(events, sequences) == 0
     # The order is the events', not the children list's: Open, listed after Grasp, comes on
     # first; a child that flickers before any later stage started is no re-entry either.
     events = {"Grasp": {"on": [1.0]}, "Open": {"on": [0.8, 0.9]}, "Lift": {"on": []}}
-    assert metrics.regrasp_count(events, {"S": ["Grasp", "Open", "Lift"]}) == 0
+    assert metrics.reentry_count(events, {"S": ["Grasp", "Open", "Lift"]}) == 0
 
 
 def test_lift_drop_and_left_table_from_the_height():

@@ -30,6 +30,35 @@ def crossing_events(t: np.ndarray, values: np.ndarray, threshold: float = 0.5) -
     return events
 
 
+def hysteresis_events(t: np.ndarray, values: np.ndarray, on: float = 0.6,
+                      off: float = 0.4) -> dict:
+    """Times at which ``values`` switches on (rises above ``on`` while off) and off (falls
+    below ``off`` while on): chatter between the two levels is no event. A signal that starts
+    above ``on`` starts on. Each event is the time of the first sample past its level.
+
+    Returns:
+        ``{"on": [t, ...], "off": [t, ...]}``.
+    """
+    t = np.asarray(t, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if t.shape != values.shape or t.ndim != 1:
+        raise ValueError(f"hysteresis_events: expected two equal 1-D arrays, got {t.shape} "
+                         f"and {values.shape}")
+    if not off < on:
+        raise ValueError(f"hysteresis_events: expected off < on, got off={off}, on={on}")
+    events = {"on": [], "off": []}
+    state = bool(values.size and values[0] > on)
+    k = 0
+    while True:
+        rest = values[k:]
+        crossed = np.flatnonzero(rest < off if state else rest > on)
+        if not crossed.size:
+            return events
+        k += int(crossed[0])
+        state = not state
+        events["on" if state else "off"].append(round(float(t[k]), 9))
+
+
 def first_time_above(t: np.ndarray, values: np.ndarray, level: float) -> float | None:
     """The first sample time at which ``values`` exceeds ``level``, or None if it never does."""
     above = np.flatnonzero(np.asarray(values) > level)

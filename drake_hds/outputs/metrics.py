@@ -13,7 +13,7 @@ from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from drake_hds.outputs.events import crossing_events, first_time_above, time_above_to_the_end
+from drake_hds.outputs.events import first_time_above, hysteresis_events, time_above_to_the_end
 
 #: A book whose lowest point is this far above the table has been lifted (lift_time).
 LIFT_HEIGHT = 0.01
@@ -28,8 +28,12 @@ CONTACT_FORCE = 0.1
 #: A sequence skill has completed when its goal distance is below this at the end (its last
 #: primitive within a fifth of its range of the goal: under load an attractor stops short).
 SKILL_DONE_GOAL_DISTANCE = 0.2
-#: An activation above this is "on" (events, reaction_time).
+#: An activation above this is "on" (reaction_time, a completed skill, disturbance triggers).
 ON_LEVEL = 0.5
+#: The on/off events of an activation: on when it rises above EVENT_ON while off, off when it
+#: falls below EVENT_OFF while on, so that chatter around ON_LEVEL is no event.
+EVENT_ON = 0.6
+EVENT_OFF = 0.4
 #: max_torque_jump looks this far [s] before and after each on/off event.
 SWITCH_WINDOW = 0.1
 
@@ -42,8 +46,10 @@ def rounded_time(t: float | None) -> float | None:
 def activation_events(
     t: np.ndarray, activations: Mapping[str, np.ndarray]
 ) -> dict[str, dict[str, list[float]]]:
-    """name -> {"on": [...], "off": [...]}: the crossings of ON_LEVEL of each activation."""
-    return {name: crossing_events(t, a, ON_LEVEL) for name, a in activations.items()}
+    """name -> {"on": [...], "off": [...]}: each activation's switches, on above EVENT_ON and
+    off below EVENT_OFF (:func:`~drake_hds.outputs.events.hysteresis_events`)."""
+    return {name: hysteresis_events(t, a, EVENT_ON, EVENT_OFF)
+            for name, a in activations.items()}
 
 
 def completed_skill(
@@ -111,6 +117,17 @@ def reaction_time(
 
 
 def regrasp_count(
+    events: Mapping[str, Mapping[str, Sequence[float]]], grasping: Iterable[str]
+) -> int:
+    """Grasp episodes after the first: the "on" events of the ``grasping`` primitives (those
+    that close the hand on the object), all together, less one; 0 without any. A sequence
+    that loses the object and closes the hand on it again, or a skill that takes over and
+    grasps it, adds one; a stage re-entered without a new grasp adds none."""
+    episodes = sum(len(events[name]["on"]) for name in grasping if name in events)
+    return max(0, episodes - 1)
+
+
+def reentry_count(
     events: Mapping[str, Mapping[str, Sequence[float]]], sequences: Mapping[str, Sequence[str]]
 ) -> int:
     """How often a sequence re-entered an earlier stage: the second and later "on" events of
@@ -183,6 +200,8 @@ __all__ = [
     "CONTACT_FORCE",
     "LEFT_TABLE_DEPTH",
     "LIFT_HEIGHT",
+    "EVENT_OFF",
+    "EVENT_ON",
     "ON_LEVEL",
     "SKILL_DONE_GOAL_DISTANCE",
     "SUCCESS_FINGERS",
@@ -196,6 +215,7 @@ __all__ = [
     "lift_time",
     "max_torque_jump",
     "reaction_time",
+    "reentry_count",
     "regrasp_count",
     "rms_jerk",
     "rounded_time",
