@@ -989,30 +989,29 @@ def summarize(
 ) -> dict:
     """The run's summary.json.
 
-    Keys: ``scenario`` (name); ``success`` (no error, the book at least SUCCESS_HEIGHT above
-    the table at the end and touched by at least SUCCESS_FINGERS fingers); ``skill`` (the
-    completed sequence skill, or null); ``events`` (each skill's and MP's activation
-    switches, on above EVENT_ON (0.6) and off below EVENT_OFF (0.4),
-    ``{"on": [t...], "off": [t...]}``); ``lift_time`` (when [s] the book was lifted:
-    from then on to the end its lowest point stayed more than LIFT_HEIGHT above the table top;
-    null if it is not lifted at the end; a book that tips over or bounces is not lifted);
-    ``left_table`` (the first time [s] it was more than LEFT_TABLE_DEPTH below the table top,
-    i.e. the book fell off the table, or null); ``dropped`` (it was lifted above
-    SUCCESS_HEIGHT and came back below LIFT_HEIGHT); ``disturbance_time`` (the start of the
-    first disturbance [s], or null; of one that starts after an event, when it did);
-    ``disturbance_windows`` (each disturbance's [start, end] as it happened; one whose
-    trigger never fired is left out); ``reaction_time`` (from then to the first rise through
-    0.5 of an activation that was below it, i.e. a new skill or a re-entered stage, or null);
-    ``regrasp_count`` (grasp episodes after the first: on events of the primitives with a
-    Fingers Close part, less one); ``reentry_count`` (how often a sequence re-entered an
-    earlier stage: on events of a child after a later child of its sequence had come on); ``max_torque_jump`` (the largest change
-    of an arm joint torque from one control step to the next within SWITCH_WINDOW of an on or
-    off event [N m]); ``hand_rms_jerk`` (the RMS jerk of the hand's grasp centre from the
-    activation time on [m/s^3]); ``final_object_height`` (its lowest
-    point above the table top at the end [m]); ``fingers_in_contact`` (the fingers touching it
-    at the end); ``sim_time`` and ``wall_time`` [s]; ``stopped`` (null, or when and why the
-    scenario's ``stop_when`` ended the run, ``{"time", "reason"}``); ``real_time_factor``;
-    with a predictor,
+    Keys: ``scenario`` (name); ``success`` (no error, the book at least SUCCESS_HEIGHT above the
+    table at the end and touched by at least SUCCESS_FINGERS fingers); ``skill`` (the completed
+    sequence skill, or null); ``events`` (each skill's and MP's activation switches, on above
+    EVENT_ON (0.6) and off below EVENT_OFF (0.4), ``{"on": [t...], "off": [t...]}``);
+    ``lift_time`` (when [s] the book was lifted: from then on to the end its lowest point stayed
+    more than LIFT_HEIGHT above the table top; null if it is not lifted at the end; a book that
+    tips over or bounces is not lifted); ``left_table`` (the first time [s] it was more than
+    LEFT_TABLE_DEPTH below the table top, i.e. the book fell off the table, or null);
+    ``dropped`` (it was lifted above SUCCESS_HEIGHT and came back below LIFT_HEIGHT);
+    ``disturbance_time`` (the start of the first disturbance [s], or null; of one that starts
+    after an event, when it did); ``disturbance_windows`` (each disturbance's [start, end] as it
+    happened; one whose trigger never fired is left out); ``reaction_time`` (from then to the
+    first rise through 0.5 of an activation that was below it, i.e. a new skill or a re-entered
+    stage, or null); ``regrasp_count`` (grasp episodes after the first: on events of the
+    primitives with a Fingers Close part, less one); ``reentry_count`` (how often a sequence
+    re-entered an earlier stage: on events of a child after a later child of its sequence had
+    come on); ``max_torque_jump`` (the largest change of an arm joint torque from one control
+    step to the next within SWITCH_WINDOW of an on or off event [N m]); ``hand_rms_jerk`` (the
+    RMS jerk of the hand's grasp centre from the activation time on [m/s^3]);
+    ``final_object_height`` (its lowest point above the table top at the end [m]);
+    ``fingers_in_contact`` (the fingers touching it at the end); ``sim_time`` and ``wall_time``
+    [s]; ``stopped`` (null, or when and why the scenario's ``stop_when`` ended the run,
+    ``{"time", "reason"}``); ``real_time_factor``; with a predictor,
     ``predicted_cost_rise_time`` (when C first exceeded PREDICTED_COST_RISE, or null) and
     ``max_predicted_cost``; in a scene with obstacles, ``robot_obstacle_contact`` (the first
     logged time any robot geometry touches one, or null) and ``min_obstacle_distance`` [m];
