@@ -986,8 +986,10 @@ def summarize(
     *,
     wall_time: float,
     error: SimulationDivergedError | None = None,
+    reference: dict[str, np.ndarray] | None = None,
 ) -> dict:
-    """The run's summary.json.
+    """The run's summary.json (``reference``: the activations of the run without its
+    disturbances, for ``reaction_time``, see :func:`reference_activations`).
 
     Keys: ``scenario`` (name); ``success`` (no error, the book at least SUCCESS_HEIGHT above the
     table at the end and touched by at least SUCCESS_FINGERS fingers); ``skill`` (the completed
@@ -1001,14 +1003,15 @@ def summarize(
     ``disturbance_time`` (the start of the first disturbance [s], or null; of one that starts
     after an event, when it did); ``disturbance_windows`` (each disturbance's [start, end] as it
     happened; one whose trigger never fired is left out); ``reaction_time`` (from then to the
-    first rise through 0.5 of an activation that was below it, i.e. a new skill or a re-entered
-    stage, or null); ``regrasp_count`` (grasp episodes after the first: on events of the
-    primitives with a Fingers Close part, less one); ``reentry_count`` (how often a sequence
-    re-entered an earlier stage: on events of a child after a later child of its sequence had
-    come on); ``max_torque_jump`` (the largest change of an arm joint torque from one control
-    step to the next within SWITCH_WINDOW of an on or off event [N m]); ``hand_rms_jerk`` (the
-    RMS jerk of the hand's grasp centre from the activation time on [m/s^3]);
-    ``final_object_height`` (its lowest point above the table top at the end [m]);
+    first sample at which an activation differs by more than REACTION_CHANGE (0.25) from the
+    same run without its disturbances, simulated up to REACTION_WINDOW (2 s) after the
+    disturbance; null if nothing changed); ``regrasp_count`` (grasp episodes after the first: on
+    events of the primitives with a Fingers Close part, less one); ``reentry_count`` (how often
+    a sequence re-entered an earlier stage: on events of a child after a later child of its
+    sequence had come on); ``max_torque_jump`` (the largest change of an arm joint torque from
+    one control step to the next within SWITCH_WINDOW of an on or off event [N m]);
+    ``hand_rms_jerk`` (the RMS jerk of the hand's grasp centre from the activation time on
+    [m/s^3]); ``final_object_height`` (its lowest point above the table top at the end [m]);
     ``fingers_in_contact`` (the fingers touching it at the end); ``sim_time`` and ``wall_time``
     [s]; ``stopped`` (null, or when and why the scenario's ``stop_when`` ended the run,
     ``{"time", "reason"}``); ``real_time_factor``; with a predictor,
@@ -1046,7 +1049,7 @@ def summarize(
         "dropped": metrics.dropped(t, height),
         "disturbance_time": disturbance_time,
         "disturbance_windows": [[d.start, d.start + d.duration] for d in disturbances],
-        "reaction_time": metrics.reaction_time(t, activations, disturbance_time),
+        "reaction_time": metrics.reaction_time(t, activations, disturbance_time, reference),
         "regrasp_count": metrics.regrasp_count(events, grasping_primitives(spec)),
         "reentry_count": metrics.reentry_count(events, sequences),
         "max_torque_jump": (
@@ -1079,6 +1082,27 @@ def summarize(
     if error is not None:
         summary["error"] = str(error)
     return summary
+
+
+def reference_activations(built: ScenarioDiagram, context) -> dict[str, np.ndarray] | None:
+    """The activations of every primitive and skill in the scenario's run without its
+    disturbances (the same seed and start), up to REACTION_WINDOW after the first
+    disturbance began in the run in ``context``: the reference of ``reaction_time``. None
+    without a disturbance that happened, or if the reference run diverges."""
+    scenario = built.scenario
+    happened = built.disturbances(context)
+    if not happened:
+        return None
+    start = min(d.start for d in happened)
+    until = min(scenario.duration, max(start, scenario.activation_time) + metrics.REACTION_WINDOW)
+    undisturbed = dataclasses.replace(scenario, disturbances=[], duration=until, stop_when=None)
+    reference = build_scenario_diagram(undisturbed, meshcat=None)
+    simulator, _, error = simulate(reference)
+    if error is not None:
+        return None
+    root = simulator.get_context()
+    return {key.removesuffix(".activation"): sink.FindLog(root).data()[0]
+            for key, sink in reference.logs.items() if key.endswith(".activation")}
 
 
 def _stop_reason(built: ScenarioDiagram, *, summary_time: float,
@@ -1152,7 +1176,10 @@ def run_scenario(
             if error is not None:
                 warnings.simplefilter("ignore", RuntimeWarning)
             signals = collect_signals(built, context)
-            summary = summarize(built, signals, context, wall_time=wall_time, error=error)
+            reference = (reference_activations(built, context)
+                         if error is None and scenario.disturbances else None)
+            summary = summarize(built, signals, context, wall_time=wall_time, error=error,
+                                reference=reference)
             write_atomically(stage / "signals.npz", lambda tmp: np.savez_compressed(
                 tmp.open("wb"), **signals))
             if figures:

@@ -37,6 +37,9 @@ def test_moved_book_is_grasped_by_frontal_where_it_now_stands(tmp_path):
     for other in ("Top", "Slide-and-Grasp"):
         assert events[other]["on"] == [], other
     assert summary["regrasp_count"] == 0
+    # Nothing reacted: every activation stays within 0.25 of the run without the push (up to
+    # a 50 ms shift of a switch), so there is no reaction time.
+    assert summary["reaction_time"] is None
     # The book slid 5-10 cm along x, stayed upright, and was grasped where it stopped.
     t, pose = signals["t"], signals["book.pose"]
     t_grasp = events["Fingers-Close"]["on"][0]

@@ -15,6 +15,27 @@ def _step(t_on, t_off=None):
     return a
 
 
+def test_reaction_time_is_the_first_change_against_the_undisturbed_reference():
+    reference = {"Frontal": _step(0.6), "Grasp": _step(1.9), "Root": _step(0.5)}
+    # The push at 1.2 s: Frontal falls at 1.5 s; Grasp's normal onset at 1.9 s is no reaction.
+    disturbed = {"Frontal": _step(0.6, 1.5), "Grasp": _step(1.9), "Root": _step(0.5)}
+    assert metrics.reaction_time(T, disturbed, 1.2, reference) == pytest.approx(0.3)
+    # Nothing differs from the reference (a moved book that Frontal follows): no reaction,
+    # where the rise of something that was off would have said 0.7 s.
+    assert metrics.reaction_time(T, reference, 1.2, reference) is None
+    assert metrics.reaction_time(T, reference, 1.2) == pytest.approx(0.7)
+    # A change of up to REACTION_CHANGE is none; the reference may end earlier.
+    small = {"Frontal": _step(0.6) * (1 - 0.2 * (T > 1.3))}
+    assert metrics.reaction_time(T, small, 1.2, reference) is None
+    short = {name: a[:150] for name, a in reference.items()}
+    assert metrics.reaction_time(T, disturbed, 1.2, short) is None  # 1.5 s is past its end
+    # The same switch 30 ms later is no change; 80 ms later it is one, from 1.95 s: where the
+    # reference has been on for the whole REACTION_SHIFT.
+    assert metrics.reaction_time(T, {"Grasp": _step(1.93)}, 1.2, reference) is None
+    assert metrics.reaction_time(T, {"Grasp": _step(1.98)}, 1.2, reference) == pytest.approx(
+        0.75)
+
+
 def test_reaction_time_is_the_first_rise_of_something_that_was_off():
     activations = {
         "Frontal": _step(0.6, 1.5),   # on before the push: its fall is not a reaction

@@ -88,15 +88,30 @@ def dropped(t: np.ndarray, height: np.ndarray) -> bool:
     return bool(up.size and np.any(height[up[0]:] < LIFT_HEIGHT))
 
 
-def reaction_time(
-    t: np.ndarray, activations: Mapping[str, np.ndarray], disturbance_time: float | None
-) -> float | None:
-    """From the disturbance to the first rise through ON_LEVEL of an activation (of a
-    primitive or skill) that was below it when the disturbance began; None without a
-    disturbance or without such a rise.
+#: reaction_time: an activation that differs from the undisturbed reference run's by more
+#: than this is the hierarchy answering the disturbance.
+REACTION_CHANGE = 0.25
+#: ... and more than a shift of the reference by up to this much [s] explains: a switch that
+#: comes 10 ms earlier or later differs by up to 1 while it happens, and is no reaction.
+REACTION_SHIFT = 0.05
+#: How long after the disturbance [s] the reference run goes on (scenario.run_scenario).
+REACTION_WINDOW = 2.0
 
-    An activation that was off and comes on is the hierarchy answering: a new skill, or an
-    earlier stage of the sequence re-entered.
+
+def reaction_time(
+    t: np.ndarray, activations: Mapping[str, np.ndarray], disturbance_time: float | None,
+    reference: Mapping[str, np.ndarray] | None = None,
+) -> float | None:
+    """From the disturbance to the first change in the hierarchy's activations that the
+    disturbance caused; None without a disturbance or without such a change.
+
+    With ``reference`` (the same activations of the run without its disturbances, on the
+    same sample times from the start, possibly fewer): the first sample from the disturbance
+    on at which any activation lies more than REACTION_CHANGE outside the range of the
+    reference's within REACTION_SHIFT of that time (so that the same switch a little earlier
+    or later is no change), within the reference's samples. Without: the first rise through ON_LEVEL of an
+    activation that was below it when the disturbance began (a new skill, or an earlier
+    stage re-entered), which also counts a rise that the undisturbed run has too.
     """
     if disturbance_time is None:
         return None
@@ -104,6 +119,25 @@ def reaction_time(
     k = int(np.searchsorted(t, disturbance_time))
     if k >= t.size:
         return None
+    if reference is not None:
+        first = None
+        dt = float(np.mean(np.diff(t))) if t.size > 1 else 1.0
+        w = max(0, int(round(REACTION_SHIFT / dt)))
+        for name, a in activations.items():
+            if name not in reference:
+                continue
+            a, r = np.asarray(a, dtype=float), np.asarray(reference[name], dtype=float)
+            n = min(a.size, r.size)
+            if n <= k:
+                continue
+            padded = np.pad(r[:n], w, mode="edge")
+            window = np.lib.stride_tricks.sliding_window_view(padded, 2 * w + 1)
+            low, high = window.min(axis=1), window.max(axis=1)
+            outside = (a[:n] < low - REACTION_CHANGE) | (a[:n] > high + REACTION_CHANGE)
+            changed = np.flatnonzero(outside[k:])
+            if changed.size:
+                first = int(changed[0]) if first is None else min(first, int(changed[0]))
+        return None if first is None else rounded_time(float(t[k + first]) - disturbance_time)
     first = None
     for a in activations.values():
         a = np.asarray(a)
@@ -203,6 +237,9 @@ __all__ = [
     "EVENT_OFF",
     "EVENT_ON",
     "ON_LEVEL",
+    "REACTION_CHANGE",
+    "REACTION_SHIFT",
+    "REACTION_WINDOW",
     "SKILL_DONE_GOAL_DISTANCE",
     "SUCCESS_FINGERS",
     "SUCCESS_HEIGHT",
