@@ -109,9 +109,9 @@ def reaction_time(
     same sample times from the start, possibly fewer): the first sample from the disturbance
     on at which any activation lies more than REACTION_CHANGE outside the range of the
     reference's within REACTION_SHIFT of that time (so that the same switch a little earlier
-    or later is no change), within the reference's samples. Without: the first rise through ON_LEVEL of an
-    activation that was below it when the disturbance began (a new skill, or an earlier
-    stage re-entered), which also counts a rise that the undisturbed run has too.
+    or later is no change), within the reference's samples. Without: the first rise through
+    ON_LEVEL of an activation that was below it when the disturbance began (a new skill, or an
+    earlier stage re-entered), which also counts a rise that the undisturbed run has too.
     """
     if disturbance_time is None:
         return None
