@@ -199,7 +199,7 @@ def _run_render(args) -> int:
     out = check_writable(args.out, key="--out", suffixes=(".dot",))
     if args.max_depth is not None and args.max_depth < 0:
         raise InputError(f"--max-depth: expected an integer >= 0, got {args.max_depth}")
-    from drake_hds.scenario import find_skill_spec
+    from drake_hds.paths import find_skill_spec
 
     spec = find_skill_spec(args.spec, key=f"SPEC {args.spec}")
     scenario = Scenario(name="render", skill_spec=str(spec), scene=args.scene,

@@ -54,6 +54,9 @@ from drake_hds.outputs.metrics import (
     SUCCESS_FINGERS,
     SUCCESS_HEIGHT,
 )
+from drake_hds.paths import DIAGRAMS_DIR as DIAGRAMS_DIR  # the shipped files, as before
+from drake_hds.paths import SCENARIOS_DIR as SCENARIOS_DIR
+from drake_hds.paths import find_skill_spec
 from drake_hds.prediction import AddPredictor, PredictionCost, Predictor, PredictorConfig
 from drake_hds.primitives.task_coordinates import HeightAboveTable
 from drake_hds.robot import (
@@ -66,11 +69,6 @@ from drake_hds.robot import (
 )
 from drake_hds.skills import SkillHierarchyDiagram, add_skill_hierarchy, load_skill_spec
 from drake_hds.skills.build import box_corners
-
-#: The project's declarative skill hierarchies and scenarios.
-DIAGRAMS_DIR: Path = Path(__file__).resolve().parents[1] / "diagrams"
-SCENARIOS_DIR: Path = DIAGRAMS_DIR / "scenarios"
-
 
 #: The values of MultibodyPlantConfig.contact_model that Drake accepts (AddMultibodyPlant
 #: throws on any other); pydrake has no function that lists them.
@@ -384,20 +382,6 @@ def load_scenario(name_or_path: str | Path, overrides: Sequence[str] = ()) -> Sc
     scenario = apply_overrides(scenario, list(overrides))
     scenario.validate(where=str(path) + (" with the --set overrides" if overrides else ""))
     return scenario
-
-
-def find_skill_spec(name_or_path: str | Path, *, key: str = "skill_spec") -> Path:
-    """A skill spec file: a path, or a file name in ``diagrams/`` (a shipped spec, found from
-    any directory). Raises InputError naming ``key`` if there is none."""
-    path = Path(name_or_path)
-    if not path.is_absolute() and not path.is_file():
-        path = DIAGRAMS_DIR / name_or_path
-    if not path.is_file():
-        raise InputError(
-            f"{key}: expected a skill spec file in {DIAGRAMS_DIR} or a path, "
-            f"got {str(name_or_path)!r}"
-        )
-    return path
 
 
 def resolve_skill_spec(scenario: Scenario) -> Path:

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import textwrap
 
 from drake_hds._io import check_writable, write_atomically, write_json
 from drake_hds.errors import InputError
@@ -164,105 +163,6 @@ def add_skill_arguments(parser: argparse.ArgumentParser) -> None:
                         "(.png, .pdf, .svg)")
 
 
-def _names(names) -> str:
-    return ", ".join(names) if names else "none"
-
-
-def format_sequence(analysis) -> str:
-    """The human-readable report of a :class:`~drake_hds.neural.skill_analysis.SequenceAnalysis`."""
-    from drake_hds.neural.skill_analysis import METHOD
-
-    names = analysis.children
-    s_lower, s_upper = analysis.fold_stimuli
-    memory = {
-        "active": "the goals of the children on at the previous stage are reached",
-        "latched": "a goal once reached stays reached",
-    }[analysis.goal_memory]
-    lines = [
-        f"{analysis.skill} (sequence of {', '.join(names)})",
-        *textwrap.wrap(
-            "start: at rest, a_AD = 1, every g = 1, r = 1, p = 0; then each stage sets g = 0 "
-            f"for the children on at the one before (goals {analysis.goal_memory}: {memory}). "
-            f"Fixed points: {METHOD}. Folds: s_lower = {s_lower:+.4f}, s_upper = "
-            f"{s_upper:+.4f}; margin = s - s_lower for a child on, s_upper - s for one off.",
-            width=96, initial_indent="  ", subsequent_indent="  ",
-        ),
-        "",
-    ]
-    for stage in analysis.stages:
-        fp = stage.fixed_point
-        reached = [c for c, g in zip(names, stage.goal_distance, strict=True) if g == 0]
-        events = ", ".join(f"{e.child} {e.event} ({e.t:.2f} s)" for e in stage.events)
-        lines += [
-            f"  stage {stage.index}: goals reached: {_names(reached)}",
-            f"    events: {events or 'none'}",
-            f"    at rest after {stage.settle_time:.1f} s: on {_names(stage.on)}; "
-            f"{'stable' if fp.stable else 'UNSTABLE'} (max Re lambda "
-            f"{max(fp.eigenvalues.real):+.2f} /s)",
-        ]
-    width = max(len(c) for c in names)
-    lines += ["", "  margins" + " " * (width - 5)
-              + "".join(f"  stage {s.index}" for s in analysis.stages)]
-    for c in names:
-        row = "".join(
-            f"  {s.margins[c]:6.2f}{'*' if c in s.on else ' '}" for s in analysis.stages
-        )
-        lines.append(f"    {c:<{width}}{row}")
-    lines.append(f"    ({'*'}: on at that stage)")
-    order = []
-    for stage in analysis.stages:
-        if stage.events:
-            order.append(", ".join(f"{e.child} {e.event}" for e in stage.events))
-    stage, child, margin = analysis.smallest_margin
-    lines += [
-        "",
-        f"  predicted order: {' | '.join(order) or 'nothing comes on'}",
-        f"  smallest margin: {margin:.3f} ({child}, stage {stage})",
-    ]
-    outcome = {
-        "complete": "complete: every child comes on",
-        "deadlock": f"DEADLOCK: {_names(analysis.never_on)} never come(s) on",
-        "cycle": f"CYCLE: stage {analysis.cycle[1]} repeats stage {analysis.cycle[0]}"
-        if analysis.cycle else "CYCLE",
-        "tie": "TIE: the network's choice is decided by noise",
-    }[analysis.outcome]
-    lines.append(f"  outcome: {outcome}")
-    if analysis.problems:
-        lines.append(f"  goes wrong at stage {analysis.goes_wrong_at}:")
-        for q in analysis.problems:
-            lines += textwrap.wrap(q.message, width=96, initial_indent="    - ",
-                                   subsequent_indent="      ")
-    return "\n".join(lines)
-
-
-def format_competition(analysis) -> str:
-    """The human-readable report of a
-    :class:`~drake_hds.neural.skill_analysis.CompetitionAnalysis`."""
-    names = analysis.children
-    levels = ", ".join(f"{v:g}" for v in analysis.levels)
-    wins = analysis.wins()
-    lines = [
-        f"{analysis.skill} (competition of {', '.join(names)})",
-        f"  from rest with a_AD = 1, every g = 1, p = 0, for each responsibility in "
-        f"{{{levels}}} per child ({len(analysis.points)} points)",
-        "  wins: " + ", ".join(f"{c} {wins[c]}" for c in names)
-        + f"; none {wins['none']}; several {wins['several']}; tie {wins['tie']}",
-        "",
-        "  " + "".join(f"{'r(' + c + ')':>{max(len(c) + 3, 7)}} " for c in names)
-    ]
-    rows = []
-    for q in analysis.points:
-        r = "".join(f"{v:>{max(len(c) + 3, 7)}.2f} "
-                    for c, v in zip(names, q.responsibility, strict=True))
-        who = q.winner if q.winner else q.outcome + (f" ({_names(q.on)})" if q.on else "")
-        rows.append((r, who, q.smallest_margin))
-    width = max(len("winner"), *(len(who) for _, who, _ in rows))
-    lines[-1] += f" {'winner':<{width}}  smallest margin"
-    lines += [f"  {r} {who:<{width}}  {m:6.3f}" for r, who, m in rows]
-    lines += ["", f"  smallest margin of a winner: {analysis.smallest_margin:.3f}"]
-    return "\n".join(lines)
-
-
 def run_analyse_skill(args: argparse.Namespace) -> int:
     """Runs ``drake-hds analyse skill``: exit 0 when every sequence analysed is complete and
     has no diagnostic, 1 otherwise (a deadlock, a cycle, a tie or a diagnostic)."""
@@ -270,9 +170,11 @@ def run_analyse_skill(args: argparse.Namespace) -> int:
         SequenceAnalysis,
         analyse_competition,
         figure_skill_analyses,
+        format_competition,
+        format_sequence,
         walk_sequence,
     )
-    from drake_hds.scenario import find_skill_spec
+    from drake_hds.paths import find_skill_spec
     from drake_hds.skills import load_skill_spec
 
     spec = load_skill_spec(find_skill_spec(args.spec, key=f"SPEC {args.spec}"))

@@ -534,7 +534,7 @@ def add_compile_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_compile(args: argparse.Namespace) -> int:
     """Runs ``drake-hds compile``: exit 0 with the fragment written, 1 when refused."""
-    from drake_hds.neural.cli import format_sequence
+    from drake_hds.neural.skill_analysis import format_sequence
 
     if args.margin is not None and not (math.isfinite(args.margin) and args.margin >= 0):
         raise InputError(f"--margin: expected a number >= 0, got {args.margin}")
