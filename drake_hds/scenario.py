@@ -650,26 +650,30 @@ class ProgressBar:
         self._tenths = 0
 
     def update(self, t: float) -> None:
-        wall = time.perf_counter() - self._start
-        rate = t / wall if wall > 0 else 0.0
+        # Called after every plant step: nothing but a comparison until there is news.
         if not self._tty:
             tenths = int(10 * min(t / self._total, 1.0) + 1e-9)
             if tenths > self._tenths:
                 self._tenths = tenths
                 self._stream.write(f"{self._label}: {10 * tenths}% ({t:.2f} of "
                                    f"{self._total:.2f} s simulated, real-time factor "
-                                   f"{rate:.2f})\n")
+                                   f"{self._rate(t):.2f})\n")
                 self._stream.flush()
             return
         if t - self._last < 0.05 and t < self._total:
             return
         self._last = t
+        rate = self._rate(t)
         filled = int(self._width * min(t / self._total, 1.0))
         self._stream.write(
             f"\r[{'#' * filled}{'.' * (self._width - filled)}] {t:6.2f}/{self._total:.2f} s"
             f"  real-time factor {rate:5.2f}"
         )
         self._stream.flush()
+
+    def _rate(self, t: float) -> float:
+        wall = time.perf_counter() - self._start
+        return t / wall if wall > 0 else 0.0
 
     def close(self) -> None:
         if self._tty:

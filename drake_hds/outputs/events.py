@@ -5,6 +5,16 @@ from __future__ import annotations
 import numpy as np
 
 
+def _samples(where: str, t, values) -> tuple[np.ndarray, np.ndarray]:
+    """``t`` and ``values`` as float arrays; ValueError unless both are 1-D of one length."""
+    t = np.asarray(t, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if t.shape != values.shape or t.ndim != 1:
+        raise ValueError(f"{where}: expected two equal 1-D arrays, got {t.shape} and "
+                         f"{values.shape}")
+    return t, values
+
+
 def crossing_events(t: np.ndarray, values: np.ndarray, threshold: float = 0.5) -> dict:
     """Times at which ``values`` crosses ``threshold`` upwards ("on") and downwards ("off").
 
@@ -18,11 +28,7 @@ def crossing_events(t: np.ndarray, values: np.ndarray, threshold: float = 0.5) -
     Returns:
         ``{"on": [t, ...], "off": [t, ...]}``.
     """
-    t = np.asarray(t, dtype=float)
-    values = np.asarray(values, dtype=float)
-    if t.shape != values.shape or t.ndim != 1:
-        raise ValueError(f"crossing_events: expected two equal 1-D arrays, got {t.shape} and "
-                         f"{values.shape}")
+    t, values = _samples("crossing_events", t, values)
     above = values > threshold
     events = {"on": [], "off": []}
     for k in np.flatnonzero(above[1:] != above[:-1]) + 1:
@@ -39,11 +45,7 @@ def hysteresis_events(t: np.ndarray, values: np.ndarray, on: float = 0.6,
     Returns:
         ``{"on": [t, ...], "off": [t, ...]}``.
     """
-    t = np.asarray(t, dtype=float)
-    values = np.asarray(values, dtype=float)
-    if t.shape != values.shape or t.ndim != 1:
-        raise ValueError(f"hysteresis_events: expected two equal 1-D arrays, got {t.shape} "
-                         f"and {values.shape}")
+    t, values = _samples("hysteresis_events", t, values)
     if not off < on:
         raise ValueError(f"hysteresis_events: expected off < on, got off={off}, on={on}")
     events = {"on": [], "off": []}
