@@ -293,7 +293,7 @@ class TaskSpaceInverseDynamics(LeafSystem):
     are the defaults. (With them, a coordinator that switches soon after the fall starts
     Slide-Approach with the arm still near the reach pose; Slide-Approach therefore turns the
     hand faster than it moves it, so that no finger hangs at table height as the hand comes
-    from beside the book. The README gives the numbers.)
+    from beside the book. docs/grasp_box.md gives the numbers.)
 
     **Evaluation.** The acceleration is one compiled kernel
     (:func:`drake_hds.control.kernels.desired_acceleration`: the merged rows, the two SVDs, the
