@@ -327,7 +327,7 @@ def test_the_tree_takes_the_predictor_and_its_period():
 
 def test_a_threshold_for_an_unknown_primitive_is_refused():
     config = BehaviourTreeConfig(reached={"Grab": 0.1})
-    with pytest.raises(InputError, match=r"^behaviour_tree.reached: expected primitives of "
+    with pytest.raises(InputError, match=r"^behaviour_tree: reached: expected primitives of "
                        r"the skill spec, got 'Grab'$"):
         BehaviourTree(SPEC, config)
 

@@ -7,18 +7,24 @@ dynamics are compared against.
 
 from drake_hds.coordination.behaviour_tree import (
     COORDINATORS,
-    GRASP_BOX_STAGES,
     BehaviourTree,
     BehaviourTreeConfig,
     BehaviourTreeCoordinator,
     Stage,
+    StageSpec,
+    TreeSpec,
+    load_tree_spec,
+    tree_file,
 )
 
 __all__ = [
     "COORDINATORS",
-    "GRASP_BOX_STAGES",
     "BehaviourTree",
     "BehaviourTreeConfig",
     "BehaviourTreeCoordinator",
     "Stage",
+    "StageSpec",
+    "TreeSpec",
+    "load_tree_spec",
+    "tree_file",
 ]

@@ -19,7 +19,8 @@ root)::
         ├── Sequence  Top ...
         └── Sequence  Slide-and-Grasp ...
 
-A skill's stage chain is back-chained from its stages s_0 ... s_n (:data:`GRASP_BOX_STAGES`):
+A skill's stage chain is back-chained from its stages s_0 ... s_n, read from the spec's tree
+file (:class:`TreeSpec`, ``diagrams/grasp_box.tree.yaml`` for Grasp Box):
 the last stage's action, preceded by the achievement of the stage before it::
 
     chain(k) = Sequence(achieve(k - 1), Action(s_k))        chain(0) = Action(s_0)
@@ -112,15 +113,18 @@ which is what the predictor's look-ahead relies on.
 """
 
 
+import dataclasses
 import math
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import py_trees
 from py_trees.common import Status
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+from drake_hds._yaml import load_typed
 from drake_hds.errors import InputError
 
 #: The values of the scenario's ``coordinator`` key.
@@ -152,66 +156,72 @@ class Stage:
     keep: tuple[str, ...] = ()
 
 
-#: The stages of the three grasping skills of ``diagrams/grasp_box.yaml``: the primitives the
-#: ADs have on together, in the order the ADs switch them on.
-GRASP_BOX_STAGES: dict[str, tuple[Stage, ...]] = {
-    "Frontal": (
-        Stage("reach", ("Pre-Grasp", "Fingers-Open"), done=("Pre-Grasp", "Fingers-Open")),
-        Stage("approach", ("Grasp", "Fingers-Open"), done=("Grasp",)),
-        # Grasp's g (the hand's pose relative to the book) tells that the book slides through
-        # the squeezing fingers, which keep their force; Top's and Slide-and-Grasp's grasp
-        # primitives cannot tell it (their g includes a finger pre-shape, left once the
-        # fingers close). It is kept, not reached: with the fingers closed on the book the
-        # hand cannot move relative to it, so a grasp re-closed on a book that slid a
-        # centimetre in the hand is lifted as it is, not waited on for ever.
-        Stage("close", ("Grasp", "Fingers-Close"), done=("Fingers-Close",),
-              slip=("Fingers-Close",), keep=("Grasp",)),
-        Stage("lift", ("Fingers-Close", "Lift")),
-    ),
-    "Top": (
-        Stage("reach", ("Top-Pre-Grasp",), done=("Top-Pre-Grasp",)),
-        Stage("descend", ("Top-Grasp",), done=("Top-Grasp",)),
-        Stage("close", ("Top-Grasp", "Fingers-Close"), done=("Fingers-Close",),
-              slip=("Fingers-Close",)),
-        Stage("lift", ("Fingers-Close", "Top-Lift")),
-    ),
-    "Slide-and-Grasp": (
-        Stage("approach", ("Slide-Approach",), done=("Slide-Approach",)),
-        Stage("descend", ("Slide-Grasp",), done=("Slide-Grasp",)),
-        Stage("close", ("Slide-Grasp", "Fingers-Close"), done=("Fingers-Close",),
-              slip=("Fingers-Close",)),
-        Stage("push", ("Fingers-Close", "Slide-Push"), done=("Slide-Push", "Fingers-Close"),
-              slip=("Fingers-Close",)),
-        Stage("lift", ("Fingers-Close", "Slide-Lift")),
-    ),
-}
+@dataclass
+class StageSpec:
+    """A :class:`Stage` as a tree file writes it (lists where the Stage has tuples)."""
+
+    name: str = ""
+    act: list[str] = field(default_factory=list)
+    done: list[str] = field(default_factory=list)
+    slip: list[str] = field(default_factory=list)
+    keep: list[str] = field(default_factory=list)
+
+    def stage(self) -> Stage:
+        return Stage(self.name, tuple(self.act), tuple(self.done), tuple(self.slip),
+                     tuple(self.keep))
 
 
-def _default_reached() -> dict[str, float]:
-    # g below which a primitive's part of a stage is done, about where the ADs move on.
-    # Pre-Grasp 3 cm (goal range 15 cm), Fingers-Open 0.085 rad, Grasp 9 mm, Fingers-Close:
-    # the grasp force reached (g = 0 at 15 N; 0.1 is 1.5 N short at the goal posture),
-    # Top-Pre-Grasp 1.2 cm, Top-Grasp 7.5 mm, Slide-Approach 9 mm, Slide-Grasp 4 mm (the
-    # fingertips close low on the book's side faces: closing 1 cm above it, the flat book
-    # slips out at the lift), Slide-Push 1 cm.
-    return {
-        "Pre-Grasp": 0.2, "Fingers-Open": 0.1, "Grasp": 0.15, "Fingers-Close": 0.1,
-        "Top-Pre-Grasp": 0.3, "Top-Grasp": 0.5, "Slide-Approach": 0.3, "Slide-Grasp": 0.25,
-        "Slide-Push": 0.5,
-    }
+@dataclass
+class TreeSpec:
+    """A skill spec's behaviour-tree baseline, from its tree file
+    (``<spec>.tree.yaml`` beside the spec, e.g. ``diagrams/grasp_box.tree.yaml``).
+
+    Attributes:
+        stages: sequence skill -> its stages, in order.
+        reached: primitive -> the goal distance g below which its part of a stage is done.
+        hold: primitive -> the looser g threshold that applies while the next stage runs
+            (and always to a stage's ``keep``); a primitive without one uses ``reached``.
+        source: the file it was loaded from (set by :func:`load_tree_spec`).
+    """
+
+    stages: dict[str, list[StageSpec]] = field(default_factory=dict)
+    reached: dict[str, float] = field(default_factory=dict)
+    hold: dict[str, float] = field(default_factory=dict)
+    source: str = ""
 
 
-def _default_hold() -> dict[str, float]:
-    # g below which a done stage stays done while the next stage runs. Pre-Grasp: the grasp
-    # pose is 6 cm (g = 0.4) from it; Fingers-Close: about half the grasp force with the
-    # fingers on the book (g = 0.78 without force there, 0.5 closed on nothing); above 1: always
-    # (the approach primitives' goals are far from the grasp pose, the grasp primitives' own
-    # finger pre-shape is left when the fingers close, the push is latched).
-    return {
-        "Pre-Grasp": 0.6, "Fingers-Open": 0.3, "Grasp": 0.5, "Fingers-Close": 0.4,
-        "Top-Pre-Grasp": 1.01, "Top-Grasp": 1.01, "Slide-Approach": 1.01,
-        "Slide-Grasp": 1.01, "Slide-Push": 1.01,
-    }
+def tree_file(spec) -> Path:
+    """The tree file of a skill spec: ``<spec stem>.tree.yaml`` beside its file."""
+    source = Path(spec.source or "skill_spec.yaml")
+    return source.with_name(f"{source.stem}.tree.yaml")
+
+
+def load_tree_spec(path: str | Path) -> TreeSpec:
+    """Loads a tree file (:class:`TreeSpec`).
+
+    Raises:
+        InputError: the file is missing or not as documented, naming it and the key.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: coordinator behaviour_tree: expected the tree file of the "
+                         f"skill spec here (stages, reached, hold), found none")
+    tree = load_typed(TreeSpec, filename=path)
+    if tree.source:
+        raise InputError(f"{path}: source: unknown key (it is set by the loader)")
+    for skill, stages in tree.stages.items():
+        if not stages:
+            raise InputError(f"{path}: stages.{skill}: expected at least one stage")
+        for k, stage in enumerate(stages):
+            if not stage.name or not stage.act:
+                raise InputError(f"{path}: stages.{skill}[{k}]: expected a name and the "
+                                 f"primitives it activates (act)")
+    for key in ("reached", "hold"):
+        for name, value in getattr(tree, key).items():
+            if not value > 0:
+                raise InputError(f"{path}: {key}.{name}: expected a goal distance > 0, got "
+                                 f"{value!r}")
+    return dataclasses.replace(tree, source=str(path))
 
 
 @dataclass
@@ -230,9 +240,10 @@ class BehaviourTreeConfig:
         slip_time: how long [s] p must have stayed at or above ``slip_prediction_error``, at
             consecutive ticks, before the grasp counts as lost (rounded to whole ticks); 0:
             at the first tick.
-        reached: primitive -> the goal distance g below which its part of a stage is done
-            (entries given in a scenario replace the defaults one by one).
-        hold: primitive -> the looser g threshold that applies while the next stage runs.
+        reached: primitive -> the goal distance g below which its part of a stage is done:
+            entries that replace those of the tree file (:class:`TreeSpec`) one by one.
+        hold: primitive -> the looser g threshold that applies while the next stage runs,
+            replacing the tree file's likewise.
         predicted_cost_threshold: a predicted cost C at or above this blocks the skill that
             runs (see the module's docstring).
     """
@@ -243,8 +254,8 @@ class BehaviourTreeConfig:
     responsibility_margin: float = 0.1
     slip_prediction_error: float = 0.6
     slip_time: float = 0.1
-    reached: dict[str, float] = field(default_factory=_default_reached)
-    hold: dict[str, float] = field(default_factory=_default_hold)
+    reached: dict[str, float] = field(default_factory=dict)
+    hold: dict[str, float] = field(default_factory=dict)
     predicted_cost_threshold: float = 0.5
 
     def validate(self) -> None:
@@ -346,23 +357,27 @@ class BehaviourTree:
 
     Args:
         spec: the skill spec; its root must be a competition over sequence skills whose
-            stages ``stages`` gives.
-        config: thresholds and margins.
-        stages: skill -> its stages (default :data:`GRASP_BOX_STAGES`).
+            stages ``tree`` gives.
+        config: thresholds and margins (its ``reached`` and ``hold`` replace the tree's).
+        tree: the stages and thresholds; default the spec's tree file (:func:`tree_file`).
 
     Raises:
-        InputError: the spec's skills, or the config's primitive names, do not match the
-            stages (one line).
+        InputError: the tree file is missing or wrong, or the spec's skills, or the
+            primitive names of the tree or the config, do not match the stages (one line).
     """
 
     def __init__(self, spec, config: BehaviourTreeConfig | None = None,
-                 stages: Mapping[str, Sequence[Stage]] | None = None):
+                 tree: TreeSpec | None = None):
         self.config = config if config is not None else BehaviourTreeConfig()
         self.config.validate()
         self.spec = spec
-        stages = dict(GRASP_BOX_STAGES if stages is None else stages)
+        tree = load_tree_spec(tree_file(spec)) if tree is None else tree
+        stages = {skill: [s.stage() for s in items] for skill, items in tree.stages.items()}
+        #: primitive -> its g thresholds, the tree's with the config's on top.
+        self.reached = {**tree.reached, **self.config.reached}
+        self.hold = {**tree.hold, **self.config.hold}
         root = spec.root
-        where = spec.source or "<skill spec>"
+        where = tree.source or spec.source or "<skill spec>"
         self.skills: list[str] = list(spec.skills[root].children)
         for skill in self.skills:
             if skill not in spec.skills or skill not in stages:
@@ -379,12 +394,14 @@ class BehaviourTree:
                             f"{skill!r} names {name!r}, which is not a primitive child of it"
                         )
         for key in ("reached", "hold"):
-            for name in getattr(self.config, key):
-                if name not in spec.primitives:
-                    raise InputError(
-                        f"behaviour_tree.{key}: expected primitives of the skill spec, got "
-                        f"{name!r}"
-                    )
+            for source, table in ((where, getattr(tree, key)),
+                                  ("behaviour_tree", getattr(self.config, key))):
+                for name in table:
+                    if name not in spec.primitives:
+                        raise InputError(
+                            f"{source}: {key}: expected primitives of the skill spec, got "
+                            f"{name!r}"
+                        )
         self.stages = {skill: tuple(stages[skill]) for skill in self.skills}
         #: Every (skill, child) pair the tree can activate, in the spec's order.
         self.pairs: list[tuple[str, str]] = [
@@ -397,23 +414,23 @@ class BehaviourTree:
     def _threshold(self, skill: str, k: int, name: str) -> float:
         """The g threshold of ``name`` in stage k's postcondition: ``hold`` while stage
         k + 1 runs, else ``reached``."""
-        config, inputs = self.config, self._inputs
+        inputs = self._inputs
         following = self.stages[skill][k + 1]
         running = all((skill, c) in inputs.running for c in following.act)
-        return self._lookup(config.hold if running else config.reached, name)
+        return self._lookup(self.hold if running else self.reached, name)
 
     def _lookup(self, table: Mapping[str, float], name: str) -> float:
         if name in table:
             return table[name]
-        if name in self.config.reached:
-            return self.config.reached[name]
+        if name in self.reached:
+            return self.reached[name]
         raise InputError(f"behaviour_tree.reached: expected a threshold for {name!r}")
 
     def _done(self, skill: str, k: int) -> bool:
-        stage, inputs, config = self.stages[skill][k], self._inputs, self.config
+        stage, inputs = self.stages[skill][k], self._inputs
         return (
             all(inputs.g[n] < self._threshold(skill, k, n) for n in stage.done)
-            and all(inputs.g[n] < self._lookup(config.hold, n) for n in stage.keep)
+            and all(inputs.g[n] < self._lookup(self.hold, n) for n in stage.keep)
             and all(n not in inputs.slipping for n in stage.slip)
         )
 
@@ -567,7 +584,7 @@ class BehaviourTreeCoordinator(LeafSystem):
 
     def __init__(self, spec, primitives: Sequence[str],
                  config: BehaviourTreeConfig | None = None,
-                 stages: Mapping[str, Sequence[Stage]] | None = None,
+                 tree: TreeSpec | None = None,
                  predicted_cost_period: float = 0.0):
         super().__init__()
         if not math.isfinite(predicted_cost_period) or predicted_cost_period < 0:
@@ -576,7 +593,7 @@ class BehaviourTreeCoordinator(LeafSystem):
                 f"got {predicted_cost_period!r}"
             )
         self.predicted_cost_period = float(predicted_cost_period)
-        self.tree = BehaviourTree(spec, config, stages)
+        self.tree = BehaviourTree(spec, config, tree)
         self.config = self.tree.config
         self.primitives = list(primitives)
         tree = self.tree
@@ -737,7 +754,10 @@ class BehaviourTreeCoordinator(LeafSystem):
 
 __all__ = [
     "COORDINATORS",
-    "GRASP_BOX_STAGES",
+    "StageSpec",
+    "TreeSpec",
+    "load_tree_spec",
+    "tree_file",
     "BehaviourTree",
     "BehaviourTreeConfig",
     "BehaviourTreeCoordinator",
