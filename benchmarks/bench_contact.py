@@ -49,7 +49,7 @@ from drake_hds.robot import (
     MODELS_DIR,
     SCENES,
     HandContact,
-    hand_contact_forces_on_book,
+    hand_contact_forces,
     wrist_wrench_in_world,
 )
 from drake_hds.scenario import load_scenario
@@ -110,12 +110,13 @@ def _no_coupler_scene(scene: str, directory: Path) -> str:
 def _grasp(replay, z0: float) -> dict:
     plant = replay.scene.plant
     context = plant.GetMyContextFromRoot(replay.simulator.get_context())
-    X = plant.EvalBodyPoseInWorld(context, replay.scene.book_body)
+    X = plant.EvalBodyPoseInWorld(context, replay.scene.objects["book"])
     results = plant.get_contact_results_output_port().Eval(context)
     polygons = sum(results.hydroelastic_contact_info(i).contact_surface().num_faces()
                    for i in range(results.num_hydroelastic_contacts()))
     forces = {name.replace("bh_", ""): float(np.linalg.norm(f))
-              for name, f in sorted(hand_contact_forces_on_book(replay.scene, context).items())}
+              for name, f in sorted(hand_contact_forces(replay.scene, context,
+                                                             replay.scene.objects["book"]).items())}
     return {
         "rise": float(X.translation()[2] - z0),
         "tilt_deg": np.degrees(RollPitchYaw(X.rotation()).vector()).round(1).tolist(),
@@ -137,7 +138,7 @@ def _time_replay(scenario, recording, repeats: int, free_only: bool = False) -> 
         plant = replay.scene.plant
         z0 = plant.EvalBodyPoseInWorld(
             plant.GetMyContextFromRoot(replay.simulator.get_context()),
-            replay.scene.book_body).translation()[2]
+            replay.scene.objects["book"]).translation()[2]
         segments = time_segments(replay.simulator, boundaries, h)["segments"]
         best = segments if best is None else [
             min(a, b, key=lambda s: s["wall_time"]) for a, b in zip(best, segments, strict=True)]

@@ -38,7 +38,7 @@ def _controller(scene, blending="rcs"):
         RelativePosition(
             plant,
             name="xyz_hand_book",
-            frame_A=scene.book_body.body_frame(),
+            frame_A=scene.objects["book"].body_frame(),
             frame_B=scene.hand_frame,
         ),
         JointPositions(plant, name="fingers", joints=scene.hand_actuated_joints[1:]),

@@ -31,7 +31,7 @@ from pathlib import Path
 
 #: scenario -> what each trial varies.
 SCENARIOS = {
-    "undisturbed": ["book_position_noise=uniform(0,0.03)"],
+    "undisturbed": ["objects.book.position_noise=uniform(0,0.03)"],
     "falling_book": ["disturbances.0.start=uniform(1.0,1.4)"],
     "moved_book": ["disturbances.0.start=uniform(1.0,1.4)"],
     "slip": ["disturbances.0.start=uniform(3.0,3.4)"],
@@ -39,7 +39,8 @@ SCENARIOS = {
     "slip_after_lift": ["disturbances.0.start=uniform(0.0,0.4)"],
     # Away from the box (5 to 45 mm behind it) and along it (the box is 30 cm wide): a random
     # offset in every direction would start some books inside the box, an input error.
-    "obstacle": ["book_position.0=uniform(0.80,0.84)", "book_position.1=uniform(-0.45,-0.35)"],
+    "obstacle": ["objects.book.position.0=uniform(0.80,0.84)",
+                 "objects.book.position.1=uniform(-0.45,-0.35)"],
 }
 #: The scenarios whose comparison keeps the scenario's predictor (on).
 WITH_PREDICTOR = {"obstacle"}

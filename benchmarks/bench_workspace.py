@@ -3,8 +3,8 @@
 Each pose is one run of ``drake-hds simulate`` (the same ``load_scenario`` with ``--set``
 overrides, then ``run_scenario``) of the base scenario (default ``undisturbed``) with
 
-    --set scene=<scene> --set "book_position=[x, y, z]" --set "book_rpy_deg=[r, p, yaw]"
-    --set duration=<s> [--set ... the extra overrides]
+    --set scene=<scene> --set "objects.book.position=[x, y, z]"
+    --set "objects.book.rpy_deg=[r, p, yaw]" --set duration=<s> [--set ... the extra overrides]
 
 The poses are a Latin hypercube sample of each region below (every 1/N of each range of x, y
 and yaw holds exactly one of N poses), drawn from ``--seed`` with one random stream per kind,
@@ -142,8 +142,8 @@ def pose_overrides(pose: Pose, *, duration: float, extra: list[str] = ()) -> lis
     return [
         f"name={pose.label}",
         f"scene={pose.scene}",
-        f"book_position=[{x:g}, {y:g}, {z:g}]",
-        f"book_rpy_deg=[{r:g}, {p:g}, {yaw:g}]",
+        f"objects.book.position=[{x:g}, {y:g}, {z:g}]",
+        f"objects.book.rpy_deg=[{r:g}, {p:g}, {yaw:g}]",
         f"duration={duration:g}",
         *extra,
     ]

@@ -45,6 +45,8 @@
 # primitive receives the probabilistic OR of its parents' activations, a = 1 - prod_k (1 - a_k).
 
 root: Grasp-Box
+# The object the skill takes: the summary's object keys follow it.
+target: book
 
 skills:
   # Competitive skill: mutual inhibition -4, Section IV weights.

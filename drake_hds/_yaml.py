@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import re
 import types
 import typing
 from pathlib import Path
@@ -48,7 +49,9 @@ def check_yaml_data(data, schema, path: str = "") -> None:
     """Raises ValueError("<path>: expected ..., got ...") where ``data`` does not fit ``schema``.
 
     A dataclass may list keys it no longer has in a class attribute ``REMOVED_KEYS`` (key ->
-    what replaced it); such a key is reported with that text instead of as unknown.
+    what replaced it), or ``REMOVED_KEY_PATTERNS`` (a regular expression the whole key
+    matches -> the replacement text, with its groups as in ``re.Match.expand``); such a key is
+    reported with that text instead of as unknown.
 
     Understands dataclasses, Drake's serializable structs, ``list[T]``, ``dict[str, T]``,
     ``Optional``/``Union`` (tagged members chosen by their ``!Tag``), ``float``, ``int``,
@@ -114,6 +117,11 @@ def check_yaml_data(data, schema, path: str = "") -> None:
                 removed = getattr(schema, "REMOVED_KEYS", {})
                 if name in removed:
                     raise ValueError(f"{_key(path, name)}: removed: {removed[name]}")
+                for pattern, replacement in getattr(schema, "REMOVED_KEY_PATTERNS", {}).items():
+                    match = re.fullmatch(pattern, str(name))
+                    if match:
+                        raise ValueError(f"{_key(path, name)}: removed: "
+                                         f"{match.expand(replacement)}")
                 raise ValueError(
                     f"{_key(path, name)}: unknown key (expected one of {sorted(fields)})"
                 )
@@ -224,9 +232,10 @@ def parse_override(text: str, *, key: str = "--set") -> tuple[list[str], typing.
     return parts, parsed
 
 
-def apply_overrides(obj, overrides: list[str], *, key: str = "--set"):
+def apply_overrides(obj, overrides: list[str], *, key: str = "--set", prefix: str = ""):
     """Returns a copy of the typed object ``obj`` with ``--set dotted.key=value`` overrides
     applied in order, each layered with ``yaml_load_typed`` so types are checked as in a file.
+    Messages name an override as ``key prefix+text`` (``--set spec.skills.Top.tau=[0.2]``).
 
     A part of the key that is an integer, where the value at that place is a list, indexes
     into that list: ``disturbances.0.start=1.3`` sets the first disturbance's start and keeps
@@ -240,7 +249,7 @@ def apply_overrides(obj, overrides: list[str], *, key: str = "--set"):
     result = obj
     for text in overrides:
         parts, value = parse_override(text, key=key)
-        where = f"{key} {text}"
+        where = f"{key} {prefix}{text}"
         result = load_typed(
             type(obj), data=yaml_dump(_nest(result, parts, value, where)), defaults=result,
             where=where,

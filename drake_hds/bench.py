@@ -69,7 +69,7 @@ from drake_hds.robot import (
     JointPdGains,
     RobotScene,
     add_robot_scene,
-    hand_contact_forces_on_book,
+    hand_contact_forces,
 )
 from drake_hds.scenario import (
     ProgressBar,
@@ -78,6 +78,7 @@ from drake_hds.scenario import (
     initialize_context,
     make_simulator,
     scenario_disturbances,
+    scenario_target,
 )
 
 
@@ -204,7 +205,7 @@ def _push_generalized_force(scene: RobotScene, scenario: Scenario, plant_context
     same activity test as :class:`drake_hds.disturbances.PushDisturbances`."""
     plant = scene.plant
     tau = np.zeros(plant.num_velocities())
-    for push in scenario_disturbances(scenario, Push).values():
+    for push in scenario_disturbances(scenario, Push, scenario_target(scenario, scene)).values():
         if not push.start <= t < push.start + push.duration:
             continue
         body = (plant.GetBodyByName(push.body, plant.GetModelInstanceByName(push.model))
@@ -237,7 +238,7 @@ def record_actuation(scenario: Scenario, *, duration: float | None = None,
     num_steps = int(round(duration / h))
     actuation = np.full((num_steps, plant.num_actuated_dofs()), np.nan)
     forces = (np.zeros((num_steps, plant.num_velocities()))
-              if scenario_disturbances(scenario, Push) else None)
+              if any(isinstance(d, Push) for d in scenario.disturbances) else None)
     contact = [None]
     simulator = make_simulator(built)
     context = simulator.get_mutable_context()
@@ -254,7 +255,8 @@ def record_actuation(scenario: Scenario, *, duration: float | None = None,
         actuation[k] = plant.get_actuation_input_port().Eval(plant_context)
         if forces is not None:
             forces[k] = _push_generalized_force(built.scene, scenario, plant_context, t)
-        if contact[0] is None and hand_contact_forces_on_book(built.scene, plant_context):
+        if contact[0] is None and hand_contact_forces(built.scene, plant_context,
+                                                                built.target):
             contact[0] = round(k * h, 12)
         if progress is not None:
             progress(t)
@@ -325,7 +327,7 @@ def build_replay(scenario: Scenario, recording: ActuationRecording) -> Replay:
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     initialize_context(scenario, scene, simulator.get_mutable_context())
-    changes = scenario_disturbances(scenario, FrictionChange)
+    changes = scenario_disturbances(scenario, FrictionChange, scenario_target(scenario, scene))
     friction_changes = (
         FrictionChanges(scene.plant, scene.scene_graph, list(changes.values()),
                         where=list(changes)) if changes else None
@@ -504,8 +506,8 @@ def format_figures(figures: dict) -> str:
         return lines
 
     contact = figures["contact_time"]
-    lines = [f"{figures['scenario']}, {figures['sim_time']:g} s simulated, first hand-book "
-             f"contact {'none' if contact is None else f'at {contact:.3f} s'}"]
+    lines = [f"{figures['scenario']}, {figures['sim_time']:g} s simulated, first contact "
+             f"of the hand with the object {'none' if contact is None else f'at {contact:.3f} s'}"]
     lines += run(f"full hierarchy ({figures['num_python_systems']} Python systems)",
                  figures["hierarchy"])
     lines += run("physics floor (its actuation replayed, C++ only)", figures["physics_floor"])

@@ -81,14 +81,14 @@ def _add_view_parser(subparsers) -> None:
 def _add_simulate_parser(subparsers) -> None:
     parser = subparsers.add_parser(
         "simulate",
-        help="Run a scenario: the skill hierarchy grasps the book under physics.",
+        help="Run a scenario: the skill hierarchy takes its object under physics.",
         description="Simulates a scenario and writes summary.json, signals.npz, Fig. 5 style "
         "figures (with a disturbance the Fig. 6 style activations.png, with a re-entered "
         "sequence <skill>.reentry.png), replay.html and diagram.dot (and diagram.svg with "
         "Graphviz) into --out. "
         "summary.json holds success, the skill that ran, the on/off events (on above 0.6, off "
-        "below 0.4), lift_time (when "
-        "the book was lifted, for good), left_table (when it fell off the table, or null), "
+        "below 0.4), lift_time (when the target object was lifted, for good), left_table "
+        "(when it fell off the table, or null), "
         "dropped (lifted above 10 cm and back below 1 cm), disturbance_time (the first "
         "disturbance's start, or null; for one with `after`, when it started in the run), "
         "disturbance_windows (each disturbance's [start, end] as it happened), reaction_time "
@@ -99,13 +99,14 @@ def _add_simulate_parser(subparsers) -> None:
         "child after a later child had come on), max_torque_jump (the "
         "largest change of an arm joint torque in one control step within 0.1 s of an on or "
         "off event, N m), hand_rms_jerk (the RMS jerk of the grasp centre from the activation "
-        "on, m/s^3), the book's final height above the table and the real-time factor.",
+        "on, m/s^3), the object's final height and position and the real-time factor.",
     )
     parser.add_argument("scenario", metavar="NAME|FILE",
                         help="a scenario in diagrams/scenarios/ (e.g. undisturbed) or a file")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         dest="overrides", help="override a scenario field, e.g. "
-                        "--set scene=book_flat (repeatable)")
+                        "--set duration=8, or of the skill spec, --set spec.skills.Top.tau=[0.2] "
+                        "(repeatable)")
     parser.add_argument("--out", metavar="DIR", help="output directory (default out/<name>)")
     parser.add_argument("--meshcat", action="store_true",
                         help="show the run live in Meshcat (printed URL)")
@@ -149,12 +150,12 @@ def _run_simulate(args) -> int:
     first_on = sorted((ev["on"][0], name) for name, ev in summary["events"].items() if ev["on"])
     events = ", ".join(f"{name} {t:.2f}" for t, name in first_on)
     lift, left = summary["lift_time"], summary["left_table"]
-    book = (f"off the table at {left:.2f} s" if left is not None else
-            f"{abs(round(summary['final_object_height'] * 100, 1)):.1f} cm above the table")
+    where = (f"off the table at {left:.2f} s" if left is not None else
+             f"{abs(round(summary['final_object_height'] * 100, 1)):.1f} cm above the table")
     print(
         f"{scenario.name}: {'success' if summary['success'] else 'no success'}; "
         f"skill {summary['skill']}; lift at "
-        f"{'-' if lift is None else f'{lift:.2f} s'}; book {book}; "
+        f"{'-' if lift is None else f'{lift:.2f} s'}; {summary['object']} {where}; "
         f"real-time factor {summary['real_time_factor']:.2f}"
     )
     print(f"first on: {events or 'none'}")
@@ -182,7 +183,8 @@ def _add_render_parser(subparsers) -> None:
         "level down."
     )
     parser.add_argument("spec", metavar="SPEC", help="a skill spec (e.g. diagrams/grasp_box.yaml)")
-    parser.add_argument("--scene", default="book_upright", help="the scene to build it on")
+    parser.add_argument("--scene", default=None,
+                        help="the scene to build it on (default: the undisturbed scenario's)")
     parser.add_argument("--max-depth", type=int, default=None, metavar="N",
                         help="expand nested diagrams N levels deep (default all)")
     parser.add_argument("--out", default="diagram.dot", metavar="FILE.dot",
@@ -194,7 +196,7 @@ def _run_render(args) -> int:
     from drake_hds._io import check_writable
     from drake_hds.outputs.diagram_graph import GRAPHVIZ_HINT, write_diagram_graph
     from drake_hds.prediction import PredictorConfig
-    from drake_hds.scenario import Scenario, build_scenario_diagram
+    from drake_hds.scenario import Scenario, build_scenario_diagram, default_scene
 
     out = check_writable(args.out, key="--out", suffixes=(".dot",))
     if args.max_depth is not None and args.max_depth < 0:
@@ -202,7 +204,7 @@ def _run_render(args) -> int:
     from drake_hds.paths import find_skill_spec
 
     spec = find_skill_spec(args.spec, key=f"SPEC {args.spec}")
-    scenario = Scenario(name="render", skill_spec=str(spec), scene=args.scene,
+    scenario = Scenario(name="render", skill_spec=str(spec), scene=args.scene or default_scene(),
                         predictor=PredictorConfig(enabled=True))
     built = build_scenario_diagram(scenario, meshcat=None, log_signals=False)
     svg = write_diagram_graph(built.diagram, out, max_depth=args.max_depth)
@@ -218,16 +220,16 @@ def _add_bench_parser(subparsers) -> None:
         help="Real-time factors of the full hierarchy against the physics floor (its plant "
         "replaying the hierarchy's actuation) and the plant alone.",
         description="Runs the scenario's hierarchy once to record the actuation at every "
-        "plant step and the first hand-book contact, then times the hierarchy (no recording) "
-        "and the physics floor (the same plant driven by the recorded actuation, C++ systems "
-        "only) back to back, each split at the contact start. --json writes plant_alone, "
-        "hierarchy and physics_floor ({wall_time, real_time_factor, ms_per_step, "
-        "before_contact, in_contact}), overhead_ratio (hierarchy / floor wall), cost_ratio "
-        "(hierarchy / plant alone), contact_time, with the predictor on predictor "
-        "{num_predictions, wall_time, ms_per_horizon, share} and "
-        "overhead_ratio_without_predictor, and callbacks_per_step (per kind of system: calls "
-        "and exclusive us per plant step in the recording run). The run starts as simulate "
-        "starts it.",
+        "plant step and the "
+        "first contact of the hand with the target object, then times the hierarchy (no recording)"
+        " and the physics floor (the same plant driven by the recorded actuation, C++ systems "
+        "only) back to back, each split at the contact start. --json writes plant_alone, hierarchy"
+        " and physics_floor ({wall_time, real_time_factor, ms_per_step, before_contact, "
+        "in_contact}), overhead_ratio (hierarchy / floor wall), cost_ratio (hierarchy / plant "
+        "alone), contact_time, with the predictor on predictor {num_predictions, wall_time, "
+        "ms_per_horizon, share} and overhead_ratio_without_predictor, and callbacks_per_step (per "
+        "kind of system: calls and exclusive us per plant step in the recording run). The run "
+        "starts as simulate starts it.",
     )
     parser.add_argument("--scenario", default="undisturbed", metavar="NAME|FILE",
                         help="a scenario in diagrams/scenarios/ or a file (default undisturbed)")

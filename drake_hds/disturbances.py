@@ -23,6 +23,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import ProximityProperties, RoleAssign, SceneGraph
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import CoulombFriction, ExternallyAppliedSpatialForce, MultibodyPlant
+from pydrake.multibody.tree import RigidBody
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus, LeafSystem
 
@@ -38,7 +39,8 @@ class Push:
     """A constant force on a body for a time window.
 
     Attributes:
-        body: the body's name (e.g. ``"book"``); ``model`` disambiguates if needed.
+        body: the body's name; ``model`` disambiguates if needed; null (the default): the
+            target object of the scenario's skill spec (:func:`on_body`).
         model: the model instance name, or "" to search all instances.
         start: when the push starts [s].
         duration: how long it lasts [s].
@@ -50,7 +52,7 @@ class Push:
             :data:`TRIGGER_LEVEL`, and the push never happens if it does not.
     """
 
-    body: str = "book"
+    body: str | None = None
     model: str = ""
     start: float = 1.0
     duration: float = 0.1
@@ -83,8 +85,8 @@ def _validate_window(obj, where: str) -> None:
 @dataclass
 class FrictionChange:
     """The Coulomb friction of a body's collision geometries changed for a time window: a
-    physical parameter of the scene, e.g. a slippery book cover. In a scenario file it is a
-    tagged item of ``disturbances``: ``- !FrictionChange {body: book, start: 3.4, ...}``.
+    physical parameter of the scene, e.g. a slippery cover of the object. In a scenario file it
+    is a tagged item of ``disturbances``: ``- !FrictionChange {start: 3.4, mu: 0.05, ...}``.
 
     During [start, start + duration) the body's geometries have static and dynamic friction
     ``mu``; before and after, their own (the model's). The contact between two geometries
@@ -93,7 +95,8 @@ class FrictionChange:
     Attributes:
         body: the body's name; ``model`` disambiguates if needed. "" with a ``model``: every
             body of that model instance (e.g. ``{model: hand, body: ""}``, slippery finger
-            pads).
+            pads). Null (the default) without a ``model``: the target object, as for
+            :class:`Push`.
         model: the model instance name, or "" to search all instances.
         start: when the change starts [s].
         duration: how long it lasts [s].
@@ -102,7 +105,7 @@ class FrictionChange:
             for :class:`Push`.
     """
 
-    body: str = "book"
+    body: str | None = None
     model: str = ""
     start: float = 1.0
     duration: float = 0.1
@@ -116,7 +119,20 @@ class FrictionChange:
                              f"got {self.mu!r}")
 
 
-def _find_body(plant: MultibodyPlant, body: str, model: str, where: str):
+def on_body(disturbance: Push | FrictionChange, target: RigidBody) -> Push | FrictionChange:
+    """The disturbance with ``target`` (a free body, e.g. the skill's target object) as its
+    body if it names none (``body`` null and no ``model``), else as it is."""
+    if disturbance.body is not None or disturbance.model:
+        return disturbance
+    plant = target.GetParentPlant()
+    return dataclasses.replace(disturbance, body=target.name(),
+                               model=plant.GetModelInstanceName(target.model_instance()))
+
+
+def _find_body(plant: MultibodyPlant, body: str | None, model: str, where: str):
+    if body is None:
+        raise ValueError(f"{where}.body: expected a body name (null means the skill's target "
+                         f"object, which only a scenario knows)")
     if model:
         if not plant.HasModelInstanceNamed(model):
             raise ValueError(f"{where}.model: no model instance named {model!r}")

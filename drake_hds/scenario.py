@@ -22,7 +22,7 @@ import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import MultibodyPlantConfig
-from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex
+from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex, RigidBody
 from pydrake.systems.analysis import (
     ApplySimulatorConfig,
     GetIntegrationSchemes,
@@ -43,6 +43,7 @@ from drake_hds.disturbances import (
     Push,
     PushDisturbances,
     advance_with_changes,
+    on_body,
     resolve_disturbances,
     trigger_names,
 )
@@ -64,11 +65,11 @@ from drake_hds.robot import (
     RobotScene,
     add_robot_scene,
     default_plant_config,
-    hand_contact_forces_on_book,
+    hand_contact_forces,
     set_robot_configuration,
 )
 from drake_hds.skills import SkillHierarchyDiagram, add_skill_hierarchy, load_skill_spec
-from drake_hds.skills.build import box_corners
+from drake_hds.skills.build import hull_points
 
 #: The values of MultibodyPlantConfig.contact_model that Drake accepts (AddMultibodyPlant
 #: throws on any other); pydrake has no function that lists them.
@@ -148,31 +149,49 @@ STOP_CHECK_PERIOD: float = 0.01
 
 
 @dataclass
+class ObjectStart:
+    """Where one of the scene's objects starts (a value of the scenario's ``objects``).
+
+    Attributes:
+        position: its body frame's world position at t = 0 [m]; null: the scene's.
+        rpy_deg: its world roll-pitch-yaw at t = 0 [deg]; null: the scene's.
+        position_noise: standard deviation [m] of a random horizontal offset, drawn from the
+            scenario's ``random_seed`` (0: none); the objects draw in the scene's order.
+    """
+
+    position: list[float] | None = None
+    rpy_deg: list[float] | None = None
+    position_noise: float = 0.0
+
+
+@dataclass
 class Scenario:
     """One simulation run.
 
     Attributes:
         name: shown in the summary and figures (default: the file's stem).
         skill_spec: the skill hierarchy, a file name in ``diagrams/`` or a path.
-        scene: a scene name of :mod:`drake_hds.robot` or a ``*.dmd.yaml`` path.
+        scene: a scene name of :mod:`drake_hds.robot` (a file ``models/scenes/<name>.dmd.yaml``)
+            or a ``*.dmd.yaml`` path; required.
         activation_time: when the root skill's activation steps from 0 to 1 [s], before
             ``duration``; the only time-based input of the hierarchy. ``.inf``: the root is
             never activated (the scene alone, e.g. to watch a disturbance).
         duration: simulated time [s].
         start_posture: the named arm posture at t = 0 (:data:`drake_hds.robot.POSTURES`;
-            ``"ready"``: the hand raised in front of the robot, at least 30 cm from the book
-            anywhere in the workspace, so the reach is part of the skill).
+            ``"ready"``: the hand raised in front of the robot, at least 30 cm from the
+            objects anywhere in the workspace, so the reach is part of the skill).
         q_arm_start: (7,) arm joint angles at t = 0 [rad], instead of ``start_posture``.
         q_hand_start: (4,) spread and flexion angles at t = 0 [rad]; default open.
-        book_position: the book centre's world position at t = 0 [m]; default the scene's.
-        book_rpy_deg: the book's world roll-pitch-yaw at t = 0 [deg]; default the scene's.
-        book_position_noise: standard deviation [m] of a random horizontal offset of the book,
-            drawn from ``random_seed`` (0: none). A start pose (with its offset) more than
-            1 mm inside another body is an input error (the book starts 5 mm from the
-            obstacle of ``book_upright_obstacle``).
+        objects: where the scene's objects start, by model name (``{book: {position:
+            [0.74, -0.28, 0.87]}}``, :class:`ObjectStart`); an object not named keeps the
+            scene's pose. A start pose more than 1 mm inside another body is an input error.
         disturbances: physical disturbances during the run: pushes on bodies (untagged
             items, :class:`~drake_hds.disturbances.Push`) and changes of a body's friction
-            (``!FrictionChange`` items, :class:`~drake_hds.disturbances.FrictionChange`).
+            (``!FrictionChange`` items, :class:`~drake_hds.disturbances.FrictionChange`);
+            one that names no body acts on the skill spec's target object.
+        spec_overrides: ``dotted.key=value`` overrides of the skill spec, applied in order
+            when it is loaded (``--set spec.skills.Frontal.w_p=0`` adds
+            ``skills.Frontal.w_p=0``).
         plant_config: the MultibodyPlant (discrete SAP).
         simulator_config: the integrator of the MP and AD continuous states between plant
             steps, and the simulator's settings.
@@ -180,7 +199,7 @@ class Scenario:
             ``hand_joint_inertia`` is the value for a 1 ms control step; the run scales it by
             1 ms / step (the plant step, or ``controller_period`` where longer), which keeps
             I_h k dt, the margin of the fingers' explicit torque loop, the same: a 2 ms step
-            with the 1 ms value throws the book.
+            with the 1 ms value throws a grasped object.
         controller_period: 0: the controller is evaluated whenever the plant steps; > 0: it
             is sampled by a zero-order hold with this period [s], like the real WAM's 500 Hz
             loop (the plant's own step is the same as 0: the hold's sample and the plant's
@@ -210,16 +229,15 @@ class Scenario:
 
     name: str = ""
     skill_spec: str = "grasp_box.yaml"
-    scene: str = "book_upright"
+    scene: str = ""
     activation_time: float = 0.5
     duration: float = 6.0
     start_posture: str = "ready"
     q_arm_start: list[float] | None = None
     q_hand_start: list[float] | None = None
-    book_position: list[float] | None = None
-    book_rpy_deg: list[float] | None = None
-    book_position_noise: float = 0.0
+    objects: dict[str, ObjectStart] = field(default_factory=dict)
     disturbances: list[Push | FrictionChange] = field(default_factory=list)
+    spec_overrides: list[str] = field(default_factory=list)
     plant_config: MultibodyPlantConfig = field(default_factory=_default_plant_config)
     simulator_config: SimulatorConfig = field(default_factory=_default_simulator_config)
     controller: TaskSpaceControllerConfig = field(default_factory=TaskSpaceControllerConfig)
@@ -237,6 +255,11 @@ class Scenario:
         "hierarchy": "the hierarchy has one build now (drake_hds.skills.build); remove the "
                      "key (hierarchy_time_step sets the step of its states)",
     }
+    #: Keys of the form ``<object>_<field>`` -> the key of ``objects`` that replaced them.
+    REMOVED_KEY_PATTERNS: typing.ClassVar[dict[str, str]] = {
+        rf"(?P<object>\w+?)_{name}": rf"use objects.\g<object>.{name}"
+        for name in ("position_noise", "position", "rpy_deg")
+    }
 
     def validate(self, where: str = "scenario") -> None:
         """Raises InputError naming the first field that is not as documented.
@@ -248,12 +271,12 @@ class Scenario:
         def fail(key: str, expected: str, got) -> NoReturn:
             raise InputError(f"{where}: {key}: expected {expected}, got {got!r}")
 
-        for key in ("activation_time", "book_position_noise"):
-            value = getattr(self, key)
-            if key == "activation_time" and value == math.inf:
-                continue
-            if not math.isfinite(value) or value < 0:
-                fail(key, "a finite number >= 0", value)
+        if not self.scene:
+            fail("scene", "a scene name (a file models/scenes/<name>.dmd.yaml) or a path to a "
+                 "*.dmd.yaml file", self.scene)
+        value = self.activation_time
+        if value != math.inf and (not math.isfinite(value) or value < 0):
+            fail("activation_time", "a finite number >= 0", value)
         for key in ("duration", "log_period"):
             value = getattr(self, key)
             if not math.isfinite(value) or value <= 0:
@@ -283,9 +306,14 @@ class Scenario:
             raise InputError(f"{where}: behaviour_tree.{message}") from None
         if self.start_posture not in POSTURES:
             fail("start_posture", f"one of {sorted(POSTURES)}", self.start_posture)
-        for key, size in (("q_arm_start", 7), ("q_hand_start", 4), ("book_position", 3),
-                          ("book_rpy_deg", 3)):
-            value = getattr(self, key)
+        sized = [("q_arm_start", self.q_arm_start, 7), ("q_hand_start", self.q_hand_start, 4)]
+        for name, start in self.objects.items():
+            sized += [(f"objects.{name}.position", start.position, 3),
+                      (f"objects.{name}.rpy_deg", start.rpy_deg, 3)]
+            noise = start.position_noise
+            if not math.isfinite(noise) or noise < 0:
+                fail(f"objects.{name}.position_noise", "a finite number >= 0", noise)
+        for key, value, size in sized:
             if value is not None and (
                 len(value) != size or not all(math.isfinite(v) for v in value)
             ):
@@ -379,9 +407,44 @@ def load_scenario(name_or_path: str | Path, overrides: Sequence[str] = ()) -> Sc
     """
     path = resolve_scenario(name_or_path)
     scenario = load_typed(Scenario, filename=path, defaults=Scenario(name=path.stem))
-    scenario = apply_overrides(scenario, list(overrides))
+    scenario = override_scenario(scenario, overrides)
     scenario.validate(where=str(path) + (" with the --set overrides" if overrides else ""))
     return scenario
+
+
+#: The scenario that ``drake-hds simulate`` is shown with, and whose scene the tools that
+#: build a scene without a scenario (``render``, ``view``) use by default.
+DEFAULT_SCENARIO = "undisturbed"
+
+
+def default_scene() -> str:
+    """The scene of :data:`DEFAULT_SCENARIO`."""
+    return load_scenario(DEFAULT_SCENARIO).scene
+
+
+#: The prefix of an override that reaches the skill spec (``--set spec.skills.Top.tau=[0.2]``).
+SPEC_OVERRIDE_PREFIX = "spec."
+
+
+def override_scenario(scenario: Scenario, overrides: Sequence[str], *,
+                      key: str = "--set") -> Scenario:
+    """``scenario`` with ``dotted.key=value`` overrides applied in order. One that starts
+    with ``spec.`` is added to ``spec_overrides`` (the rest of its text), once the skill spec
+    loads with it: a wrong key or value is reported now, as for the scenario's own keys.
+
+    Raises:
+        InputError: naming the override (``key`` and its text), the key and what was
+            expected.
+    """
+    result = scenario
+    for text in overrides:
+        if not text.startswith(SPEC_OVERRIDE_PREFIX):
+            result = apply_overrides(result, [text], key=key)
+            continue
+        spec_overrides = [*result.spec_overrides, text.removeprefix(SPEC_OVERRIDE_PREFIX)]
+        load_skill_spec(resolve_skill_spec(result), spec_overrides)
+        result = dataclasses.replace(result, spec_overrides=spec_overrides)
+    return result
 
 
 def resolve_skill_spec(scenario: Scenario) -> Path:
@@ -404,12 +467,18 @@ def _add_root_activation(builder: DiagramBuilder, t_on: float):
 
 @dataclass
 class ScenarioDiagram:
-    """The built diagram of a scenario and the handles needed to run and read it."""
+    """The built diagram of a scenario and the handles needed to run and read it.
+
+    ``target`` is the object that the skill spec names as its target (the scene's only object
+    if it names none): the summary's object keys and the disturbances without a body follow
+    it; ``target_name`` is its model's name."""
 
     scenario: Scenario
     diagram: Diagram
     scene: RobotScene
     hierarchy: SkillHierarchyDiagram
+    target: RigidBody
+    target_name: str
     logs: dict[str, VectorLogSink]
     meshcat: Meshcat | None
     predictor: Predictor | None = None
@@ -468,10 +537,12 @@ def build_scenario_diagram(
     loggers (every activation, potential, stimulus term, g, r, p and the plant state) and,
     if ``meshcat`` is given, a recording Meshcat visualizer."""
     scenario.validate()
-    spec = load_skill_spec(resolve_skill_spec(scenario))
+    spec = load_skill_spec(resolve_skill_spec(scenario), scenario.spec_overrides)
     builder = DiagramBuilder()
     scene = add_robot_scene(builder, scene=scenario.scene, plant_config=scenario.plant_config)
     plant = scene.plant
+    target = spec_target(spec, scene)
+    target_name = plant.GetModelInstanceName(target.model_instance())
     controller_config = effective_controller_config(scenario)
     step = _add_root_activation(builder, scenario.activation_time)
     triggers = trigger_names(scenario.disturbances)
@@ -505,7 +576,7 @@ def build_scenario_diagram(
             DisturbanceTrigger(triggers, period=scenario.plant_config.time_step))
         for name in triggers:
             builder.Connect(sub.GetOutputPort(f"{name}.activation"), trigger.GetInputPort(name))
-    pushes = scenario_disturbances(scenario, Push)
+    pushes = scenario_disturbances(scenario, Push, target)
     friction_changes = None
     try:
         if pushes:
@@ -517,7 +588,7 @@ def build_scenario_diagram(
             if system.HasInputPort("trigger_times"):
                 builder.Connect(trigger.GetOutputPort("trigger_times"),
                                 system.GetInputPort("trigger_times"))
-        changes = scenario_disturbances(scenario, FrictionChange)
+        changes = scenario_disturbances(scenario, FrictionChange, target)
         if changes:
             friction_changes = FrictionChanges(
                 plant, scene.scene_graph, list(changes.values()), where=list(changes),
@@ -561,9 +632,9 @@ def build_scenario_diagram(
     diagram = builder.Build()
     diagram.set_name(scenario.name or "scenario")
     return ScenarioDiagram(
-        scenario=scenario, diagram=diagram, scene=scene, hierarchy=hierarchy, logs=logs,
-        meshcat=meshcat, predictor=predictor, friction_changes=friction_changes,
-        trigger=trigger,
+        scenario=scenario, diagram=diagram, scene=scene, hierarchy=hierarchy, target=target,
+        target_name=target_name, logs=logs, meshcat=meshcat, predictor=predictor,
+        friction_changes=friction_changes, trigger=trigger,
     )
 
 
@@ -577,16 +648,31 @@ def _check_triggers(scenario: Scenario, spec) -> None:
                 f"{scenario.skill_spec} ({', '.join(names)}), got {d.after!r}")
 
 
-def scenario_disturbances(scenario: Scenario, kind: type) -> dict[str, object]:
+def spec_target(spec, scene: RobotScene) -> RigidBody:
+    """The body of the object that ``spec`` names as its ``target`` (the scene's only object
+    if it names none). Raises InputError naming the spec's key."""
+    return scene.object_body(spec.target or None, key=f"{spec.source}: target")
+
+
+def scenario_target(scenario: Scenario, scene: RobotScene) -> RigidBody:
+    """:func:`spec_target` of the scenario's skill spec (with its overrides) in ``scene``."""
+    return spec_target(load_skill_spec(resolve_skill_spec(scenario), scenario.spec_overrides),
+                       scene)
+
+
+def scenario_disturbances(scenario: Scenario, kind: type, target: RigidBody
+                          ) -> dict[str, object]:
     """The scenario's disturbances of one kind (:class:`Push` or :class:`FrictionChange`),
-    keyed by their place in the file (``"disturbances[k]"``), in order."""
-    return {f"disturbances[{k}]": d for k, d in enumerate(scenario.disturbances)
+    keyed by their place in the file (``"disturbances[k]"``), in order; one that names no
+    body acts on ``target``."""
+    return {f"disturbances[{k}]": on_body(d, target) for k, d in enumerate(scenario.disturbances)
             if isinstance(d, kind)}
 
 
 def initialize_context(scenario: Scenario, scene: RobotScene, context) -> None:
     """Sets the start state of ``scenario`` in a root context of a diagram that holds
-    ``scene``: robot configuration and book pose (with the seeded random offset)."""
+    ``scene``: the robot configuration and the objects' poses (with their seeded random
+    offsets, drawn in the scene's order of objects)."""
     plant_context = scene.plant.GetMyMutableContextFromRoot(context)
     set_robot_configuration(
         scene, plant_context,
@@ -596,40 +682,48 @@ def initialize_context(scenario: Scenario, scene: RobotScene, context) -> None:
         ),
         q_hand=None if scenario.q_hand_start is None else np.array(scenario.q_hand_start),
     )
-    X_WB = scene.plant.GetFreeBodyPose(plant_context, scene.book_body)
-    p = X_WB.translation() if scenario.book_position is None else np.array(scenario.book_position)
-    R = (X_WB.rotation() if scenario.book_rpy_deg is None
-         else RollPitchYaw(np.radians(scenario.book_rpy_deg)).ToRotationMatrix())
-    if scenario.book_position_noise > 0:
-        rng = np.random.default_rng(scenario.random_seed)
-        p = p + np.array([*rng.normal(0.0, scenario.book_position_noise, 2), 0.0])
-    scene.plant.SetFreeBodyPose(plant_context, scene.book_body, RigidTransform(R, p))
-    _check_book_is_clear(scenario, scene, context)
+    for name in scenario.objects:
+        scene.object_body(name, key=f"scenario {scenario.name!r}: objects.{name}")
+    rng = np.random.default_rng(scenario.random_seed)
+    for name, body in scene.objects.items():
+        start = scenario.objects.get(name, ObjectStart())
+        X_WB = scene.plant.GetFreeBodyPose(plant_context, body)
+        p = X_WB.translation() if start.position is None else np.array(start.position)
+        R = (X_WB.rotation() if start.rpy_deg is None
+             else RollPitchYaw(np.radians(start.rpy_deg)).ToRotationMatrix())
+        if start.position_noise > 0:
+            p = p + np.array([*rng.normal(0.0, start.position_noise, 2), 0.0])
+        scene.plant.SetFreeBodyPose(plant_context, body, RigidTransform(R, p))
+    for name, body in scene.objects.items():
+        _check_object_is_clear(scenario, scene, context, name, body)
 
 
-#: How deep [m] the book may start in another body (it rests on the table at about 0).
+#: How deep [m] an object may start in another body (it rests on the table at about 0).
 START_PENETRATION_TOLERANCE = 1e-3
 
 
-def _check_book_is_clear(scenario: Scenario, scene: RobotScene, context) -> None:
-    """Raises InputError if the book's start pose overlaps another body by more than
+def _check_object_is_clear(scenario: Scenario, scene: RobotScene, context, name: str,
+                           body) -> None:
+    """Raises InputError if the object's start pose overlaps another body by more than
     START_PENETRATION_TOLERANCE: contact would throw it out at the first step, and the run
-    would say nothing of the skills (a book position or noise draw next to an obstacle)."""
+    would say nothing of the skills (a position or noise draw next to an obstacle)."""
     scene_graph = scene.scene_graph
     inspector = scene_graph.model_inspector()
-    book = set(inspector.GetGeometries(
-        scene.plant.GetBodyFrameIdOrThrow(scene.book_body.index()), Role.kProximity))
+    own = set(inspector.GetGeometries(
+        scene.plant.GetBodyFrameIdOrThrow(body.index()), Role.kProximity))
     query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
     for pair in query.ComputeSignedDistancePairwiseClosestPoints(max_distance=0.0):
-        if pair.distance >= -START_PENETRATION_TOLERANCE or not ({pair.id_A, pair.id_B} & book):
+        if pair.distance >= -START_PENETRATION_TOLERANCE or not ({pair.id_A, pair.id_B} & own):
             continue
-        other = pair.id_B if pair.id_A in book else pair.id_A
-        keys = "book_position" if scenario.book_position is not None else "the scene's book pose"
-        if scenario.book_position_noise > 0:
-            keys += (f" with book_position_noise {scenario.book_position_noise:g} "
+        other = pair.id_B if pair.id_A in own else pair.id_A
+        start = scenario.objects.get(name, ObjectStart())
+        keys = (f"objects.{name}.position" if start.position is not None
+                else f"the scene's pose of {name}")
+        if start.position_noise > 0:
+            keys += (f" with objects.{name}.position_noise {start.position_noise:g} "
                      f"(random_seed {scenario.random_seed})")
         raise InputError(
-            f"scenario {scenario.name!r}: {keys}: expected a start pose of the book clear of "
+            f"scenario {scenario.name!r}: {keys}: expected a start pose of {name} clear of "
             f"the other bodies, got one {1e3 * -pair.distance:.1f} mm inside "
             f"{inspector.GetName(other)}"
         )
@@ -779,7 +873,7 @@ class _OutcomeCheck:
     def __init__(self, built: ScenarioDiagram):
         self._built = built
         self._stop = built.scenario.stop_when
-        self._height = object_height(built.scene)
+        self._height = object_height(built.scene, built.target)
         self._next_check = 0.0
         self._held_since: float | None = None
 
@@ -802,7 +896,7 @@ class _OutcomeCheck:
         if stop.lifted_for is None:
             return False
         held = height >= SUCCESS_HEIGHT and len(
-            _fingers_touching_book(built.scene, plant_context)) >= SUCCESS_FINGERS
+            fingers_touching(built.scene, plant_context, built.target)) >= SUCCESS_FINGERS
         if not held:
             self._held_since = None
             return False
@@ -811,23 +905,26 @@ class _OutcomeCheck:
         return t - self._held_since >= stop.lifted_for - 1e-9
 
 
-def object_height(scene: RobotScene) -> HeightAboveTable:
-    """The book's lowest point above the table top, as a task coordinate."""
+def object_height(scene: RobotScene, body: RigidBody) -> HeightAboveTable:
+    """An object's lowest point above the table top (of its hull points,
+    :func:`~drake_hds.skills.build.hull_points`), as a task coordinate."""
     plant = scene.plant
     return HeightAboveTable(
-        plant, name="book_height", body=scene.book_body,
+        plant, name=f"{body.name()}_height", body=body,
         table_top_height=scene.table_top_height,
-        p_BQ_B=box_corners(scene.scene_graph, plant, scene.book_body),
+        p_BQ_B=hull_points(scene.scene_graph, plant, body),
     )
 
 
 def collect_signals(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
-    """Every logged signal as arrays against time ``t``, plus the book pose and height.
+    """Every logged signal as arrays against time ``t``, plus the target object's pose and
+    height.
 
     Keys: ``t``; ``<skill>.<port>`` (N, K) for every activation dynamics port logged
     (``stimulus_terms`` as (6, N, K)); ``<name>.g/.r/.p/.activation`` (K,) for every MP and
-    skill; ``book.pose`` (7, K) quaternion wxyz and position; ``book.height`` (K,) the lowest
-    point above the table; ``hand.velocity`` (3, K) the grasp centre's velocity in the world;
+    skill; ``object.pose`` (7, K) the target object's quaternion wxyz and position;
+    ``object.height`` (K,) its lowest point above the table; ``hand.velocity`` (3, K) the
+    grasp centre's velocity in the world;
     ``plant.state`` (nx, K) the plant's state [q; v] (every model instance, in the plant's
     order); ``actuation`` (11, M) the plant's net actuation at every plant step, at times
     ``actuation.t`` (M,); with a predictor, ``predicted_cost`` (K,) C and
@@ -861,16 +958,16 @@ def collect_signals(built: ScenarioDiagram, context) -> dict[str, np.ndarray]:
     plant = scene.plant
     x = state_log.data()
     signals["plant.state"] = x
-    start = scene.book_body.floating_positions_start()
-    signals["book.pose"] = x[start : start + 7]
-    height = object_height(scene)
+    start = built.target.floating_positions_start()
+    signals["object.pose"] = x[start : start + 7]
+    height = object_height(scene, built.target)
     work = plant.CreateDefaultContext()
     nq = plant.num_positions()
     heights = np.empty(len(t))
     for k in range(len(t)):
         plant.SetPositions(work, x[:nq, k])
         heights[k] = height.CalcY(plant, work)[0]
-    signals["book.height"] = heights
+    signals["object.height"] = heights
     signals["hand.velocity"] = _hand_velocities(scene, x)
     distance = obstacle_distances(built, x[:nq])
     if distance is not None:
@@ -938,12 +1035,12 @@ def obstacle_distances(built: ScenarioDiagram, q: np.ndarray) -> np.ndarray | No
     return distances
 
 
-def _fingers_touching_book(scene: RobotScene, plant_context) -> list[str]:
-    """The fingers (1, 2, 3) whose links push on the book with at least CONTACT_FORCE."""
+def fingers_touching(scene: RobotScene, plant_context, body: RigidBody) -> list[str]:
+    """The fingers (1, 2, 3) whose links push on ``body`` with at least CONTACT_FORCE."""
     fingers = set()
-    for body, f in hand_contact_forces_on_book(scene, plant_context).items():
-        if "finger" in body and np.linalg.norm(f) >= CONTACT_FORCE:
-            fingers.add(body.split("finger")[1][0])
+    for link, f in hand_contact_forces(scene, plant_context, body).items():
+        if "finger" in link and np.linalg.norm(f) >= CONTACT_FORCE:
+            fingers.add(link.split("finger")[1][0])
     return sorted(fingers)
 
 
@@ -979,14 +1076,16 @@ def summarize(
     """The run's summary.json (``reference``: the activations of the run without its
     disturbances, for ``reaction_time``, see :func:`reference_activations`).
 
-    Keys: ``scenario`` (name); ``success`` (no error, the book at least SUCCESS_HEIGHT above the
-    table at the end and touched by at least SUCCESS_FINGERS fingers); ``skill`` (the completed
+    The object keys are those of the target object (``built.target``, the skill spec's
+    ``target``). Keys: ``scenario`` (name); ``object`` (the target's model name); ``success``
+    (no error, the object at least SUCCESS_HEIGHT above the table at the end and touched by at
+    least SUCCESS_FINGERS fingers); ``skill`` (the completed
     sequence skill, or null); ``events`` (each skill's and MP's activation switches, on above
     EVENT_ON (0.6) and off below EVENT_OFF (0.4), ``{"on": [t...], "off": [t...]}``);
-    ``lift_time`` (when [s] the book was lifted: from then on to the end its lowest point stayed
-    more than LIFT_HEIGHT above the table top; null if it is not lifted at the end; a book that
-    tips over or bounces is not lifted); ``left_table`` (the first time [s] it was more than
-    LEFT_TABLE_DEPTH below the table top, i.e. the book fell off the table, or null);
+    ``lift_time`` (when [s] the object was lifted: from then on to the end its lowest point
+    stayed more than LIFT_HEIGHT above the table top; null if it is not lifted at the end; an
+    object that tips over or bounces is not lifted); ``left_table`` (the first time [s] it was
+    more than LEFT_TABLE_DEPTH below the table top, i.e. it fell off the table, or null);
     ``dropped`` (it was lifted above SUCCESS_HEIGHT and came back below LIFT_HEIGHT);
     ``disturbance_time`` (the start of the first disturbance [s], or null; of one that starts
     after an event, when it did); ``disturbance_windows`` (each disturbance's [start, end] as it
@@ -1000,6 +1099,7 @@ def summarize(
     one control step to the next within SWITCH_WINDOW of an on or off event [N m]);
     ``hand_rms_jerk`` (the RMS jerk of the hand's grasp centre from the activation time on
     [m/s^3]); ``final_object_height`` (its lowest point above the table top at the end [m]);
+    ``final_object_position`` (its body frame's world position at the end [m]);
     ``fingers_in_contact`` (the fingers touching it at the end); ``sim_time`` and ``wall_time``
     [s]; ``stopped`` (null, or when and why the scenario's ``stop_when`` ended the run,
     ``{"time", "reason"}``); ``real_time_factor``; with a predictor,
@@ -1019,16 +1119,17 @@ def summarize(
     }
     disturbances = built.disturbances(context)
     disturbance_time = min(d.start for d in disturbances) if disturbances else None
-    height = signals["book.height"]
+    height = signals["object.height"]
     # The contact results are those of the step from the last state: none after a divergence.
-    fingers = [] if error is not None else _fingers_touching_book(
-        built.scene, built.scene.plant.GetMyContextFromRoot(context)
+    fingers = [] if error is not None else fingers_touching(
+        built.scene, built.scene.plant.GetMyContextFromRoot(context), built.target
     )
     final_height = float(height[-1])
     sim_time = float(context.get_time())
     success = error is None and final_height >= SUCCESS_HEIGHT and len(fingers) >= SUCCESS_FINGERS
     summary = {
         "scenario": built.scenario.name,
+        "object": built.target_name,
         "success": bool(success),
         "skill": completed_skill(built, signals) if error is None else None,
         "events": events,
@@ -1050,6 +1151,7 @@ def summarize(
             t, signals["hand.velocity"], start=built.scenario.activation_time
         ),
         "final_object_height": final_height,
+        "final_object_position": [float(v) for v in signals["object.pose"][4:, -1]],
         "fingers_in_contact": fingers,
         "sim_time": sim_time,
         "stopped": _stop_reason(built, summary_time=sim_time, error=error,
@@ -1121,7 +1223,7 @@ def run_scenario(
     style ``activations.png``, with a predictor the Fig. 7 style figure
     (``<skill>.predicted_cost.png`` per activation dynamics with w_c != 0), for a sequence
     that re-entered an earlier stage ``<skill>.reentry.png`` (its primitives' prediction
-    errors and activations and the book's height), ``diagram.dot``
+    errors and activations and the object's height), ``diagram.dot``
     and, where Graphviz is installed, ``diagram.svg``; ``replay.html`` with a Meshcat.
     Without ``figures`` (a sweep's trial) only the summary and the signals, from which every
     figure can be drawn later. Bad input raises :class:`InputError` before ``out_dir`` is
@@ -1205,7 +1307,7 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
             stimulus=signals.get(f"{name}.stimulus"),
             potential=signals.get(f"{name}.potential"),
             activation=signals[f"{name}.child_activation"],
-            object_height=signals["book.height"],
+            object_height=signals["object.height"],
             title=f"{scenario.name}: {name}",
         )
         write_atomically(out_dir / f"{name}.png", lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
@@ -1217,7 +1319,7 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
             skill_activations={n: signals[f"{n}.activation"] for n in spec.skills
                                if n != spec.root},
             disturbance_time=summary["disturbance_time"],
-            object_height=signals["book.height"],
+            object_height=signals["object.height"],
             title=f"{scenario.name}: activations",
         )
         write_atomically(out_dir / "activations.png",
@@ -1232,7 +1334,7 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
             signals["t"],
             prediction_errors={c: signals[f"{c}.p"] for c in children},
             activations={c: signals[f"{c}.activation"] for c in children},
-            object_height=signals["book.height"],
+            object_height=signals["object.height"],
             disturbance_windows=windows,
             title=f"{scenario.name}: {name} re-enters its sequence",
         )

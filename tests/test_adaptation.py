@@ -41,7 +41,7 @@ def test_moved_book_is_grasped_by_frontal_where_it_now_stands(tmp_path):
     # a 50 ms shift of a switch), so there is no reaction time.
     assert summary["reaction_time"] is None
     # The book slid 5-10 cm along x, stayed upright, and was grasped where it stopped.
-    t, pose = signals["t"], signals["book.pose"]
+    t, pose = signals["t"], signals["object.pose"]
     t_grasp = events["Fingers-Close"]["on"][0]
     k0, k = 0, int(np.flatnonzero(t >= t_grasp)[0])
     moved = pose[4:, k] - pose[4:, k0]

@@ -26,7 +26,7 @@ SEGMENT_KEYS = ("sim_time", "wall_time", "real_time_factor", "ms_per_step")
 def _book_above_finger() -> list[float]:
     """A book position 2.5 cm above F2's distal link in the ready posture: the book falls on
     the hand within 0.1 s, so a short run has both a free and an in-contact segment."""
-    scene = add_robot_scene(DiagramBuilder())
+    scene = add_robot_scene(DiagramBuilder(), scene="book_upright")
     plant = scene.plant
     context = plant.CreateDefaultContext()
     set_robot_configuration(scene, context)
@@ -40,7 +40,7 @@ def _book_above_finger() -> list[float]:
 @pytest.fixture(scope="module")
 def dropped_book_scenario():
     return load_scenario(
-        "undisturbed", [f"book_position={_book_above_finger()}", f"duration={DURATION}",
+        "undisturbed", [f"objects.book.position={_book_above_finger()}", f"duration={DURATION}",
                         "activation_time=.inf"]
     )
 
@@ -53,8 +53,9 @@ def test_bench_json_has_the_floor_the_hierarchy_and_their_split(tmp_path,
                                                                 dropped_book_scenario):
     scenario_file = tmp_path / "dropped.yaml"
     scenario_file.write_text(
-        f"book_position: {dropped_book_scenario.book_position}\nduration: {DURATION}\n"
-        "activation_time: .inf\n"
+        f"scene: book_upright\n"
+        f"objects: {{book: {{position: {dropped_book_scenario.objects['book'].position}}}}}\n"
+        f"duration: {DURATION}\nactivation_time: .inf\n"
     )
     out = tmp_path / "bench.json"
     assert main(["bench", "--scenario", str(scenario_file), "--json", str(out)]) == 0

@@ -94,13 +94,14 @@ def test_obstacle_draws_never_start_the_book_inside_the_box(bench):
     that the scenario accepts (a book more than 1 mm inside the box is an input error); one
     step past the near side of that box is not."""
     varies = [Vary.parse(text) for text in bench.SCENARIOS["obstacle"]]
-    assert sorted(v.key for v in varies) == ["book_position.0", "book_position.1"]
+    assert sorted(v.key for v in varies) == ["objects.book.position.0", "objects.book.position.1"]
     builder = DiagramBuilder()
     scene = add_robot_scene(builder, scene=load_scenario("obstacle").scene)
     context = builder.Build().CreateDefaultContext()
 
     def start(x, y):
-        scenario = load_scenario("obstacle", [f"book_position.0={x}", f"book_position.1={y}"])
+        scenario = load_scenario("obstacle", [f"objects.book.position.0={x}",
+                                              f"objects.book.position.1={y}"])
         initialize_context(scenario, scene, context)
 
     (x_low, x_high), (y_low, y_high) = (

@@ -74,8 +74,9 @@ def test_overrides_load_as_the_pose(bench):
         scenario = load_scenario(bench.SCENARIO, overrides)
         assert scenario.scene == pose.scene
         assert scenario.name == f"{pose.kind}_{pose.index}"
-        np.testing.assert_allclose(scenario.book_position, pose.p_WB, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(scenario.book_rpy_deg, pose.rpy_WB_deg, rtol=0, atol=1e-12)
+        start = scenario.objects["book"]
+        np.testing.assert_allclose(start.position, pose.p_WB, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(start.rpy_deg, pose.rpy_WB_deg, rtol=0, atol=1e-12)
         assert scenario.duration == 8.0
 
 

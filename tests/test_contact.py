@@ -75,7 +75,7 @@ def test_default_pads_are_point_contact_with_the_models_material(name):
 @pytest.mark.parametrize("name", sorted(SCENES))
 def test_the_book_is_compliant_and_the_table_rigid_hydroelastic(name):
     _, scene = _scene(name)
-    book = _properties(scene, scene.plant.GetCollisionGeometriesForBody(scene.book_body)[0])
+    book = _properties(scene, scene.plant.GetCollisionGeometriesForBody(scene.objects["book"])[0])
     assert book.GetProperty("hydroelastic", "hydroelastic_modulus") == 1.0e7
     assert book.GetProperty("material", "point_contact_stiffness") == 1.0e5
     table_body = scene.plant.GetBodyByName("table_top", scene.table)
@@ -115,7 +115,7 @@ def test_collision_filters():
     for contact in (None, HandContact(filter_hand_self_collisions=True)):
         _, scene = _scene("book_upright", hand_contact=contact)
         plant, inspector = scene.plant, scene.scene_graph.model_inspector()
-        book = plant.GetCollisionGeometriesForBody(scene.book_body)[0]
+        book = plant.GetCollisionGeometriesForBody(scene.objects["book"])[0]
         table = plant.GetCollisionGeometriesForBody(plant.GetBodyByName("table_top"))[0]
         for pad in hand_pad_geometries(plant, scene.scene_graph, scene.hand):
             assert not inspector.CollisionFiltered(pad, book)
@@ -140,7 +140,7 @@ def _book_on_finger(scene, context):
     X_WP = plant.EvalBodyPoseInWorld(context, body) @ (
         scene.scene_graph.model_inspector().GetPoseInFrame(pad))
     # The book's -y face 8 mm from the capsule's axis point; its radius is 10 mm.
-    plant.SetFreeBodyPose(context, scene.book_body,
+    plant.SetFreeBodyPose(context, scene.objects["book"],
                           RigidTransform(X_WP.translation() + [0.0, 0.023, 0.0]))
 
 
@@ -152,7 +152,7 @@ def test_contact_kinds_for_the_hand_and_the_table(variant, hand_book):
     plant, scene_graph = scene.plant, scene.scene_graph
     plant_context = plant.GetMyMutableContextFromRoot(context)
     inspector = scene_graph.model_inspector()
-    book = plant.GetCollisionGeometriesForBody(scene.book_body)[0]
+    book = plant.GetCollisionGeometriesForBody(scene.objects["book"])[0]
     table = plant.GetCollisionGeometriesForBody(plant.GetBodyByName("table_top"))[0]
     _book_on_finger(scene, plant_context)
     query = scene_graph.get_query_output_port().Eval(
@@ -169,7 +169,7 @@ def test_contact_kinds_for_the_hand_and_the_table(variant, hand_book):
     assert "distal_collision" in pad_names
     # The book resting 1 mm into the table: a hydroelastic patch in every variant.
     set_robot_configuration(scene, plant_context)
-    plant.SetFreeBodyPose(plant_context, scene.book_body, RigidTransform(
+    plant.SetFreeBodyPose(plant_context, scene.objects["book"], RigidTransform(
         [0.8, -0.4, scene.table_top_height + 0.12 - 1e-3]))
     surfaces, points = query.ComputeContactSurfacesWithFallback(
         HydroelasticContactRepresentation.kPolygon)
@@ -191,7 +191,8 @@ def test_the_plant_reports_point_pairs_for_point_pads():
     results = plant.get_contact_results_output_port().Eval(context)
     hand = {plant.get_body(b).index() for b in plant.GetBodyIndices(scene.hand)}
     pairs = [results.point_pair_contact_info(i) for i in range(results.num_point_pair_contacts())]
-    touching = [p for p in pairs if scene.book_body.index() in (p.bodyA_index(), p.bodyB_index())
+    book = scene.objects["book"].index()
+    touching = [p for p in pairs if book in (p.bodyA_index(), p.bodyB_index())
                 and (p.bodyA_index() in hand or p.bodyB_index() in hand)]
     assert touching
     assert results.num_hydroelastic_contacts() == 0

@@ -54,7 +54,7 @@ def _build(commands, activations, config=None, disturbance=None):
         RelativePosition(
             plant,
             name="xyz_hand_book",
-            frame_A=scene.book_body.body_frame(),
+            frame_A=scene.objects["book"].body_frame(),
             frame_B=scene.hand_frame,
         ),
         JointPositions(plant, name="fingers", joints=scene.hand_actuated_joints[1:]),
@@ -98,7 +98,7 @@ def test_wam_torque_matches_independent_formula(seed):
     x = plant.GetPositionsAndVelocities(pc)
 
     # Eq. 2 written out.
-    H, B_frame = scene.hand_frame, scene.book_body.body_frame()
+    H, B_frame = scene.hand_frame, scene.objects["book"].body_frame()
     J_pos = plant.CalcJacobianTranslationalVelocity(pc, kV, H, np.zeros((3, 1)), B_frame, B_frame)
     b_pos = plant.CalcBiasTranslationalAcceleration(pc, kV, H, np.zeros((3, 1)), B_frame, B_frame)[
         :, 0

@@ -124,7 +124,7 @@ def test_kinematic_robot_integrates_accelerations_and_moves_the_coupled_joints()
             x[follower.position_start()] + ratio * dq[k])
         assert out[nq + follower.velocity_start()] == pytest.approx(
             ratio * x[nq + leader.velocity_start()])
-    book = scene.book_body
+    book = scene.objects["book"]
     qs, vs = book.floating_positions_start(), book.floating_velocities_start_in_v()
     np.testing.assert_array_equal(out[qs : qs + 7], x[qs : qs + 7])
     np.testing.assert_array_equal(out[nq + vs : nq + vs + 6], np.zeros(6))
@@ -181,7 +181,8 @@ def _cost_on(scene_name, *, exclude_grasped: bool = True):
         for joint, q in zip(scene.arm_joints, q_arm, strict=True):
             joint.set_angle(plant_context, q)
         if p_WBook is not None:
-            scene.plant.SetFreeBodyPose(plant_context, scene.book_body, RigidTransform(p_WBook))
+            scene.plant.SetFreeBodyPose(plant_context, scene.objects["book"],
+                                        RigidTransform(p_WBook))
         query = scene.scene_graph.get_query_output_port().Eval(
             scene.scene_graph.GetMyContextFromRoot(context))
         return cost.Evaluate(query, scene.plant.GetPositions(plant_context))
@@ -370,7 +371,7 @@ def test_obstacle_switches_to_top_without_touching_it(tmp_path):
 #: centre line than the scene's) where Pre-Grasp comes on just before the predicted cost
 #: switches Frontal off
 #: (benchmarks/results/coordinators_obstacle.md, trial 5).
-LATE_SWITCH = ["book_position.0=0.8132", "book_position.1=-0.3813", "duration=2.5"]
+LATE_SWITCH = ["objects.book.position.0=0.8132", "objects.book.position.1=-0.3813", "duration=2.5"]
 
 
 @pytest.mark.slow

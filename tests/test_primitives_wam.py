@@ -35,7 +35,7 @@ class WamReach:
         self.coordinate = RelativePosition(
             plant,
             name="xyz_hand_object",
-            frame_A=self.scene.book_body.body_frame(),
+            frame_A=self.scene.objects["book"].body_frame(),
             frame_B=self.scene.hand_frame,
         )
         coordinate_system = builder.AddSystem(TaskCoordinateSystem(plant, self.coordinate))
@@ -91,12 +91,12 @@ class WamReach:
 
     def p_OH_O(self):
         """Hand position in the book frame, from the world poses (not the task coordinate)."""
-        X_WO = self.scene.book_body.body_frame().CalcPoseInWorld(self.plant_context)
+        X_WO = self.scene.objects["book"].body_frame().CalcPoseInWorld(self.plant_context)
         X_WH = self.scene.hand_frame.CalcPoseInWorld(self.plant_context)
         return X_WO.inverse().multiply(X_WH.translation())
 
     def book_pose(self):
-        return self.scene.plant.GetFreeBodyPose(self.plant_context, self.scene.book_body)
+        return self.scene.plant.GetFreeBodyPose(self.plant_context, self.scene.objects["book"])
 
     def log(self, name):
         data = self.logs[name].FindLog(self.context)
@@ -120,7 +120,7 @@ def test_wam_still_arrives_after_the_book_is_moved_mid_motion():
     X_WO = reach.book_pose()
     delta = np.array([0.03, -0.04, 0.0])  # 5 cm along the table
     moved = RigidTransform(X_WO.rotation(), X_WO.translation() + delta)
-    reach.scene.plant.SetFreeBodyPose(reach.plant_context, reach.scene.book_body, moved)
+    reach.scene.plant.SetFreeBodyPose(reach.plant_context, reach.scene.objects["book"], moved)
     t_reset = reach.context.get_time()
     reach.simulator.AdvanceTo(4.5)
     t, p = reach.log("p")
@@ -143,7 +143,8 @@ def test_mp_of_the_wrong_size_cannot_be_wired_to_the_hand_object_coordinate():
     builder = DiagramBuilder()
     scene = add_robot_scene(builder, scene="book_upright")
     coordinate = RelativePosition(
-        scene.plant, name="xyz", frame_A=scene.book_body.body_frame(), frame_B=scene.hand_frame
+        scene.plant, name="xyz", frame_A=scene.objects["book"].body_frame(),
+        frame_B=scene.hand_frame
     )
     system = builder.AddSystem(TaskCoordinateSystem(scene.plant, coordinate))
     mp = builder.AddSystem(LinearAttractorPrimitive(LinearAttractorConfig(goal=[-0.1, 0.0])))

@@ -12,7 +12,7 @@ from drake_hds.robot import (
     GraspPlanConfig,
     add_frontal_grasp_demo,
     add_robot_scene,
-    hand_contact_forces_on_book,
+    hand_contact_forces,
     set_default_robot_configuration,
     wrist_wrench_in_world,
 )
@@ -31,7 +31,7 @@ def grasp_run():
     samples = []
     for t in np.arange(0.05, times["end"] + 1e-9, 0.05):
         simulator.AdvanceTo(t)
-        X_WB = scene.book_body.EvalPoseInWorld(plant_context)
+        X_WB = scene.objects["book"].EvalPoseInWorld(plant_context)
         X_WG = scene.hand_frame.CalcPoseInWorld(plant_context)
         samples.append(
             dict(
@@ -39,7 +39,7 @@ def grasp_run():
                 p_WB=X_WB.translation().copy(),
                 p_GB_W=X_WB.translation() - X_WG.translation(),
                 f_wrist_W=wrist_wrench_in_world(scene, plant_context).translational().copy(),
-                contacts=hand_contact_forces_on_book(scene, plant_context),
+                contacts=hand_contact_forces(scene, plant_context, scene.objects["book"]),
             )
         )
     return scene, times, samples
@@ -52,9 +52,10 @@ def _window(samples, t0, t1):
 def test_book_is_a_free_body_with_no_constraint_to_the_hand(grasp_run):
     scene, _, _ = grasp_run
     plant = scene.plant
-    joints = [plant.get_joint(j) for j in plant.GetJointIndices(scene.book)]
+    book = scene.objects["book"]
+    joints = [plant.get_joint(j) for j in plant.GetJointIndices(book.model_instance())]
     assert len(joints) == 1 and isinstance(joints[0], QuaternionFloatingJoint)
-    assert joints[0].child_body().index() == scene.book_body.index()
+    assert joints[0].child_body().index() == scene.objects["book"].index()
     assert joints[0].parent_body().index() == plant.world_body().index()
     # Only the hand's four couplers (its four <drake:mimic> joints) are constraints: no weld,
     # ball or distance constraint ties the book to anything.
@@ -90,7 +91,7 @@ def test_finger_contact_forces_are_nonzero_during_hold(grasp_run):
 
 def test_contact_forces_carry_the_books_weight(grasp_run):
     scene, times, samples = grasp_run
-    m_g = scene.book_body.default_mass() * -scene.plant.gravity_field().gravity_vector()[2]
+    m_g = scene.objects["book"].default_mass() * -scene.plant.gravity_field().gravity_vector()[2]
     hold = _window(samples, times["hold"] + 1.0, times["end"])
     # Sum over hand bodies of the force on the book, averaged over the last second of the hold:
     # it balances the book's weight (the book is at rest in the hand).
@@ -100,7 +101,7 @@ def test_contact_forces_carry_the_books_weight(grasp_run):
 
 def test_wrist_force_changes_by_the_books_weight(grasp_run):
     scene, times, samples = grasp_run
-    m_g = scene.book_body.default_mass() * -scene.plant.gravity_field().gravity_vector()[2]
+    m_g = scene.objects["book"].default_mass() * -scene.plant.gravity_field().gravity_vector()[2]
     before = _window(samples, times["wait"] + 0.1, times["close"])
     during = _window(samples, times["hold"] + 1.0, times["end"])
     fz_before = np.mean([s["f_wrist_W"][2] for s in before])

@@ -332,7 +332,7 @@ def test_scene_rests_for_one_second(scene_name):
     context = plant.GetMyContextFromRoot(simulator.get_mutable_context())
     bodies = [
         plant.get_body(b)
-        for m in (scene.arm, scene.hand, scene.book)
+        for m in (scene.arm, scene.hand, scene.objects["book"].model_instance())
         for b in plant.GetBodyIndices(m)
     ]
     p0 = np.array([b.EvalPoseInWorld(context).translation() for b in bodies])
@@ -340,7 +340,7 @@ def test_scene_rests_for_one_second(scene_name):
     p1 = np.array([b.EvalPoseInWorld(context).translation() for b in bodies])
     np.testing.assert_allclose(p1, p0, atol=1e-3, rtol=0)
     # The book rests on the table top.
-    X_WB = scene.book_body.EvalPoseInWorld(context)
+    X_WB = scene.objects["book"].EvalPoseInWorld(context)
     half_height = 0.12 if scene_name != "book_flat" else 0.015
     np.testing.assert_allclose(
         X_WB.translation()[2], scene.table_top_height + half_height, atol=1e-3
@@ -365,7 +365,7 @@ def test_adjacent_links_do_not_collide(scene):
     finger = plant.GetCollisionGeometriesForBody(
         plant.GetBodyByName("bh_finger3_distal", scene.hand)
     )[0]
-    book = plant.GetCollisionGeometriesForBody(scene.book_body)[0]
+    book = plant.GetCollisionGeometriesForBody(scene.objects["book"])[0]
     assert not inspector.CollisionFiltered(finger, book)
     forearm = plant.GetCollisionGeometriesForBody(plant.GetBodyByName("wam_link4", scene.arm))[0]
     table = plant.GetCollisionGeometriesForBody(plant.GetBodyByName("table_top", scene.table))[0]
@@ -377,7 +377,7 @@ def test_frontal_pre_grasp_configuration_reaches_the_book(scene):
     context = plant.CreateDefaultContext()
     set_robot_configuration(scene, context, q_arm=FRONTAL_PRE_GRASP_Q_ARM)
     p_WG = scene.hand_frame.CalcPoseInWorld(context).translation()
-    p_WB = scene.book_body.EvalPoseInWorld(context).translation()
+    p_WB = scene.objects["book"].EvalPoseInWorld(context).translation()
     assert 0.20 <= np.linalg.norm(p_WB - p_WG) <= 0.30
     lo = np.array([j.position_lower_limits()[0] for j in scene.arm_joints])
     hi = np.array([j.position_upper_limits()[0] for j in scene.arm_joints])
@@ -441,13 +441,39 @@ def test_missing_scene_file_raises(tmp_path):
         add_robot_scene(DiagramBuilder(), scene=str(tmp_path / "nothing.dmd.yaml"))
 
 
-def test_scene_file_without_book_raises(tmp_path):
+def test_a_scene_without_objects_has_none_and_names_them_when_asked(tmp_path):
     text = (MODELS_DIR / "scenes" / "book_upright.dmd.yaml").read_text()
     text = text[: text.index("- add_model:\n    name: book")]
     path = tmp_path / "no_book.dmd.yaml"
     path.write_text(text)
-    with pytest.raises(InputError, match="expected a model instance named 'book'"):
+    scene = add_robot_scene(DiagramBuilder(), scene=str(path))
+    assert scene.objects == {}
+    with pytest.raises(InputError, match=r"^target: expected one of the objects \[\] of the "
+                       r"scene no_book.dmd.yaml, the scene has 0; name one$"):
+        scene.object_body(key="target")
+
+
+def test_a_scene_without_the_table_raises(tmp_path):
+    text = (MODELS_DIR / "scenes" / "book_upright.dmd.yaml").read_text()
+    start = text.index("- add_model:\n    name: table")
+    end = text.index("- add_model:\n    name: arm")
+    path = tmp_path / "no_table.dmd.yaml"
+    path.write_text(text[:start] + text[end:])
+    with pytest.raises(InputError, match="expected a model instance named 'table'"):
         add_robot_scene(DiagramBuilder(), scene=str(path))
+
+
+def test_every_free_body_outside_the_robot_is_an_object(tmp_path):
+    text = (MODELS_DIR / "scenes" / "book_upright.dmd.yaml").read_text()
+    second = text[text.index("- add_model:\n    name: book"):text.index("# The floor")]
+    second = second.replace("name: book", "name: other_book", 1).replace("0.8, -0.4", "0.8, 0.1")
+    path = tmp_path / "two_books.dmd.yaml"
+    path.write_text(text + second)
+    scene = add_robot_scene(DiagramBuilder(), scene=str(path))
+    assert list(scene.objects) == ["book", "other_book"]
+    assert scene.object_body("other_book").name() == "book"
+    with pytest.raises(InputError, match=r"the scene has 2; name one$"):
+        scene.object_body()
 
 
 def test_unparsable_scene_file_raises(tmp_path):
@@ -462,14 +488,14 @@ def test_unparsable_scene_file_raises(tmp_path):
 def test_non_sap_or_continuous_config_raises():
     with pytest.raises(ValueError, match="discrete_contact_approximation: expected 'sap'"):
         add_robot_scene(
-            DiagramBuilder(),
+            DiagramBuilder(), scene="book_upright",
             plant_config=MultibodyPlantConfig(
                 time_step=1e-3, discrete_contact_approximation="lagged"
             ),
         )
     with pytest.raises(ValueError, match="time_step: expected a discrete plant"):
         add_robot_scene(
-            DiagramBuilder(),
+            DiagramBuilder(), scene="book_upright",
             plant_config=MultibodyPlantConfig(time_step=0.0, discrete_contact_approximation="sap"),
         )
 
@@ -538,7 +564,7 @@ def test_floor_lies_under_the_table_and_touches_only_what_moves(scene_name):
     for body in welded:
         for geometry in plant.GetCollisionGeometriesForBody(body):
             assert inspector.CollisionFiltered(floor, geometry), body.name()
-    for geometry in plant.GetCollisionGeometriesForBody(scene.book_body):
+    for geometry in plant.GetCollisionGeometriesForBody(scene.objects["book"]):
         assert not inspector.CollisionFiltered(floor, geometry)
 
     query = plant.get_geometry_query_input_port().Eval(plant_context)

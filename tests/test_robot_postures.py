@@ -55,12 +55,12 @@ class _Scene:
             for b in plant.GetBodyIndices(self.scene.hand)
             for g in plant.GetCollisionGeometriesForBody(plant.get_body(b))
         ]
-        (self.book_geometry,) = plant.GetCollisionGeometriesForBody(self.scene.book_body)
+        (self.book_geometry,) = plant.GetCollisionGeometriesForBody(self.scene.objects["book"])
 
     def set(self, q_arm, X_WB=None):
         set_robot_configuration(self.scene, self.plant_context, q_arm=q_arm, q_hand=np.zeros(4))
         if X_WB is not None:
-            self.plant.SetFreeBodyPose(self.plant_context, self.scene.book_body, X_WB)
+            self.plant.SetFreeBodyPose(self.plant_context, self.scene.objects["book"], X_WB)
 
     def query(self):
         return self.scene.scene_graph.get_query_output_port().Eval(self.scene_graph_context)

@@ -21,6 +21,7 @@ from drake_hds.scenario import (
     CONTACT_SURFACE_REPRESENTATIONS,
     DIAGRAMS_DIR,
     SCENARIOS_DIR,
+    ObjectStart,
     Scenario,
     build_scenario_diagram,
     initialize_context,
@@ -129,7 +130,7 @@ def test_listed_contact_settings_are_the_ones_drake_accepts():
 
 
 def test_run_scenario_writes_nothing_on_bad_input(tmp_path):
-    scenario = Scenario(name="bad", duration=0.1, activation_time=math.inf,
+    scenario = Scenario(name="bad", scene="book_upright", duration=0.1, activation_time=math.inf,
                         simulator_config=SimulatorConfig(integration_scheme="euler"))
     with pytest.raises(InputError, match=r"simulator_config\.integration_scheme: expected one of"):
         run_scenario(scenario, out_dir=tmp_path / "out", progress=False)
@@ -172,8 +173,8 @@ def test_unknown_scenario_lists_the_shipped_ones():
 
 def test_start_state_follows_the_scenario():
     scenario = Scenario(
-        name="t", q_arm_start=[0.1, -0.2, 0.3, 1.2, -0.1, 0.2, 0.0],
-        book_position=[0.8, -0.35, 0.87], book_rpy_deg=[0.0, 0.0, 30.0],
+        name="t", scene="book_upright", q_arm_start=[0.1, -0.2, 0.3, 1.2, -0.1, 0.2, 0.0],
+        objects={"book": ObjectStart(position=[0.8, -0.35, 0.87], rpy_deg=[0.0, 0.0, 30.0])},
     )
     built = build_scenario_diagram(scenario, log_signals=False)
     context = built.diagram.CreateDefaultContext()
@@ -182,7 +183,7 @@ def test_start_state_follows_the_scenario():
     plant_context = plant.GetMyContextFromRoot(context)
     q_arm = [j.get_angle(plant_context) for j in built.scene.arm_joints]
     np.testing.assert_allclose(q_arm, scenario.q_arm_start, atol=0)
-    X_WB = plant.GetFreeBodyPose(plant_context, built.scene.book_body)
+    X_WB = plant.GetFreeBodyPose(plant_context, built.scene.objects["book"])
     np.testing.assert_allclose(X_WB.translation(), [0.8, -0.35, 0.87], atol=1e-12)
     np.testing.assert_allclose(
         X_WB.rotation().matrix()[:2, 0], [np.cos(np.pi / 6), np.sin(np.pi / 6)], atol=1e-12
@@ -207,7 +208,8 @@ def _bad_spec(tmp_path: Path, old: str, new: str) -> Path:
     spec = tmp_path / "bad_spec.yaml"
     spec.write_text(text.replace(old, new, 1))
     scenario = tmp_path / "bad.yaml"
-    scenario.write_text(f"skill_spec: {spec}\nduration: 0.1\nactivation_time: .inf\n")
+    scenario.write_text(f"skill_spec: {spec}\nscene: book_upright\nduration: 0.1\n"
+                        "activation_time: .inf\n")
     return scenario
 
 
@@ -239,12 +241,11 @@ def test_bad_scenario_file_names_file_and_key(tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip() == (
         f"drake-hds: error: {path}: book_positon: unknown key (expected one of "
-        "['activation_time', 'behaviour_tree', 'book_position', 'book_position_noise', "
-        "'book_rpy_deg', 'controller', 'controller_period', 'coordinator', 'disturbances', "
-        "'duration', 'hierarchy_time_step', "
-        "'log_period', 'name', 'plant_config', 'predictor', 'q_arm_start', 'q_hand_start', "
-        "'random_seed', 'scene', 'simulator_config', 'skill_spec', 'start_posture', "
-        "'stop_when'])"
+        "['activation_time', 'behaviour_tree', 'controller', 'controller_period', "
+        "'coordinator', 'disturbances', 'duration', 'hierarchy_time_step', "
+        "'log_period', 'name', 'objects', 'plant_config', 'predictor', 'q_arm_start', "
+        "'q_hand_start', 'random_seed', 'scene', 'simulator_config', 'skill_spec', "
+        "'spec_overrides', 'start_posture', 'stop_when'])"
     )
 
 
@@ -279,8 +280,8 @@ def test_simulate_writes_every_result(tmp_path):
     assert summary["events"]["Grasp-Box"] == {"on": [], "off": []}
     signals = np.load(out / "signals.npz")
     assert signals["t"][-1] == pytest.approx(0.3)
-    for key in ("Frontal.potential", "Frontal.stimulus_terms", "Pre-Grasp.g", "book.pose",
-                "book.height", "Grasp-Box.activation"):
+    for key in ("Frontal.potential", "Frontal.stimulus_terms", "Pre-Grasp.g", "object.pose",
+                "object.height", "Grasp-Box.activation"):
         assert key in signals, key
     assert signals["Frontal.stimulus_terms"].shape[:2] == (6, 5)
     for name in ("replay.html", "diagram.dot", "Frontal.png", "Grasp-Box.png"):
@@ -329,12 +330,12 @@ def test_book_pushed_off_the_table_comes_to_rest_on_the_floor(tmp_path):
     # The book's lowest point rests on the floor (hydroelastic: a fraction of a millimetre in).
     assert abs(summary["final_object_height"] + table_top) < 2e-3
     signals = np.load(out / "signals.npz")
-    t, p_WB = signals["t"], signals["book.pose"][4:]
+    t, p_WB = signals["t"], signals["object.pose"][4:]
     assert 0.0 < p_WB[2, -1] < 0.15, "its centre at most half its height above the floor"
     still = t >= t[-1] - 0.1
     np.testing.assert_allclose(p_WB[:, still], p_WB[:, -1:].repeat(still.sum(), 1), atol=1e-3)
     # It left the table when its lowest point first dropped 5 cm below the top.
-    height = signals["book.height"]
+    height = signals["object.height"]
     k = int(np.argmax(height < -0.05))
     assert t[k] == pytest.approx(left, abs=1e-9) and np.all(height[:k] >= -0.05)
 
@@ -371,11 +372,11 @@ def test_a_book_that_starts_inside_another_body_is_one_input_error(tmp_path):
     the first step): one line naming the key and the body, exit 2, nothing written."""
     out = tmp_path / "run"
     result = _drake_hds("simulate", "obstacle", "--no-progress", "--out", out,
-                        "--set", "book_position=[0.79, -0.4, 0.87]")
+                        "--set", "objects.book.position=[0.79, -0.4, 0.87]")
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1
-    assert re.search(r"book_position: expected a start pose of the book clear of the other "
+    assert re.search(r"objects.book.position: expected a start pose of book clear of the other "
                      r"bodies, got one 5\.0 mm inside obstacle::", lines[0]), lines[0]
     assert not out.exists()
     # Resting on the table (about 0 mm) is clear.

@@ -54,7 +54,7 @@ def test_undisturbed_grasp_succeeds_by_contact_forces(upright):
     assert summary["final_object_height"] >= 0.10
     assert len(summary["fingers_in_contact"]) >= 2
     # The book stood on the table until Lift came on, and rose only after.
-    t, height = signals["t"], signals["book.height"]
+    t, height = signals["t"], signals["object.height"]
     t_lift = first_on(summary, "Lift")
     np.testing.assert_allclose(height[t < t_lift], 0.0, atol=2e-3)
     assert summary["lift_time"] is not None and summary["lift_time"] > t_lift
@@ -122,7 +122,7 @@ def test_flat_book_slide_and_grasp_completes_by_contact_forces(flat):
         assert len(summary["events"][name]["on"]) == 1, (name, summary["events"][name])
     # The book stayed on the table until the lift came on: it slid towards the robot (-x)
     # while held, by contact only (no weld: its height stays 0 while it slides).
-    t, height, pose = signals["t"], signals["book.height"], signals["book.pose"]
+    t, height, pose = signals["t"], signals["object.height"], signals["object.pose"]
     t_push, t_lift = first_on(summary, "Slide-Push"), first_on(summary, "Slide-Lift")
     np.testing.assert_allclose(height[t < t_lift], 0.0, atol=5e-3)
     x_before = pose[4, t < t_push][-1]
@@ -161,7 +161,7 @@ def test_a_tipped_book_is_lifted_by_the_skill_grasp_box_switches_to(tipped):
     # The switch: Slide-and-Grasp (or Top) came on within half a second of the push.
     assert 0.0 < summary["reaction_time"] <= 0.6, summary["reaction_time"]
     # The book lay flat, away from where it stood, before it was lifted.
-    t, pose = signals["t"], signals["book.pose"]
+    t, pose = signals["t"], signals["object.pose"]
     before_lift = t < summary["lift_time"]
     w, x, y, z = pose[:4, before_lift][:, -1]
     up_z = w * w - x * x - y * y + z * z
@@ -184,7 +184,7 @@ def test_a_book_tipped_the_other_way_is_lifted_too(tmp_path):
     assert summary["skill"] == "Slide-and-Grasp"
     assert first_on(summary, "Slide-and-Grasp") > summary["disturbance_time"]
     assert 0.0 < summary["reaction_time"] <= 0.6, summary["reaction_time"]
-    t, pose = signals["t"], signals["book.pose"]
+    t, pose = signals["t"], signals["object.pose"]
     landed = pose[4:6, t < summary["lift_time"]][:, -1]
     assert landed[1] < -0.38, landed  # it fell towards -y, not +y
 
@@ -215,7 +215,7 @@ def test_top_grasps_and_lifts_the_upright_book_when_frontal_is_not_responsible(t
     on = [first_on(summary, name) for name in order]
     assert on == sorted(on), dict(zip(order, on, strict=True))
     # It was lifted standing: Top took it by its top edge.
-    w, x, y, z = signals["book.pose"][:4, -1]
+    w, x, y, z = signals["object.pose"][:4, -1]
     assert w * w - x * x - y * y + z * z > 0.7
 
 

@@ -362,7 +362,7 @@ def test_situation_and_responsibilities_at_the_start(built):
     hierarchy.UpdateHeldOutputs(context)
     situation = hierarchy.situation
     situation_context = situation.GetMyContextFromRoot(context)
-    book = scene.book_body
+    book = scene.objects["book"]
     values = situation.get_situation_output_port().Eval(situation_context)
     up = values[situation.start(book, "up_axis"):][:3]
     X_WB = book.EvalPoseInWorld(scene.plant.GetMyContextFromRoot(context))
@@ -422,7 +422,7 @@ def test_each_coordinate_kind_measures_what_its_frames_say(tmp_path):
     plant_context = plant.GetMyMutableContextFromRoot(context)
     set_robot_configuration(scene, plant_context)
     X_WB = RigidTransform(RollPitchYaw(0.0, 0.0, np.radians(30)), [0.75, -0.35, 0.87])
-    plant.SetFreeBodyPose(plant_context, scene.book_body, X_WB)
+    plant.SetFreeBodyPose(plant_context, scene.objects["book"], X_WB)
     X_WH = scene.hand_frame.CalcPoseInWorld(plant_context)
     table = plant.GetFrameByName("table_top").CalcPoseInWorld(plant_context)
 
@@ -465,8 +465,8 @@ def test_body_situation_reads_floating_and_welded_bodies_alike():
     scene = add_robot_scene(builder, scene="book_flat")
     plant = scene.plant
     table = plant.GetBodyByName("table_top", scene.table)
-    situation = BodySituation(plant, [(scene.book_body, "up_axis"), (table, "position"),
-                                      (table, "up_axis"), (scene.book_body, "up_axis")])
+    situation = BodySituation(plant, [(scene.objects["book"], "up_axis"), (table, "position"),
+                                      (table, "up_axis"), (scene.objects["book"], "up_axis")])
     context = situation.CreateDefaultContext()
     plant_context = plant.CreateDefaultContext()
     situation.get_plant_state_input_port().FixValue(
@@ -477,8 +477,8 @@ def test_body_situation_reads_floating_and_welded_bodies_alike():
         return values[situation.start(body, name):][:3]
 
     np.testing.assert_allclose(
-        signal(scene.book_body, "up_axis"),
-        scene.book_body.EvalPoseInWorld(plant_context).rotation().matrix()[:, 2], atol=1e-12)
+        signal(scene.objects["book"], "up_axis"),
+        scene.objects["book"].EvalPoseInWorld(plant_context).rotation().matrix()[:, 2], atol=1e-12)
     np.testing.assert_allclose(signal(table, "position"), [0.45, 0.0, 0.75], atol=1e-12)
     np.testing.assert_allclose(signal(table, "up_axis"), [0, 0, 1], atol=1e-12)
     # One block per (body, signal), the repeated one once.

@@ -270,7 +270,7 @@ def test_report_bins_each_varied_key_per_compared_value():
 
 def test_report_counts_the_runs_that_touched_an_obstacle():
     plan = make_plan("obstacle", trials=3, overrides=[], seed=0,
-                     vary=["book_position_noise=uniform(0,0.02)"],
+                     vary=["objects.book.position_noise=uniform(0,0.02)"],
                      compare="coordinator=activation_dynamics,behaviour_tree")
     records = [{"index": run.index, "compare": run.compare_value, "parameters": run.parameters,
                 "summary": summary(robot_obstacle_contact=(2.5 if run.compare and run.index

@@ -17,8 +17,8 @@
 name: falling_book
 skill_spec: grasp_box.yaml
 scene: book_upright
-book_position: [0.74, -0.28, 0.87]
-book_rpy_deg: [0.0, 0.0, 0.0]
+objects:
+  book: {position: [0.74, -0.28, 0.87], rpy_deg: [0.0, 0.0, 0.0]}
 activation_time: 0.5
 duration: 12.0
 disturbances:

@@ -14,8 +14,9 @@ scene: book_upright_obstacle
 activation_time: 0.5
 duration: 9.0
 # The scene's pose, written out so that sweeps can vary its coordinates
-# (--vary book_position.0=uniform(0.80,0.84)): the book's spine is 5 mm behind the box.
-book_position: [0.8, -0.4, 0.87]
+# (--vary objects.book.position.0=uniform(0.80,0.84)): the book's spine is 5 mm behind the box.
+objects:
+  book: {position: [0.8, -0.4, 0.87]}
 predictor:
   enabled: true
   period: 0.1

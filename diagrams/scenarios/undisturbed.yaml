@@ -14,10 +14,9 @@ duration: 6.0
 # skill) and an open hand.
 q_arm_start: null
 q_hand_start: null
-# null: the pose the scene gives the book.
-book_position: null
-book_rpy_deg: null
-book_position_noise: 0.0
+# Where the scene's objects start, by model name; null: the pose the scene gives it.
+objects:
+  book: {position: null, rpy_deg: null, position_noise: 0.0}
 disturbances: []
 # A 1 ms plant step. With --set plant_config.time_step=0.002 and
 # --set simulator_config.max_step_size=0.002 it runs at the real WAM's 500 Hz for half the

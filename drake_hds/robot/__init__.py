@@ -2,19 +2,20 @@
 
 Models live in the project's ``models/`` directory and resolve as ``package://drake_hds/...``:
 ``wam/wam7.sdf``, ``barrett_hand/bh280.sdf`` (with the wrist force/torque sensor body),
-``scene/{table,book,obstacle_box}.sdf`` and the scenes ``scenes/*.dmd.yaml``.
+``scene/*.sdf`` (the table, the objects, obstacles) and the scenes ``scenes/*.dmd.yaml``.
 
-- :func:`add_robot_scene` builds plant + scene graph from a scene and returns :class:`RobotScene`,
-  the named handles a controller needs.  :class:`HandContact` says how the hand's pads touch
-  the book: point contacts by default, compliant hydroelastic in the ``<scene>_hydroelastic``
-  variants (:data:`HAND_CONTACTS`).
+- :func:`add_robot_scene` builds plant + scene graph from a scene and returns
+  :class:`RobotScene`, the named handles a controller needs (the scene's objects among
+  them).  :class:`HandContact` says how the hand's pads touch an object: point contacts by
+  default, compliant hydroelastic in the ``<scene>_hydroelastic`` variants
+  (:data:`HAND_CONTACTS`).
 - :func:`set_robot_configuration` / :func:`set_default_robot_configuration` set the arm and hand
   (with the coupled hand joints consistent); :func:`solve_arm_ik` solves for a hand pose.
 - :data:`POSTURES`: named arm postures; :data:`READY_Q_ARM`, the book-independent ready posture
   every scene starts in (``RobotScene.nominal_q_arm``); :data:`FRONTAL_PRE_GRASP_Q_ARM`, the
   frontal pre-grasp of the book_upright scene (for controller tests).
 - :class:`JointPdController`: joint-space PD with gravity compensation on the 11 actuators.
-- :func:`hand_contact_forces_on_book`, :func:`wrist_wrench_in_world`: contact and wrist F/T
+- :func:`hand_contact_forces` (on an object), :func:`wrist_wrench_in_world`: contact and wrist F/T
   readings.
 - :func:`frontal_grasp_plan`, :func:`add_frontal_grasp_demo`: a joint-space grasp-and-lift of
   the upright book, the check that the plant holds it by friction.
@@ -45,7 +46,7 @@ from drake_hds.robot._scene import (
     set_default_robot_configuration,
     set_robot_configuration,
 )
-from drake_hds.robot._sensing import hand_contact_forces_on_book, wrist_wrench_in_world
+from drake_hds.robot._sensing import hand_contact_forces, wrist_wrench_in_world
 
 __all__ = [
     "DEFAULT_HAND_CONTACT",
@@ -67,7 +68,7 @@ __all__ = [
     "add_robot_scene",
     "default_plant_config",
     "frontal_grasp_plan",
-    "hand_contact_forces_on_book",
+    "hand_contact_forces",
     "hand_coupling_matrix",
     "hand_pad_geometries",
     "resolve_scene",

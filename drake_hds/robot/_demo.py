@@ -62,11 +62,11 @@ def frontal_grasp_plan(
 ) -> tuple[PiecewisePolynomial, dict[str, float]]:
     """Desired actuated positions (11, actuator order) for a frontal grasp and lift.
 
-    The book's default pose (frame B) fixes the targets: the hand frame G goes to
-    p_WG = p_WB + R_WB (-(0.085 - depth), 0, 0) with z_G = x_B (towards the spine),
-    x_G = z_B, y_G = -y_B, from :data:`FRONTAL_PRE_GRASP_Q_ARM` (0.25 m in front of the book in
-    the book_upright scene; the plan is for that scene's book), then up
-    by ``lift``.  Joint targets come from :func:`solve_arm_ik`; between knots the command is
+    The default pose of the scene's one object, the book (frame B), fixes the targets: the
+    hand frame G goes to p_WG = p_WB + R_WB (-(0.085 - depth), 0, 0) with z_G = x_B (towards
+    the spine), x_G = z_B, y_G = -y_B, from :data:`FRONTAL_PRE_GRASP_Q_ARM` (0.25 m in front
+    of the book in the book_upright scene; the plan is for that scene's book), then up by
+    ``lift``.  Joint targets come from :func:`solve_arm_ik`; between knots the command is
     linear in joint space.
 
     Returns:
@@ -78,7 +78,7 @@ def frontal_grasp_plan(
     config = GraspPlanConfig() if config is None else config
     plant = scene.plant
     context = plant.CreateDefaultContext()
-    X_WB = scene.book_body.EvalPoseInWorld(context)
+    X_WB = scene.object_body().EvalPoseInWorld(context)
     R_WB = X_WB.rotation().matrix()
     half_depth = 0.085
     R_WG = RotationMatrix(np.column_stack([R_WB[:, 2], -R_WB[:, 1], R_WB[:, 0]]))

@@ -30,11 +30,11 @@ from drake_hds.errors import InputError
 #: is found from an editable install and from a clean clone alike).
 MODELS_DIR: Path = Path(__file__).resolve().parents[2] / "models"
 
-#: Scenes shipped with the project: name -> file under ``models/scenes``.
+#: Scenes shipped with the project: name -> file under ``models/scenes``, one per
+#: ``<name>.dmd.yaml`` there (a scene is added by adding its file).
 SCENES: dict[str, str] = {
-    "book_upright": "book_upright.dmd.yaml",
-    "book_flat": "book_flat.dmd.yaml",
-    "book_upright_obstacle": "book_upright_obstacle.dmd.yaml",
+    p.name.removesuffix(".dmd.yaml"): p.name
+    for p in sorted((MODELS_DIR / "scenes").glob("*.dmd.yaml"))
 }
 
 #: Pad collision geometries of the hand (the palm and the six finger links), by geometry name,
@@ -94,10 +94,10 @@ HAND_CONTACTS: dict[str, HandContact] = {
 }
 DEFAULT_HAND_CONTACT = "point"
 
-#: Model instance names every scene file must define.
+#: Model instance names every scene file must define.  Every other model instance with a
+#: free body is one of the scene's objects (:attr:`RobotScene.objects`).
 ARM_MODEL = "arm"
 HAND_MODEL = "hand"
-BOOK_MODEL = "book"
 TABLE_MODEL = "table"
 
 ARM_JOINT_NAMES: tuple[str, ...] = tuple(f"wam_joint{i}" for i in range(1, 8))
@@ -114,7 +114,6 @@ HAND_COUPLINGS: dict[str, tuple[str, float]] = {
 }
 HAND_FRAME_NAME = "bh_grasp_frame"
 WRIST_FT_JOINT_NAME = "bh_wrist_ft_joint"
-BOOK_BODY_NAME = "book"
 TABLE_TOP_FRAME_NAME = "table_top"
 
 #: The ready posture (rad): where the arm starts and waits, independent of where the book is. The
@@ -184,10 +183,11 @@ class RobotScene:
     Attributes:
         plant: the finalised discrete (SAP) MultibodyPlant.
         scene_graph: its SceneGraph.
-        arm, hand, book, table: model instances of the WAM (with its base), the BarrettHand
-            (with the wrist force/torque sensor body), the book and the table.
-        book_body: the book's free rigid body (frame at the book's centre; box 0.17 x 0.03 x
-            0.24 m along its x, y, z; 0.6 kg).
+        arm, hand, table: model instances of the WAM (with its base), the BarrettHand (with
+            the wrist force/torque sensor body) and the table.
+        objects: the scene's objects, model instance name -> its free rigid body, in model
+            instance order: every model instance but the arm, hand and table that has a
+            free body (one each), e.g. ``{"book": <the book's body>}`` in the book scenes.
         hand_frame: the grasp centre of the palm (``hand::bh_grasp_frame``), on the palm axis
             0.055 m above the palm surface.  Axes: +z out of the palm (the approach direction),
             +y from the F1/F2 side towards F3 (the direction F1 and F2 close in at spread 0),
@@ -214,9 +214,8 @@ class RobotScene:
     scene_graph: SceneGraph
     arm: ModelInstanceIndex
     hand: ModelInstanceIndex
-    book: ModelInstanceIndex
     table: ModelInstanceIndex
-    book_body: RigidBody
+    objects: dict[str, RigidBody]
     hand_frame: Frame
     table_top_height: float
     arm_joints: list[Joint]
@@ -228,6 +227,19 @@ class RobotScene:
     wrist_ft_joint: Joint
     scene_file: Path = dataclasses.field(default_factory=Path)
     hand_contact: HandContact = dataclasses.field(default_factory=HandContact)
+
+    def object_body(self, name: str | None = None, *, key: str = "object") -> RigidBody:
+        """The free body of the object ``name``, or of the scene's only object if ``name`` is
+        None. Raises InputError naming ``key`` if there is no such object (or, without a
+        name, not exactly one)."""
+        if name is None and len(self.objects) == 1:
+            return next(iter(self.objects.values()))
+        if name is not None and name in self.objects:
+            return self.objects[name]
+        got = (f"got {name!r}" if name is not None
+               else f"the scene has {len(self.objects)}; name one")
+        raise InputError(f"{key}: expected one of the objects {list(self.objects)} of the scene "
+                         f"{self.scene_file.name}, {got}")
 
     @property
     def arm_position_indices(self) -> list[int]:
@@ -305,7 +317,7 @@ def resolve_scene_file(scene: str | Path) -> Path:
 def add_robot_scene(
     builder: DiagramBuilder,
     *,
-    scene: str | Path = "book_upright",
+    scene: str | Path,
     plant_config: MultibodyPlantConfig | None = None,
     hand_contact: HandContact | None = None,
 ) -> RobotScene:
@@ -316,8 +328,8 @@ def add_robot_scene(
         scene: ``"book_upright"``, ``"book_flat"``, ``"book_upright_obstacle"``, one of
             those with a hand contact suffix (``"book_upright_hydroelastic"``, see
             :data:`HAND_CONTACTS`) or a path to a Drake model directives file
-            (``*.dmd.yaml``) that defines the model instances ``arm``, ``hand``, ``book`` and
-            ``table`` from ``package://drake_hds/...``.
+            (``*.dmd.yaml``) that defines the model instances ``arm``, ``hand`` and ``table``
+            from ``package://drake_hds/...``, and any objects (models with one free body).
         plant_config: plant settings; default :func:`default_plant_config` (discrete SAP, 1 ms).
             It must be discrete and use the SAP approximation (the hand's couplings are SAP
             coupler constraints).
@@ -359,7 +371,7 @@ def add_robot_scene(
             raise InputError(f"scene: {scene_file}: expected a model instance named {name!r}")
         return plant.GetModelInstanceByName(name)
 
-    arm, hand, book, table = (instance(n) for n in (ARM_MODEL, HAND_MODEL, BOOK_MODEL, TABLE_MODEL))
+    arm, hand, table = (instance(n) for n in (ARM_MODEL, HAND_MODEL, TABLE_MODEL))
     _filter_wrist_collisions(plant, scene_graph, arm=arm, hand=hand)
     end_points = _apply_hand_contact(plant, scene_graph, hand=hand, contact=hand_contact)
     plant.Finalize()
@@ -375,8 +387,7 @@ def add_robot_scene(
             f"scene: {scene_file}: expected the 11 actuators {list(ARM_JOINT_NAMES)} + "
             f"{list(HAND_ACTUATED_JOINT_NAMES)}, got {[j.name() for j in actuated]}"
         )
-    if not plant.HasBodyNamed(BOOK_BODY_NAME, book):
-        raise InputError(f"scene: {scene_file}: expected a body {BOOK_BODY_NAME!r} in 'book'")
+    objects = _scene_objects(plant, scene_file, robot=(arm, hand, table))
     wrist_ft = plant.GetJointByName(WRIST_FT_JOINT_NAME, hand)
     if not isinstance(wrist_ft, WeldJoint):
         raise InputError(f"scene: {scene_file}: {WRIST_FT_JOINT_NAME} must be a weld joint")
@@ -388,9 +399,8 @@ def add_robot_scene(
         scene_graph=scene_graph,
         arm=arm,
         hand=hand,
-        book=book,
         table=table,
-        book_body=plant.GetBodyByName(BOOK_BODY_NAME, book),
+        objects=objects,
         hand_frame=plant.GetFrameByName(HAND_FRAME_NAME, hand),
         table_top_height=table_top_height,
         arm_joints=arm_joints,
@@ -403,6 +413,26 @@ def add_robot_scene(
         scene_file=scene_file,
         hand_contact=hand_contact,
     )
+
+
+def _scene_objects(plant: MultibodyPlant, scene_file: Path,
+                   robot: tuple[ModelInstanceIndex, ...]) -> dict[str, RigidBody]:
+    """The scene's objects: model instance name -> its one free body (see RobotScene)."""
+    free: dict[ModelInstanceIndex, list[RigidBody]] = {}
+    for index in plant.GetFloatingBaseBodies():
+        body = plant.get_body(index)
+        free.setdefault(body.model_instance(), []).append(body)
+    objects: dict[str, RigidBody] = {}
+    for instance in sorted(free, key=int):
+        name = plant.GetModelInstanceName(instance)
+        if instance in robot:
+            raise InputError(f"scene: {scene_file}: model {name!r}: expected no free body "
+                             f"(got {[b.name() for b in free[instance]]}); weld it")
+        if len(free[instance]) != 1:
+            raise InputError(f"scene: {scene_file}: model {name!r}: expected one free body "
+                             f"per object, got {[b.name() for b in free[instance]]}")
+        objects[name] = free[instance][0]
+    return objects
 
 
 def _filter_wrist_collisions(

@@ -1,26 +1,31 @@
-"""Readings a controller needs: hand-book contact forces and the wrist force/torque sensor."""
+"""Readings a controller needs: the hand's contact forces on an object and the wrist
+force/torque sensor."""
 
 from __future__ import annotations
 
 import numpy as np
 from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.tree import RigidBody
 from pydrake.systems.framework import Context
 
 from drake_hds.robot._scene import RobotScene
 
 
-def hand_contact_forces_on_book(scene: RobotScene, plant_context: Context) -> dict[str, np.ndarray]:
-    """Contact force on the book from each hand body touching it, from the contact results.
+def hand_contact_forces(scene: RobotScene, plant_context: Context,
+                        body: RigidBody) -> dict[str, np.ndarray]:
+    """Contact force on ``body`` (an object, e.g. ``scene.objects["book"]``) from each hand body
+    touching it, from the contact results.
 
     Reads ``plant.get_contact_results_output_port()`` (hydroelastic and point contacts).
 
     Args:
         scene: the robot scene.
         plant_context: a context of ``scene.plant`` (e.g. ``GetMyContextFromRoot``).
+        body: the body the forces act on.
 
     Returns:
-        hand body name -> f_B_W (3,), N: the force the body applies on the book, in the world
-        frame.  Bodies not in contact are absent.
+        hand body name -> f_B_W (3,), N: the force the hand body applies on ``body``, in the
+        world frame.  Bodies not in contact are absent.
     """
     plant = scene.plant
     results = plant.get_contact_results_output_port().Eval(plant_context)
@@ -29,14 +34,14 @@ def hand_contact_forces_on_book(scene: RobotScene, plant_context: Context) -> di
         plant.get_body(b).index(): plant.get_body(b).name()
         for b in plant.GetBodyIndices(scene.hand)
     }
-    book = scene.book_body.index()
+    target = body.index()
     forces: dict[str, np.ndarray] = {}
 
     def add(body_a, body_b, f_Bc_W_on_b: np.ndarray) -> None:
         # f_Bc_W_on_b: force on body_b; the force on body_a is its negative.
-        if body_b == book and body_a in hand_bodies:
+        if body_b == target and body_a in hand_bodies:
             name, f = hand_bodies[body_a], f_Bc_W_on_b
-        elif body_a == book and body_b in hand_bodies:
+        elif body_a == target and body_b in hand_bodies:
             name, f = hand_bodies[body_b], -f_Bc_W_on_b
         else:
             return

@@ -23,10 +23,10 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "scene",
         nargs="?",
-        default="book_upright",
+        default=None,
         metavar="SCENE",
         help=f"one of {', '.join(SCENES)}, one of those + _hydroelastic (the hand's pads "
-        "compliant hydroelastic) or a *.dmd.yaml file (default: book_upright)",
+        "compliant hydroelastic) or a *.dmd.yaml file (default: the undisturbed scenario's)",
     )
     parser.add_argument("--html", metavar="FILE", help="also write a static HTML of the scene")
     parser.add_argument(
@@ -39,7 +39,8 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--demo",
         action="store_true",
-        help="run the frontal grasp-and-lift of the upright book instead of holding still "
+        help="run the joint-space frontal grasp-and-lift of the scene's one object (the "
+        "upright box of the default scene) instead of holding still "
         "(the duration defaults to the whole plan)",
     )
     parser.add_argument(
@@ -59,7 +60,9 @@ def run_view(args: argparse.Namespace) -> int:
     if html is not None and not html.parent.is_dir():
         raise InputError(f"--html: {html}: directory {html.parent} does not exist")
     builder = DiagramBuilder()
-    scene = add_robot_scene(builder, scene=args.scene)
+    from drake_hds.scenario import default_scene
+
+    scene = add_robot_scene(builder, scene=args.scene or default_scene())
     set_default_robot_configuration(scene)
     duration = args.duration
     if args.demo:

@@ -63,7 +63,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.geometry import Box
+from pydrake.geometry import Box, Capsule, Cylinder, Sphere
 from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import Frame, Joint, ModelInstanceIndex, RigidBody
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -154,24 +154,41 @@ def find_in_plant(plant, name: str, kind: str, where: str):
     return get(item, instance)
 
 
-def box_corners(scene_graph, plant, body: RigidBody) -> np.ndarray:
-    """The corners (K, 3) of the box collision geometries of ``body``, in its frame.
+def hull_points(scene_graph, plant, body: RigidBody) -> np.ndarray:
+    """Points (K, 3) on the extremes of ``body``'s collision geometries, in its frame: the
+    corners of a box; four points (90 deg apart) on each rim of a cylinder, as on a capsule's
+    with its two poles; the six axis points of a sphere. Their highest and lowest give the
+    body's top and its lowest point: exact for a box, for an upright cylinder and for a
+    sphere's poles, within r (1 - cos 45 deg) where a round face is down between two points.
 
     Raises:
-        ValueError: the body has no box collision geometry.
+        ValueError: the body has none of those collision geometries.
     """
     inspector = scene_graph.model_inspector()
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-    corners = []
+    ring = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+    points = []
     for geometry_id in plant.GetCollisionGeometriesForBody(body):
         shape = inspector.GetShape(geometry_id)
+        X_BG = inspector.GetPoseInFrame(geometry_id)
         if isinstance(shape, Box):
-            X_BG = inspector.GetPoseInFrame(geometry_id)
             half = np.array([shape.width(), shape.depth(), shape.height()]) / 2
-            corners.extend(X_BG @ (sign * half) for sign in signs)
-    if not corners:
-        raise ValueError(f"body '{body.name()}' has no box collision geometry")
-    return np.array(corners)
+            p_GP = signs * half
+        elif isinstance(shape, (Cylinder, Capsule)):
+            r, z = shape.radius(), shape.length() / 2
+            p_GP = np.vstack([np.column_stack([r * ring, np.full(4, side * z)])
+                              for side in (-1, 1)])
+            if isinstance(shape, Capsule):
+                p_GP = np.vstack([p_GP, [[0, 0, -z - r], [0, 0, z + r]]])
+        elif isinstance(shape, Sphere):
+            p_GP = shape.radius() * np.vstack([np.eye(3), -np.eye(3)])
+        else:
+            continue
+        points.extend(X_BG @ p for p in p_GP)
+    if not points:
+        raise ValueError(f"body '{body.name()}' has no box, cylinder, capsule or sphere "
+                         f"collision geometry")
+    return np.array(points)
 
 
 # --------------------------------------------------------------------------------------------
@@ -208,9 +225,9 @@ def make_coordinate(
     facing = find_in_plant(plant, c.facing, "frame", f"{key}.facing") if c.facing else None
 
     def corners(field: str) -> np.ndarray:
-        """The corners of relative_to's body's boxes, in relative_to."""
+        """The hull points of relative_to's body, in relative_to."""
         try:
-            p_BP = box_corners(scene.scene_graph, plant, relative_to.body())
+            p_BP = hull_points(scene.scene_graph, plant, relative_to.body())
         except ValueError as e:
             raise InputError(f"{key}.{field}: {e}") from None
         return (relative_to.GetFixedPoseInBodyFrame().inverse() @ p_BP.T).T
@@ -721,7 +738,7 @@ __all__ = [
     "SkillHierarchyDiagram",
     "StateBlock",
     "add_skill_hierarchy",
-    "box_corners",
+    "hull_points",
     "controller_config_of",
     "find_in_plant",
     "grasped_bodies",

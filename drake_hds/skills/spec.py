@@ -35,10 +35,11 @@ always a typo), a root that is not a skill, and invalid primitive configs.
 
 import dataclasses
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from drake_hds._yaml import load_typed
+from drake_hds._yaml import apply_overrides, load_typed
 from drake_hds.errors import InputError
 from drake_hds.neural import ActivationDynamicsParams
 from drake_hds.primitives.config import (
@@ -221,12 +222,17 @@ class SkillSpec:
 
     Attributes:
         root: the top skill, whose activation the caller drives.
+        target: the model name of the scene's object that the skill acts on (what a
+            scenario's summary reports as lifted, dropped or off the table, and what a
+            disturbance pushes unless it names a body); "" (the default): the scene's only
+            object.
         primitives: primitive name -> its parts.
         skills: skill name -> its activation dynamics.
         source: the file it was loaded from (set by :func:`load_skill_spec`; for messages).
     """
 
     root: str = ""
+    target: str = ""
     primitives: dict[str, PrimitiveSpec] = field(default_factory=dict)
     skills: dict[str, SkillEntry] = field(default_factory=dict)
     source: str = ""
@@ -419,18 +425,27 @@ def validate_skill_spec(spec: SkillSpec) -> None:
                       "skill's children, or remove it)")
 
 
-def load_skill_spec(path: str | Path) -> SkillSpec:
-    """Loads and validates a skill spec file.
+def load_skill_spec(path: str | Path, overrides: Sequence[str] = ()) -> SkillSpec:
+    """Loads and validates a skill spec file, with ``dotted.key=value`` overrides layered on
+    top (as a scenario's ``--set``: ``skills.Frontal.w_p=0``), each checked as in the file.
 
     Raises:
-        InputError: one line naming the file, the key and what was expected.
+        InputError: one line naming the file (or the override, as ``--set spec.<its
+            text>``), the key and what was expected.
     """
     path = Path(path)
     spec = load_typed(SkillSpec, filename=path)
+    spec = apply_overrides(spec, list(overrides), prefix="spec.")
     if spec.source:
         raise InputError(f"{path}: source: unknown key (it is set by the loader)")
     spec = dataclasses.replace(spec, source=str(path))
-    validate_skill_spec(spec)
+    try:
+        validate_skill_spec(spec)
+    except InputError as e:
+        if not overrides:
+            raise
+        raise InputError(f"{e} (with --set {', '.join('spec.' + o for o in overrides)})"
+                         ) from None
     return spec
 
 

@@ -19,10 +19,11 @@ recorded, report.json, report.md and figures: the success rate with its 95% Wils
 interval, overall and binned along each varied key, lift and reaction time distributions,
 failures by cause and the completed skills, one column per --compare value.
 
-Keys, in --set, --vary and --compare, are dotted scenario fields; an integer part indexes a
-list: disturbances.0.start is the start of the first disturbance, book_position.2 the
-height of the book. Distributions: uniform(a,b), normal(m,s), choice(v1,v2,...) (YAML
-values; commas inside [] or {} do not split: choice([0,6,0],[0,-6,0])).
+Keys, in --set, --vary and --compare, are dotted scenario fields (spec.* reaches the skill
+spec: spec.skills.Frontal.w_p); an integer part indexes a list: disturbances.0.start is the
+start of the first disturbance, objects.<name>.position.0 an object's x. Distributions:
+uniform(a,b), normal(m,s), choice(v1,v2,...) (YAML values; commas inside [] or {} do not
+split: choice([0,6,0],[0,-6,0])).
 
 Trial k's values come from (--seed, k) alone: --trial k prints its simulate command. Unless
 random_seed is given, each trial also gets its own random_seed. The same command run again
@@ -38,7 +39,7 @@ written; 130 interrupted (Ctrl-C; the recorded runs are kept).
 def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
     """Declares the options of ``drake-hds sweep``."""
     parser.add_argument("scenario", metavar="NAME|FILE",
-                        help="a scenario in diagrams/scenarios/ (e.g. falling_book) or a file")
+                        help="a scenario in diagrams/scenarios/ (e.g. undisturbed) or a file")
     parser.add_argument("--trials", type=int, required=True, metavar="N",
                         help="the number of trials (each run once per --compare value)")
     parser.add_argument("--vary", action="append", default=[], metavar="KEY=DIST",

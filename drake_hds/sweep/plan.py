@@ -288,10 +288,10 @@ class SweepPlan:
             where = f"{self.scenario} trial {index} ({', '.join(chosen + compared)})"
             scenario.validate(where=where)
             # What validate leaves to the build: the skill spec loads, the scene exists.
-            files = (scenario.skill_spec, scenario.scene)
+            files = (scenario.skill_spec, tuple(scenario.spec_overrides), scenario.scene)
             if files not in self.checked:
                 try:
-                    load_skill_spec(resolve_skill_spec(scenario))
+                    load_skill_spec(resolve_skill_spec(scenario), scenario.spec_overrides)
                     resolve_scene(scenario.scene)
                 except InputError as e:
                     raise InputError(f"{where}: {e}") from None
@@ -338,9 +338,12 @@ class SweepPlan:
 
 
 def _apply(scenario, override: str, option: str, index: int):
-    """``apply_overrides(scenario, [override])``, its error naming the option and the trial."""
+    """``override_scenario(scenario, [override])``, its error naming the option and the
+    trial."""
+    from drake_hds.scenario import override_scenario
+
     try:
-        return apply_overrides(scenario, [override], key="--set")
+        return override_scenario(scenario, [override], key="--set")
     except InputError as e:
         detail = str(e).removeprefix(f"--set {override}: ")
         raise InputError(f"{option}: trial {index} ({override}): {detail}") from None
