@@ -17,9 +17,15 @@
 # are therefore in the world's axes (`axes: world`, origin at the can's centre): the hand
 # comes from the robot's side along world +x, whatever the can's yaw.  The orientations are
 # relative to the table top (the world's axes: a RelativeOrientation has no `world` axes, and
-# the table's frame is the world's), at the book's frontal orientation, reference rpy
-# [90, -90, 90]: palm towards +x (z_H = +x), F1 below F2 (x_H = +z), the fingers closing
-# along the horizontal world y (y_H = -y: F3 on the can's -y side, F1 and F2 on its +y side).
+# the table's frame is the world's): the book's frontal orientation (palm towards +x, F1
+# below F2, the fingers closing along the horizontal world y: F3 on the can's -y side, F1 and
+# F2 on its +y side) pitched 15 deg palm-down about the world y axis, reference rpy
+# [180, -75, 0]: z_H = (0.97, 0, -0.26), x_H = (0.26, 0, 0.97), y_H = (0, -1, 0).  The tilt
+# raises the wrist, which sits behind the low grasp (the can is half the book's height):
+# with the hand level (rpy [90, -90, 90]) the arm's links 5 to 7 passed 3.0 cm above the
+# table top for a can at the far corner of the workspace (0.88, -0.50), inside the
+# predictor's 3 cm collision margin, and the predicted cost switched the skill off as the
+# lift began; tilted, the predicted cost stays 0 there.
 #
 # Where the goals are.  No goal says where a scene puts the can:
 # - relative to the can (its centre, world axes): Pre-Grasp and Grasp, which must follow it
@@ -114,7 +120,7 @@ primitives:
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: table::table_top,
-         reference_rpy_deg: [90.0, -90.0, 90.0]}
+         reference_rpy_deg: [180.0, -75.0, 0.0]}
       situation: {body: can::can, signal: up_axis}
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
@@ -154,7 +160,7 @@ primitives:
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: table::table_top,
-         reference_rpy_deg: [90.0, -90.0, 90.0]}
+         reference_rpy_deg: [180.0, -75.0, 0.0]}
       situation: {body: can::can, signal: up_axis}
       primitive: !OrientationAttractorConfig
         goal: [1.0, 0.0, 0.0, 0.0]
@@ -189,7 +195,7 @@ primitives:
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: table::table_top,
-         reference_rpy_deg: [90.0, -90.0, 90.0]}
+         reference_rpy_deg: [180.0, -75.0, 0.0]}
       situation: {body: can::can, signal: up_axis}
       task_gain: 600.0
       primitive: !OrientationAttractorConfig
