@@ -211,7 +211,7 @@ primitives:
           steepness: 15.0
   # Fingers-Open: the wrap's pre-shape, spread 0 (F1 and F2 side by side, opposite F3), all
   # three proximal joints at 0.8 rad (0 is flat in the palm's plane): the fingertips stand
-  # 8.7 cm either side of the palm's axis, wide outside the can's 3.3 cm radius, and the three
+  # 7.8 cm either side of the palm's axis, wide outside the can's 3.3 cm radius, and the three
   # fingers have the same 0.9 rad to travel to the can, so they reach it together.
   Fingers-Open:
     parts:
@@ -222,10 +222,10 @@ primitives:
         gain: 6.0
         max_speed: 1.0
         goal_range: 0.85
-  # Fingers-Close: the proximal links meet the can at about 1.72 rad (their 5 cm offset from
-  # the palm's axis and the can's 3.3 cm radius); the goal 2.2 rad lies beyond, so that the
-  # blocked fingers squeeze and wrap the can against the palm (F3 at 2.4, just inside its
-  # 2.443 rad limit).  At goal with 15 N of grasping force (sum of contact force magnitudes)
+  # Fingers-Close: the distal links hook round the can's far side at about 1.5 rad (measured:
+  # F1 / F2 / F3 stop at 1.55 / 1.6 / 1.43 rad on the held can); the goal 2.2 rad lies beyond,
+  # so that the blocked fingers squeeze and pull the can onto the knuckles (F3 at 2.4, just
+  # inside its 2.443 rad limit).  At goal with 15 N of grasping force (sum of contact force magnitudes)
   # on the can.  Its prediction error reads the load it holds (the can's 3.4 N weight once
   # lifted): a loss of 1 N makes p = 1 (a can slipping down through the fingers).
   Fingers-Close:
