@@ -1,13 +1,37 @@
-"""Where the project's declarative files are: the skill specs and scenarios of ``diagrams/``."""
+"""Where the project's shipped files are: the models of ``models/`` and the skill specs and
+scenarios of ``diagrams/``.
+
+Both directories sit at the top of the repository. A wheel carries them inside the package as
+``drake_hds/models`` and ``drake_hds/diagrams`` (``pyproject.toml``); a checkout (a clean clone,
+an editable install) has them beside the package directory. :func:`_shipped_dir` takes the
+package's copy if there is one, else the checkout's.
+
+Drake opens the models by file name (the Parser's PackageMap, the model directives), so these
+are real filesystem paths: this assumes the package is installed unzipped, as pip installs a
+wheel, not imported from a zip archive.
+"""
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 
 from drake_hds.errors import InputError
 
+
+def _shipped_dir(name: str) -> Path:
+    """The directory ``name`` shipped with the package (a wheel's), else the checkout's."""
+    installed = resources.files("drake_hds") / name
+    if isinstance(installed, Path) and installed.is_dir():
+        return installed.resolve()
+    return Path(__file__).resolve().parents[1] / name
+
+
+#: The robot and scene models (SDF), their ``package.xml`` (``package://drake_hds/...``) and
+#: the scenes' model directives (``scenes/*.dmd.yaml``).
+MODELS_DIR: Path = _shipped_dir("models")
 #: The project's declarative skill hierarchies and scenarios.
-DIAGRAMS_DIR: Path = Path(__file__).resolve().parents[1] / "diagrams"
+DIAGRAMS_DIR: Path = _shipped_dir("diagrams")
 SCENARIOS_DIR: Path = DIAGRAMS_DIR / "scenarios"
 
 
@@ -25,4 +49,4 @@ def find_skill_spec(name_or_path: str | Path, *, key: str = "skill_spec") -> Pat
     return path
 
 
-__all__ = ["DIAGRAMS_DIR", "SCENARIOS_DIR", "find_skill_spec"]
+__all__ = ["DIAGRAMS_DIR", "MODELS_DIR", "SCENARIOS_DIR", "find_skill_spec"]

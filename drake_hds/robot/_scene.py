@@ -25,10 +25,7 @@ from pydrake.multibody.tree import Frame, Joint, ModelInstanceIndex, RigidBody, 
 from pydrake.systems.framework import Context, DiagramBuilder
 
 from drake_hds.errors import InputError
-
-#: The project's ``models/`` directory (a sibling of the ``drake_hds`` package directory, so it
-#: is found from an editable install and from a clean clone alike).
-MODELS_DIR: Path = Path(__file__).resolve().parents[2] / "models"
+from drake_hds.paths import MODELS_DIR  # the shipped models/, from a wheel or a checkout
 
 #: Scenes shipped with the project: name -> file under ``models/scenes``.
 SCENES: dict[str, str] = {
@@ -346,7 +343,7 @@ def add_robot_scene(
     hand_contact = scene_contact if hand_contact is None else hand_contact
     plant, scene_graph = AddMultibodyPlant(config, builder)
     parser = Parser(plant)
-    parser.package_map().Add("drake_hds", str(MODELS_DIR))
+    parser.package_map().AddPackageXml(str(MODELS_DIR / "package.xml"))  # package://drake_hds
     try:
         directives = LoadModelDirectives(str(scene_file))
         ProcessModelDirectives(directives, plant, parser)
