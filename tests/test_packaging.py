@@ -37,18 +37,14 @@ _PLANTED = ("drake_hds/primitives/__pycache__/kernels.f-1.py311.nbi",
 
 
 def _missing_backend() -> str | None:
-    """Why the build-system's requirements (setuptools>=68, and wheel before setuptools 70.1
-    took bdist_wheel in) are not installed here, or None."""
+    """Why the build-system's requirement (setuptools>=77) is not installed here, or None."""
     try:
         version = metadata.version("setuptools")
     except metadata.PackageNotFoundError:
         return "setuptools is not installed"
-    match = re.match(r"(\d+)\.(\d+)", version)
-    major_minor = (int(match[1]), int(match[2])) if match else (0, 0)
-    if major_minor < (68, 0):
-        return f"setuptools {version} is older than the build-system's 68"
-    if major_minor < (70, 1) and importlib.util.find_spec("wheel") is None:
-        return "wheel is not installed"
+    match = re.match(r"\d+", version)
+    if match is None or int(match[0]) < 77:
+        return f"setuptools {version} is older than the build-system's 77"
     return None
 
 
