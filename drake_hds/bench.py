@@ -64,6 +64,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from drake_hds.disturbances import FrictionChange, FrictionChanges, Push, advance_with_changes
 from drake_hds.errors import InputError, SimulationDivergedError
 from drake_hds.instrument import counting
+from drake_hds.progress import ProgressBar
 from drake_hds.robot import (
     JointPdController,
     JointPdGains,
@@ -72,7 +73,6 @@ from drake_hds.robot import (
     hand_contact_forces,
 )
 from drake_hds.scenario import (
-    ProgressBar,
     Scenario,
     build_scenario_diagram,
     initialize_context,
@@ -387,7 +387,7 @@ def run_bench(scenario: Scenario, *, duration: float | None = None, profile: int
     """Measures the plant alone, the full hierarchy and the physics floor on ``scenario``;
     returns the figures (see the module docstring and ``drake-hds bench --help``).
     ``progress`` names each run on stderr as it starts and shows the recording run's
-    progress (:class:`~drake_hds.scenario.ProgressBar`)."""
+    progress (:class:`~drake_hds.progress.ProgressBar`)."""
     stage = _stage_printer(progress)
     for k, d in enumerate(scenario.disturbances):
         if d.after:

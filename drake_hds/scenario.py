@@ -60,6 +60,7 @@ from drake_hds.paths import SCENARIOS_DIR as SCENARIOS_DIR
 from drake_hds.paths import find_skill_spec
 from drake_hds.prediction import AddPredictor, PredictionCost, Predictor, PredictorConfig
 from drake_hds.primitives.task_coordinates import HeightAboveTable
+from drake_hds.progress import ProgressBar as ProgressBar  # simulate's, as before
 from drake_hds.robot import (
     POSTURES,
     RobotScene,
@@ -727,52 +728,6 @@ def _check_object_is_clear(scenario: Scenario, scene: RobotScene, context, name:
             f"the other bodies, got one {1e3 * -pair.distance:.1f} mm inside "
             f"{inspector.GetName(other)}"
         )
-
-
-class ProgressBar:
-    """Progress on stderr: a one-line bar on a terminal; elsewhere (a log, a pipe) a line at
-    each tenth of the run."""
-
-    def __init__(self, total: float, *, stream=None, width: int = 30, label: str = "simulate"):
-        self._total = total
-        self._stream = stream if stream is not None else sys.stderr
-        self._tty = bool(getattr(self._stream, "isatty", lambda: False)())
-        self._width = width
-        self._label = label
-        self._start = time.perf_counter()
-        self._last = -1.0
-        self._tenths = 0
-
-    def update(self, t: float) -> None:
-        # Called after every plant step: nothing but a comparison until there is news.
-        if not self._tty:
-            tenths = int(10 * min(t / self._total, 1.0) + 1e-9)
-            if tenths > self._tenths:
-                self._tenths = tenths
-                self._stream.write(f"{self._label}: {10 * tenths}% ({t:.2f} of "
-                                   f"{self._total:.2f} s simulated, real-time factor "
-                                   f"{self._rate(t):.2f})\n")
-                self._stream.flush()
-            return
-        if t - self._last < 0.05 and t < self._total:
-            return
-        self._last = t
-        rate = self._rate(t)
-        filled = int(self._width * min(t / self._total, 1.0))
-        self._stream.write(
-            f"\r[{'#' * filled}{'.' * (self._width - filled)}] {t:6.2f}/{self._total:.2f} s"
-            f"  real-time factor {rate:5.2f}"
-        )
-        self._stream.flush()
-
-    def _rate(self, t: float) -> float:
-        wall = time.perf_counter() - self._start
-        return t / wall if wall > 0 else 0.0
-
-    def close(self) -> None:
-        if self._tty:
-            self._stream.write("\n")
-            self._stream.flush()
 
 
 def make_simulator(built: ScenarioDiagram) -> Simulator:

@@ -34,6 +34,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from drake_hds.errors import InputError
+from drake_hds.progress import StatusLine
 from drake_hds.sweep.plan import Run, SweepPlan
 from drake_hds.sweep.records import (
     RECORDS_FILE,
@@ -186,15 +187,14 @@ def _format_duration(seconds: float) -> str:
 
 
 class SweepProgress:
-    """The progress line on stderr: runs done of all, failures (no success, errors
-    included), errors, and the time left at this session's rate. On a terminal one line,
-    rewritten; otherwise a line per finished run."""
+    """The progress line on stderr (:class:`drake_hds.progress.StatusLine`): runs done of
+    all, failures (no success, errors included), errors, and the time left at this session's
+    rate. On a terminal one line, rewritten; otherwise a line per finished run."""
 
     def __init__(self, total: int, recorded: list[dict], *, enabled: bool):
         """``recorded``: the records of earlier sessions, counted as done."""
-        self._stream = sys.stderr
+        self._line = StatusLine()
         self._enabled = enabled
-        self._tty = self._stream.isatty()
         self._total = total
         self._done = self._start_done = len(recorded)
         self._failed = sum(not succeeded(r) for r in recorded)
@@ -210,15 +210,12 @@ class SweepProgress:
         rate = (self._done - self._start_done) / (time.perf_counter() - self._start)
         left = self._total - self._done
         eta = _format_duration(left / rate) if left and rate > 0 else "-"
-        line = (f"sweep: {self._done}/{self._total} runs, {self._failed} failed "
-                f"({self._errors} errors), ETA {eta}")
-        self._stream.write(f"\r{line:<70}" if self._tty else line + "\n")
-        self._stream.flush()
+        self._line.show(f"sweep: {self._done}/{self._total} runs, {self._failed} failed "
+                        f"({self._errors} errors), ETA {eta}", width=70)
 
     def close(self) -> None:
-        if self._enabled and self._tty:
-            self._stream.write("\n")
-            self._stream.flush()
+        if self._enabled:
+            self._line.close()
 
 
 def _task_error(error: BaseException) -> str:
