@@ -262,7 +262,8 @@ class SweepPlan:
                 the option, the trial and the value.
         """
         from drake_hds.robot import resolve_scene
-        from drake_hds.scenario import load_skill_spec, resolve_skill_spec
+        from drake_hds.scenario import resolve_skill_spec
+        from drake_hds.skills import load_skill_spec
 
         drawn = self.base
         parameters: dict[str, Any] = {}

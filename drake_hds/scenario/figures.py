@@ -1,0 +1,88 @@
+"""The figures of a run (:func:`write_figures`), drawn by :mod:`drake_hds.outputs.figures`
+from the signals and the summary.
+
+Here and not in :mod:`drake_hds.outputs`, which knows no scenario: this is the glue that
+picks, for each skill of the built diagram, the signals its figure shows.
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+from drake_hds.outputs import metrics
+from drake_hds.scenario.build import ScenarioDiagram
+
+
+def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summary: dict,
+                  out_dir: Path) -> None:
+    """The run's figures (see :func:`run_scenario`) from its signals and summary."""
+    from drake_hds._io import write_atomically
+    from drake_hds.neural.neuron import STIMULUS_TERM_NAMES
+    from drake_hds.outputs.figures import (
+        figure_disturbance_response,
+        figure_predicted_cost,
+        figure_sequence_reentry,
+        figure_skill_signals,
+    )
+
+    scenario = built.scenario
+    for name, skill in built.spec.skills.items():
+        children = list(skill.children)
+        fig = figure_skill_signals(
+            signals["t"],
+            names=children,
+            goal_distance=np.array([signals[f"{c}.g"] for c in children]),
+            stimulus=signals.get(f"{name}.stimulus"),
+            potential=signals.get(f"{name}.potential"),
+            activation=signals[f"{name}.child_activation"],
+            object_height=signals["object.height"],
+            title=f"{scenario.name}: {name}",
+        )
+        write_atomically(out_dir / f"{name}.png", lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
+    if scenario.disturbances:
+        spec = built.spec
+        fig = figure_disturbance_response(
+            signals["t"],
+            primitive_activations={n: signals[f"{n}.activation"] for n in spec.primitives},
+            skill_activations={n: signals[f"{n}.activation"] for n in spec.skills
+                               if n != spec.root},
+            disturbance_time=summary["disturbance_time"],
+            object_height=signals["object.height"],
+            title=f"{scenario.name}: activations",
+        )
+        write_atomically(out_dir / "activations.png",
+                         lambda tmp: fig.savefig(tmp, dpi=110))
+    windows = [tuple(w) for w in summary["disturbance_windows"]]
+    for name, skill in built.spec.skills.items():
+        children = list(skill.children)
+        if skill.aggregation != "sequence" or not metrics.reentry_count(
+                summary["events"], {name: children}):
+            continue
+        fig = figure_sequence_reentry(
+            signals["t"],
+            prediction_errors={c: signals[f"{c}.p"] for c in children},
+            activations={c: signals[f"{c}.activation"] for c in children},
+            object_height=signals["object.height"],
+            disturbance_windows=windows,
+            title=f"{scenario.name}: {name} re-enters its sequence",
+        )
+        write_atomically(out_dir / f"{name}.reentry.png",
+                         lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
+    if "predicted_cost" in signals:
+        for name, skill in built.spec.skills.items():
+            terms = signals.get(f"{name}.stimulus_terms")
+            # The ADs: every skill that C inhibits; the tree: the root, whose skills C blocks.
+            if (skill.w_c == 0.0) if terms is not None else (name != built.spec.root):
+                continue
+            fig = figure_predicted_cost(
+                signals["t"],
+                predicted_cost=signals["predicted_cost"],
+                first_collision_time=signals["predicted_first_collision_time"],
+                names=list(skill.children),
+                activation=signals[f"{name}.child_activation"],
+                stimulus_terms=terms,
+                term_names=STIMULUS_TERM_NAMES,
+                title=f"{scenario.name}: predicted cost and {name}",
+            )
+            write_atomically(out_dir / f"{name}.predicted_cost.png",
+                             lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
