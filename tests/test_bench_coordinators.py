@@ -6,10 +6,10 @@ import pytest
 from benchmark_modules import load_benchmark
 from pydrake.systems.framework import DiagramBuilder
 
+from drake_hds.cli.sweep import add_sweep_arguments
 from drake_hds.errors import InputError
 from drake_hds.robot import add_robot_scene
 from drake_hds.scenario import initialize_context, load_scenario
-from drake_hds.sweep.cli import add_sweep_arguments
 from drake_hds.sweep.plan import Vary
 
 

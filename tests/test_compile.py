@@ -16,8 +16,8 @@ from paper_table_i import TABLE_I_W_G, TABLE_I_W_I
 from drake_hds._yaml import load_typed
 from drake_hds.cli import main
 from drake_hds.errors import InputError
-from drake_hds.neural.skill_analysis import walk_sequence
 from drake_hds.skills import SkillSpec, load_skill_spec
+from drake_hds.skills.analysis import walk_sequence
 from drake_hds.skills.compile import compile_precedence, load_precedence
 
 REPO = Path(__file__).resolve().parents[1]

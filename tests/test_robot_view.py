@@ -5,7 +5,7 @@ import re
 
 import pytest
 
-import drake_hds.robot.view as view
+import drake_hds.cli.view as view
 from drake_hds.cli import main
 
 

@@ -1,4 +1,4 @@
-"""The stage walk and margins of `drake-hds analyse skill` (drake_hds.neural.skill_analysis).
+"""The stage walk and margins of `drake-hds analyse skill` (drake_hds.skills.analysis).
 
 Expected values come from elsewhere: the Table I order from the paper (Section IV, Fig. 5) and
 the documented orders of diagrams/grasp_box.yaml; stimuli recomputed from Eq. 5-10 with numpy;
@@ -19,12 +19,9 @@ import pytest
 from drake_hds.cli import main
 from drake_hds.neural import ActivationDynamicsParams
 from drake_hds.neural.analysis import NeuronParams, bifurcation_stimuli_by_scan
-from drake_hds.neural.skill_analysis import (
-    analyse_competition,
-    order_disagreements,
-    walk_sequence,
-)
 from drake_hds.skills import load_skill_spec
+from drake_hds.skills.analysis import analyse_competition, walk_sequence
+from drake_hds.skills.report import order_disagreements
 
 REPO = Path(__file__).resolve().parents[1]
 SPEC = REPO / "diagrams" / "grasp_box.yaml"

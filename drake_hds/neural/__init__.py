@@ -1,5 +1,8 @@
-"""Neural activation dynamics (paper Section III): neuron math, the ActivationDynamics system,
-fixed-point / bifurcation analysis and the stage walk of a skill (predicted order, margins)."""
+"""Neural activation dynamics (paper Section III): neuron math, the ActivationDynamics system
+and the fixed-point / bifurcation analysis of a neuron and of a network.
+
+The stage walk of a skill (its predicted order and margins) builds on this analysis and is
+:mod:`drake_hds.skills.analysis`, beside the compile that certifies weights with it."""
 
 from drake_hds.neural.activation_dynamics import (
     AGGREGATIONS,
@@ -8,25 +11,13 @@ from drake_hds.neural.activation_dynamics import (
     ActivationDynamicsParams,
 )
 from drake_hds.neural.neuron import STIMULUS_TERM_NAMES, neuron_rate, sigmoid
-from drake_hds.neural.skill_analysis import (
-    CompetitionAnalysis,
-    SequenceAnalysis,
-    analyse_competition,
-    analyse_skill,
-    walk_sequence,
-)
 
 __all__ = [
     "AGGREGATIONS",
     "ActivationDynamics",
     "ActivationDynamicsParams",
     "ActivationDynamics_",
-    "CompetitionAnalysis",
     "STIMULUS_TERM_NAMES",
-    "SequenceAnalysis",
-    "analyse_competition",
-    "analyse_skill",
     "neuron_rate",
     "sigmoid",
-    "walk_sequence",
 ]

@@ -20,7 +20,7 @@ Network (any N):
   classification from one state (e.g. where a simulation of the network came to rest).
 
 The stage walk of a sequence skill and its transition margins are in
-:mod:`drake_hds.neural.skill_analysis`.
+:mod:`drake_hds.skills.analysis`.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@
   adds it to a builder with the robot scene.
 - :mod:`drake_hds.skills.compile`: :func:`compile_precedence`, a sequence skill's W_i and W_g
   from precedence relations, certified by the stage walk of
-  :mod:`drake_hds.neural.skill_analysis`.
+  :mod:`drake_hds.skills.analysis`.
 
 A complete run (scene, hierarchy, the root activation, loggers, simulation and results) is
 :mod:`drake_hds.scenario`.

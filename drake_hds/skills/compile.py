@@ -3,7 +3,7 @@
 A precedence file (schema :class:`PrecedenceSpec`, e.g. ``diagrams/precedence/frontal.yaml``)
 names a skill, its children in neuron order and relations between them, one sentence each.
 Each relation sets weights with the magnitudes of the paper's Section IV (Table I) and is
-realised when the stage walk of the result (:func:`~drake_hds.neural.skill_analysis.walk_sequence`)
+realised when the stage walk of the result (:func:`~drake_hds.skills.analysis.walk_sequence`)
 does what it says:
 
 - ``X starts when A reaches its goal``: ``W_g[X][A] = -1.5``. Realised when X first comes on
@@ -36,21 +36,18 @@ stimulus units).
 """
 
 # No `from __future__ import annotations`: yaml_load_typed reads PrecedenceSpec's field types.
-import argparse
 import math
 import re
-import sys
 import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from drake_hds._io import check_writable, write_atomically
 from drake_hds._yaml import load_typed
 from drake_hds.errors import InputError
 from drake_hds.neural import ActivationDynamicsParams
-from drake_hds.neural.skill_analysis import GOAL_MEMORIES, SequenceAnalysis, walk_sequence
+from drake_hds.skills.analysis import GOAL_MEMORIES, SequenceAnalysis, walk_sequence
 
 #: Recurrent inhibition of Section IV ("X stops when Y starts", "X waits while Y runs").
 INHIBITION = -4.0
@@ -91,7 +88,7 @@ class PrecedenceSpec:
         margin: the smallest margin, in stimulus units, that every neuron must keep at every
             stage of the walk.
         goals: the walk's goal memory, ``"active"`` or ``"latched"``
-            (see :mod:`drake_hds.neural.skill_analysis`).
+            (see :mod:`drake_hds.skills.analysis`).
         tau, h, w0, beta, kappa, w_e, w_r, w_p, w_c: the activation dynamics' other
             parameters, written to the fragment; the defaults are Section IV's for sequence
             skills.
@@ -516,50 +513,6 @@ def format_fragment(compiled: CompiledSkill, *, source: str = "") -> str:
         lines.append(f"    {name}: {float(getattr(p, name))!r}")
     lines.append("    aggregation: sequence")
     return "\n".join(lines) + "\n"
-
-
-# ------------------------------------------------------------------------ drake-hds compile
-
-
-def add_compile_arguments(parser: argparse.ArgumentParser) -> None:
-    """Declares the options of ``drake-hds compile``."""
-    parser.add_argument("precedence", metavar="PRECEDENCE.yaml",
-                        help="a precedence file, e.g. diagrams/precedence/frontal.yaml")
-    parser.add_argument("--out", required=True, metavar="SPEC_FRAGMENT.yaml",
-                        help="where to write the skill's spec fragment")
-    parser.add_argument("--margin", type=float, default=None, metavar="S",
-                        help="the smallest margin every neuron must keep at every stage, in "
-                        "stimulus units (default the file's, 0.2 unless it says otherwise)")
-
-
-def run_compile(args: argparse.Namespace) -> int:
-    """Runs ``drake-hds compile``: exit 0 with the fragment written, 1 when refused."""
-    from drake_hds.neural.skill_analysis import format_sequence
-
-    if args.margin is not None and not (math.isfinite(args.margin) and args.margin >= 0):
-        raise InputError(f"--margin: expected a number >= 0, got {args.margin}")
-    out = check_writable(args.out, key="--out", suffixes=(".yaml", ".yml"))
-    spec, relations = load_precedence(args.precedence)
-    compiled = compile_precedence(spec, relations, margin=args.margin)
-    p = compiled.params
-    width = max(len(c) for c in p.children)
-    print(f"{spec.skill}: {len(relations)} relations over {', '.join(p.children)}")
-    for key, M in (("W_i", p.W_i), ("W_g", p.W_g)):
-        print(f"  {key}:")
-        for child, row in zip(p.children, M, strict=True):
-            print(f"    {child:<{width}} " + " ".join(f"{w:5.1f}" for w in row))
-    if compiled.analysis is not None:
-        print()
-        print(format_sequence(compiled.analysis))
-    if not compiled.ok:
-        for refusal in compiled.refusals:
-            print(f"refused: {refusal.message}", file=sys.stderr)
-        return 1
-    text = format_fragment(compiled, source=str(args.precedence))
-    write_atomically(out, lambda tmp: tmp.write_text(text))
-    print(f"\ncertified: every relation is realised with a margin of at least "
-          f"{compiled.margin:g}; wrote {out}")
-    return 0
 
 
 __all__ = [

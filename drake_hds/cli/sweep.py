@@ -36,6 +36,19 @@ written; 130 interrupted (Ctrl-C; the recorded runs are kept).
 """
 
 
+def add_parser(subparsers) -> None:
+    """Declares ``drake-hds sweep`` in ``subparsers``."""
+    parser = subparsers.add_parser(
+        "sweep",
+        help="Monte Carlo trials of a scenario on Dask distributed (--vary KEY=uniform(a,b) "
+        "...): success rate with its interval, binned along each varied key; --compare.",
+        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_sweep_arguments(parser)
+    parser.set_defaults(func=run_sweep_command)
+
+
+
 def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
     """Declares the options of ``drake-hds sweep``."""
     parser.add_argument("scenario", metavar="NAME|FILE",

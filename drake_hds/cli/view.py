@@ -13,9 +13,26 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_hds.errors import InputError
-from drake_hds.robot._control import add_joint_pd_controller
-from drake_hds.robot._demo import add_frontal_grasp_demo
-from drake_hds.robot._scene import SCENES, add_robot_scene, set_default_robot_configuration
+from drake_hds.robot import (
+    SCENES,
+    add_frontal_grasp_demo,
+    add_joint_pd_controller,
+    add_robot_scene,
+    set_default_robot_configuration,
+)
+
+
+def add_parser(subparsers) -> None:
+    """Declares ``drake-hds view`` in ``subparsers``."""
+    parser = subparsers.add_parser(
+        "view", help="Show a robot scene in Meshcat; --html FILE writes a static HTML of it.",
+        description="Builds a scene (a name of drake_hds.robot's scenes or a *.dmd.yaml file) "
+        "in its default pose and shows it in Meshcat (the URL is printed), or with --html "
+        "writes a static HTML page of it that a browser opens without a server.",
+    )
+    add_view_arguments(parser)
+    parser.set_defaults(func=run_view)
+
 
 
 def add_view_arguments(parser: argparse.ArgumentParser) -> None:

@@ -1,6 +1,6 @@
 """``drake-hds analyse neuron``: fixed points, bifurcations and Fig. 2 of one neuron;
 ``drake-hds analyse skill``: the predicted stages and margins of a skill spec's activation
-dynamics (:mod:`drake_hds.neural.skill_analysis`)."""
+dynamics (:mod:`drake_hds.skills.analysis`)."""
 
 from __future__ import annotations
 
@@ -19,6 +19,36 @@ from drake_hds.neural.analysis import (
 
 _DEFAULTS = NeuronParams()
 _PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def add_parser(subparsers) -> None:
+    """Declares ``drake-hds analyse`` in ``subparsers``."""
+    parser = subparsers.add_parser(
+        "analyse", help="Fixed points, stability and bifurcations of the activation dynamics."
+    )
+    targets = parser.add_subparsers(dest="target", required=True, metavar="TARGET")
+    neuron = targets.add_parser(
+        "neuron", help="One neuron (paper Eq. 3-4): fixed points, bifurcation stimuli, Fig. 2."
+    )
+    add_neuron_arguments(neuron)
+    neuron.set_defaults(func=run_analyse_neuron)
+    skill = targets.add_parser(
+        "skill",
+        help="A skill spec's activation dynamics alone: the predicted stages and on/off order "
+        "of a sequence skill with the margin of every transition; the winners of a "
+        "competitive one over a grid of responsibilities.",
+        description="For each sequence skill: the stages its activation dynamics walk through "
+        "from rest (each child on reaches its goal, g = 0, then the next fixed point), each "
+        "fixed point classified with Linearize, each neuron's margin to the fold that would "
+        "flip it, the predicted order of on/off events and the smallest margin; a deadlock, a "
+        "cycle or a tie is reported with the stage where it goes wrong (exit code 1). For a "
+        "competitive skill: which child wins from rest over a grid of responsibilities, and "
+        "the margin. With --skill, --json writes that skill's results; without it, "
+        "{spec, skills: [...], smallest_margin, deadlock}.",
+    )
+    add_skill_arguments(skill)
+    skill.set_defaults(func=run_analyse_skill)
+
 
 
 def add_neuron_arguments(parser: argparse.ArgumentParser) -> None:
@@ -145,7 +175,7 @@ def run_analyse_neuron(args: argparse.Namespace) -> int:
 
 def add_skill_arguments(parser: argparse.ArgumentParser) -> None:
     """Declares the options of ``drake-hds analyse skill``."""
-    from drake_hds.neural.skill_analysis import GOAL_MEMORIES
+    from drake_hds.skills.analysis import GOAL_MEMORIES
 
     parser.add_argument("spec", metavar="SPEC", help="a skill spec, e.g. diagrams/grasp_box.yaml")
     parser.add_argument("--skill", metavar="NAME",
@@ -166,16 +196,14 @@ def add_skill_arguments(parser: argparse.ArgumentParser) -> None:
 def run_analyse_skill(args: argparse.Namespace) -> int:
     """Runs ``drake-hds analyse skill``: exit 0 when every sequence analysed is complete and
     has no diagnostic, 1 otherwise (a deadlock, a cycle, a tie or a diagnostic)."""
-    from drake_hds.neural.skill_analysis import (
-        SequenceAnalysis,
-        analyse_competition,
+    from drake_hds.paths import find_skill_spec
+    from drake_hds.skills import load_skill_spec
+    from drake_hds.skills.analysis import SequenceAnalysis, analyse_competition, walk_sequence
+    from drake_hds.skills.report import (
         figure_skill_analyses,
         format_competition,
         format_sequence,
-        walk_sequence,
     )
-    from drake_hds.paths import find_skill_spec
-    from drake_hds.skills import load_skill_spec
 
     spec = load_skill_spec(find_skill_spec(args.spec, key=f"SPEC {args.spec}"))
     if args.skill is not None and args.skill not in spec.skills:
