@@ -37,16 +37,26 @@ from pydrake.systems.primitives import Linearize
 from drake_hds.neural.activation_dynamics import ActivationDynamics, ActivationDynamicsParams
 from drake_hds.neural.neuron import neuron_rate, neuron_rate_derivative
 
+_NETWORK_DEFAULTS = ActivationDynamicsParams()
+
 
 @dataclass(frozen=True)
 class NeuronParams:
-    """Parameters of one neuron (paper Eq. 3-4). Defaults are the paper's Section IV values."""
+    """Parameters of one neuron (paper Eq. 3-4), with the defaults of
+    :class:`ActivationDynamicsParams` (the paper's Section IV values); :meth:`of` gives one
+    neuron of a network."""
 
-    h: float = -1.8
-    w0: float = 3.6
-    beta: float = 5.0
-    kappa: float = 0.0
-    tau: float = 0.1
+    h: float = _NETWORK_DEFAULTS.h
+    w0: float = _NETWORK_DEFAULTS.w0
+    beta: float = _NETWORK_DEFAULTS.beta
+    kappa: float = _NETWORK_DEFAULTS.kappa
+    tau: float = _NETWORK_DEFAULTS.tau[0]
+
+    @classmethod
+    def of(cls, params: ActivationDynamicsParams, i: int = 0) -> NeuronParams:
+        """Neuron ``i`` of the network ``params`` (its own tau, or the shared one)."""
+        tau = params.tau[i] if len(params.tau) > 1 else params.tau[0]
+        return cls(h=params.h, w0=params.w0, beta=params.beta, kappa=params.kappa, tau=tau)
 
     def __post_init__(self):
         for name, value in asdict(self).items():

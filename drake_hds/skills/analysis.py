@@ -315,7 +315,7 @@ def fold_stimuli(params: ActivationDynamicsParams) -> tuple[float, float]:
     Raises:
         ValueError: if the neurons are monostable (no fold, so no margin).
     """
-    neuron = NeuronParams(h=params.h, w0=params.w0, beta=params.beta, kappa=params.kappa)
+    neuron = NeuronParams.of(params)
     folds = bifurcation_stimuli(neuron)
     if len(folds) != 2:
         raise ValueError(

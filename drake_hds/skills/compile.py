@@ -77,6 +77,14 @@ _PATTERNS = {
 }
 
 
+#: The neuron parameters a precedence file may set, as :class:`ActivationDynamicsParams`
+#: has them (the one type of the activation dynamics, the compile and the analyses): written
+#: to the fragment as they are, their defaults are that type's.
+NEURON_FIELDS = ("tau", "h", "w0", "beta", "kappa", "w_e", "w_r", "w_p", "w_c")
+
+_NEURON_DEFAULTS = ActivationDynamicsParams()
+
+
 @dataclass
 class PrecedenceSpec:
     """A precedence file: one sequence skill described by relations between its children.
@@ -90,8 +98,10 @@ class PrecedenceSpec:
         goals: the walk's goal memory, ``"active"`` or ``"latched"``
             (see :mod:`drake_hds.skills.analysis`).
         tau, h, w0, beta, kappa, w_e, w_r, w_p, w_c: the activation dynamics' other
-            parameters, written to the fragment; the defaults are Section IV's for sequence
-            skills.
+            parameters (:data:`NEURON_FIELDS`), written to the fragment; the defaults are
+            those of :class:`~drake_hds.neural.ActivationDynamicsParams` (the sequence skills
+            of ``diagrams/grasp_box.yaml`` and ``diagrams/precedence/frontal.yaml`` set
+            ``tau: [0.15]``).
     """
 
     skill: str = ""
@@ -99,15 +109,15 @@ class PrecedenceSpec:
     relations: list[str] = field(default_factory=list)
     margin: float = 0.2
     goals: str = "active"
-    tau: list[float] = field(default_factory=lambda: [0.15])
-    h: float = -1.8
-    w0: float = 3.6
-    beta: float = 5.0
-    kappa: float = 0.0
-    w_e: float = 2.0
-    w_r: float = 4.0
-    w_p: float = 4.0
-    w_c: float = 0.0
+    tau: list[float] = field(default_factory=lambda: list(_NEURON_DEFAULTS.tau))
+    h: float = _NEURON_DEFAULTS.h
+    w0: float = _NEURON_DEFAULTS.w0
+    beta: float = _NEURON_DEFAULTS.beta
+    kappa: float = _NEURON_DEFAULTS.kappa
+    w_e: float = _NEURON_DEFAULTS.w_e
+    w_r: float = _NEURON_DEFAULTS.w_r
+    w_p: float = _NEURON_DEFAULTS.w_p
+    w_c: float = _NEURON_DEFAULTS.w_c
 
 
 @dataclass(frozen=True)
@@ -292,12 +302,12 @@ def skill_params(spec: PrecedenceSpec, relations: list[Relation], *,
     """
     W_i, W_g = compile_weights(spec.children, relations)
     W_i = W_i + np.eye(len(spec.children)) * spec.w0
+    neurons = {name: getattr(spec, name) for name in NEURON_FIELDS}
     params = ActivationDynamicsParams(
         children=list(spec.children),
         W_i=[[float(w) for w in row] for row in W_i],
         W_g=[[float(w) for w in row] for row in W_g],
-        tau=list(spec.tau), h=spec.h, w0=spec.w0, beta=spec.beta, kappa=spec.kappa,
-        w_e=spec.w_e, w_r=spec.w_r, w_p=spec.w_p, w_c=spec.w_c, aggregation="sequence",
+        **{**neurons, "tau": list(spec.tau)}, aggregation="sequence",
     )
     if check:
         params.validated()
@@ -509,7 +519,7 @@ def format_fragment(compiled: CompiledSkill, *, source: str = "") -> str:
         *_matrix_yaml("W_g", p.W_g),
         f"    tau: [{', '.join(repr(float(t)) for t in p.tau)}]",
     ]
-    for name in ("h", "w0", "beta", "kappa", "w_e", "w_r", "w_p", "w_c"):
+    for name in NEURON_FIELDS[1:]:
         lines.append(f"    {name}: {float(getattr(p, name))!r}")
     lines.append("    aggregation: sequence")
     return "\n".join(lines) + "\n"
@@ -520,6 +530,7 @@ __all__ = [
     "GOAL_WAIT_EACH",
     "GOAL_WAIT_ONE",
     "INHIBITION",
+    "NEURON_FIELDS",
     "PrecedenceSpec",
     "RELATION_FORMS",
     "Refusal",
