@@ -6,6 +6,11 @@
 
 See :class:`TaskSpaceInverseDynamics` for the choices this implementation makes (blending
 weights, null-space projector, hand part) and :func:`AddTaskSpaceController` for wiring.
+
+Long because the controller is one class of about 550 lines (its ports, the calc of Eq. 2,
+the hand's part), and the merged variant the hierarchy uses is a subclass that works on its
+private row layout and input checks (``_used_rows``, ``_fail_input``, ...); split, the
+subclass would reach into another module's private state.
 """
 
 
@@ -24,7 +29,7 @@ from pydrake.systems.framework import (
     OutputPort,
 )
 
-from drake_hds.control import kernels
+import drake_hds.control.kernels as kernels
 from drake_hds.errors import SimulationDivergedError
 from drake_hds.instrument import callback
 from drake_hds.primitives.task_coordinates import CoordinateEvaluator, TaskCoordinate

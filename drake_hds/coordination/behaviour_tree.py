@@ -110,6 +110,10 @@ algebraic loop with the primitives, whose g, r, p it reads. The tree's leaves re
 inputs and that state, so a tick is a function of the context (py_trees' own statuses do not
 change a decision): a copy of the system given the same state and inputs decides the same,
 which is what the predictor's look-ahead relies on.
+
+Long because the tree file's schema, the tree and its LeafSystem are one baseline that
+reads the same stage names and thresholds, and the docstring above, which draws the tree and
+its decisions, is a seventh of the module; the coordinator is the only user of the tree.
 """
 
 

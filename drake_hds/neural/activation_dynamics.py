@@ -10,6 +10,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+import drake_hds.neural.kernels as kernels
 from drake_hds import kernel as km
 from drake_hds.errors import SimulationDivergedError
 from drake_hds.instrument import callback
@@ -20,7 +21,6 @@ from drake_hds.interface import (
     check_activation_inputs,
     state_vector,
 )
-from drake_hds.neural import kernels
 from drake_hds.neural.neuron import STIMULUS_TERM_NAMES
 
 #: How an AD reports its own goal distance, responsibility and prediction error to its parent.

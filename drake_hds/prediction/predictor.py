@@ -8,6 +8,10 @@ model), advances that copy over the ``horizon`` "as in regular control cycles", 
 the predicted collision and joint-limit costs into C in [0, 1], and holds C until the next
 update. C inhibits the skills through the competitive activation dynamics' ``predicted_cost``
 input (Eq. 10-11).
+
+Long because the :class:`Lookahead` (the copied hierarchy, its robot model and simulator)
+and the :class:`Predictor` system that owns it share one state-copy layout and config, and
+the look-ahead has no user but the predictor.
 """
 
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_hds.primitives import kernels as k
+import drake_hds.primitives.kernels as k
 from drake_hds.primitives.config import (
     ConstantResponsibility,
     DmpConfig,

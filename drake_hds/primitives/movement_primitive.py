@@ -7,6 +7,10 @@ or more *parts* (a position and an orientation attractor that one neuron activat
 a law of :mod:`drake_hds.primitives.laws` on its own task coordinate; the single-part factories
 (:func:`LinearAttractorPrimitive`, :func:`OrientationAttractorPrimitive`, :func:`DmpPrimitive`,
 :func:`FingersOpenPrimitive`, :func:`FingersClosePrimitive`) build one from a config.
+
+Long because :func:`MovementPrimitive_` is one scalar-type template (``TemplateSystem``)
+of about 510 lines: its ports, its one cache entry for the command and g, r, p, and its
+scalar conversion must stay in one class body; the rest are its thin factories.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from pydrake.systems.framework import (
 from pydrake.systems.primitives import Multiplexer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+import drake_hds.primitives.kernels as kernels
 from drake_hds import kernel as km
 from drake_hds.errors import SimulationDivergedError
 from drake_hds.instrument import callback
@@ -35,7 +40,6 @@ from drake_hds.interface import (
     check_activation_inputs,
     state_vector,
 )
-from drake_hds.primitives import kernels
 from drake_hds.primitives.config import (
     DmpConfig,
     FingersConfig,

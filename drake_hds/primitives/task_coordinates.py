@@ -20,6 +20,11 @@ for it alone. :class:`TaskCoordinateSystem` wraps one coordinate as a LeafSystem
 Jacobians are taken with respect to the plant's generalized velocities v (not qdot), over all
 velocities of the plant, including those of free objects: a coordinate relative to the book
 moves when the book moves.
+
+Long because the coordinates, :class:`CoordinateEvaluator` (every coordinate in one
+kernel call) and :class:`TaskKinematics` share the coordinates' private row layout
+(``_Row``), which is what lets every coordinate be evaluated once per plant state; split,
+the evaluator would import another module's private layout.
 """
 
 from __future__ import annotations
@@ -37,9 +42,9 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable, Joint, RigidBody
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
+import drake_hds.primitives.kinematics_kernels as kk
 from drake_hds.errors import SimulationDivergedError
 from drake_hds.instrument import callback
-from drake_hds.primitives import kinematics_kernels as kk
 
 _kV = JacobianWrtVariable.kV
 

@@ -1,4 +1,10 @@
-"""Plant and scene construction for the Barrett WAM + BarrettHand scenes of ``models/``."""
+"""Plant and scene construction for the Barrett WAM + BarrettHand scenes of ``models/``.
+
+Long because the scene's build (:func:`add_robot_scene`) applies the hand's contact
+settings (pads, wrist and pad-end filters) with private helpers that need the scene while it
+is being built; the module is private to :mod:`drake_hds.robot`, whose ``__init__`` is its
+public face.
+"""
 
 from __future__ import annotations
 

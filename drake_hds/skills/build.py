@@ -53,6 +53,11 @@ look-ahead builds its copy with its own, longer step.
 The initial state is each system's own: the ADs rest (u = h, c = 0); each MP's
 initialisation event sets y_hat = y (and its DS state) from the task state when a Simulator
 initialises, so its prediction error starts at 0.
+
+Long because it is the one build: the live hierarchy, the predictor's copy and every tool
+call :func:`BuildSkillHierarchyDiagram`, and the part lookups it wires with (frames, hull
+points, grasped bodies, hand couplings) are its own; splitting the wiring would make two
+places that must agree.
 """
 
 from __future__ import annotations

@@ -132,7 +132,7 @@ def _names(names) -> str:
 
 def format_competition(analysis) -> str:
     """The human-readable report of a
-    :class:`~drake_hds.neural.skill_analysis.CompetitionAnalysis`."""
+    :class:`~drake_hds.skills.analysis.CompetitionAnalysis`."""
     names = analysis.children
     levels = ", ".join(f"{v:g}" for v in analysis.levels)
     wins = analysis.wins()
@@ -159,7 +159,7 @@ def format_competition(analysis) -> str:
 
 
 def format_sequence(analysis) -> str:
-    """The human-readable report of a :class:`~drake_hds.neural.skill_analysis.SequenceAnalysis`."""
+    """The human-readable report of a :class:`~drake_hds.skills.analysis.SequenceAnalysis`."""
     names = analysis.children
     s_lower, s_upper = analysis.fold_stimuli
     memory = {
