@@ -15,7 +15,8 @@ from drake_hds.scenario.build import ScenarioDiagram
 
 def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summary: dict,
                   out_dir: Path) -> None:
-    """The run's figures (see :func:`run_scenario`) from its signals and summary."""
+    """The run's figures (see :func:`~drake_hds.scenario.run.run_scenario`) from its signals
+    and summary."""
     from drake_hds._io import write_atomically
     from drake_hds.neural.neuron import STIMULUS_TERM_NAMES
     from drake_hds.outputs.figures import (

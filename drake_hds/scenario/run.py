@@ -184,8 +184,8 @@ class _RunDecidedError(Exception):
 
 
 class _OutcomeCheck:
-    """Whether a run's outcome is decided (:class:`StopWhen`), checked every
-    STOP_CHECK_PERIOD from the monitor, after every plant step."""
+    """Whether a run's outcome is decided (:class:`~drake_hds.scenario.config.StopWhen`),
+    checked every STOP_CHECK_PERIOD from the monitor, after every plant step."""
 
     def __init__(self, built: ScenarioDiagram):
         self._built = built

@@ -186,7 +186,7 @@ def summarize(
     reference: dict[str, np.ndarray] | None = None,
 ) -> dict:
     """The run's summary.json (``reference``: the activations of the run without its
-    disturbances, for ``reaction_time``, see :func:`reference_activations`).
+    disturbances, for ``reaction_time``, see :func:`~drake_hds.scenario.run.reference_activations`).
 
     The object keys are those of the target object (``built.target``, the skill spec's
     ``target``). Keys: ``scenario`` (name); ``object`` (the target's model name); ``success``
