@@ -402,3 +402,40 @@ def test_a_run_stops_once_the_book_is_off_the_table(tmp_path):
 def test_stop_when_is_checked_with_the_scenario():
     with pytest.raises(InputError, match=r"stop_when.lifted_for: expected null or a time >= 0"):
         load_scenario("undisturbed", ["stop_when={lifted_for: -1}"])
+
+
+def test_a_run_validates_its_scenario_once_and_sets_its_start_state_once(tmp_path, monkeypatch):
+    """load_scenario validates; the build passes over the loaded scenario, and the run sets
+    the start state before it writes anything and not again in the loop."""
+    import drake_hds.scenario.run as run_module
+
+    validated, started = [], []
+    validate, initialize = Scenario.validate, run_module.initialize_context
+
+    def counting_validate(self, *args, **kwargs):
+        validated.append(self.name)
+        return validate(self, *args, **kwargs)
+
+    def counting_initialize(*args, **kwargs):
+        started.append(args[0].name)
+        return initialize(*args, **kwargs)
+
+    monkeypatch.setattr(Scenario, "validate", counting_validate)
+    monkeypatch.setattr(run_module, "initialize_context", counting_initialize)
+    scenario = load_scenario("undisturbed", ["duration=0.05", "activation_time=.inf",
+                                             "predictor.enabled=false"])
+    assert validated == ["undisturbed"]
+    run_scenario(scenario, out_dir=tmp_path / "out", progress=False, figures=False)
+    assert validated == ["undisturbed"]
+    assert started == ["undisturbed"]
+
+
+def test_a_scenario_changed_after_loading_is_validated_again():
+    scenario = load_scenario("undisturbed")
+    scenario.log_period = 0.0045
+    with pytest.raises(InputError, match=r"^scenario: log_period: expected a whole number"):
+        build_scenario_diagram(scenario, log_signals=False)
+    scenario = load_scenario("undisturbed")
+    scenario.predictor.period = -1.0
+    with pytest.raises(InputError, match=r"^scenario: predictor\.period"):
+        build_scenario_diagram(scenario, log_signals=False)
