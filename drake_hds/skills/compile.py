@@ -3,7 +3,7 @@
 A precedence file (schema :class:`PrecedenceSpec`, e.g. ``diagrams/precedence/frontal.yaml``)
 names a skill, its children in neuron order and relations between them, one sentence each.
 Each relation sets weights with the magnitudes of the paper's Section IV (Table I) and is
-realised when the stage walk of the result (:func:`~drake_hds.neural.skill_analysis.walk_sequence`)
+realised when the stage walk of the result (:func:`~drake_hds.skills.analysis.walk_sequence`)
 does what it says:
 
 - ``X starts when A reaches its goal``: ``W_g[X][A] = -1.5``. Realised when X first comes on
@@ -36,21 +36,18 @@ stimulus units).
 """
 
 # No `from __future__ import annotations`: yaml_load_typed reads PrecedenceSpec's field types.
-import argparse
 import math
 import re
-import sys
 import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from drake_hds._io import check_writable, write_atomically
 from drake_hds._yaml import load_typed
 from drake_hds.errors import InputError
 from drake_hds.neural import ActivationDynamicsParams
-from drake_hds.neural.skill_analysis import GOAL_MEMORIES, SequenceAnalysis, walk_sequence
+from drake_hds.skills.analysis import GOAL_MEMORIES, SequenceAnalysis, walk_sequence
 
 #: Recurrent inhibition of Section IV ("X stops when Y starts", "X waits while Y runs").
 INHIBITION = -4.0
@@ -80,6 +77,14 @@ _PATTERNS = {
 }
 
 
+#: The neuron parameters a precedence file may set, as :class:`ActivationDynamicsParams`
+#: has them (the one type of the activation dynamics, the compile and the analyses): written
+#: to the fragment as they are, their defaults are that type's.
+NEURON_FIELDS = ("tau", "h", "w0", "beta", "kappa", "w_e", "w_r", "w_p", "w_c")
+
+_NEURON_DEFAULTS = ActivationDynamicsParams()
+
+
 @dataclass
 class PrecedenceSpec:
     """A precedence file: one sequence skill described by relations between its children.
@@ -91,10 +96,12 @@ class PrecedenceSpec:
         margin: the smallest margin, in stimulus units, that every neuron must keep at every
             stage of the walk.
         goals: the walk's goal memory, ``"active"`` or ``"latched"``
-            (see :mod:`drake_hds.neural.skill_analysis`).
+            (see :mod:`drake_hds.skills.analysis`).
         tau, h, w0, beta, kappa, w_e, w_r, w_p, w_c: the activation dynamics' other
-            parameters, written to the fragment; the defaults are Section IV's for sequence
-            skills.
+            parameters (:data:`NEURON_FIELDS`), written to the fragment; the defaults are
+            those of :class:`~drake_hds.neural.ActivationDynamicsParams` (the sequence skills
+            of ``diagrams/grasp_box.yaml`` and ``diagrams/precedence/frontal.yaml`` set
+            ``tau: [0.15]``).
     """
 
     skill: str = ""
@@ -102,15 +109,15 @@ class PrecedenceSpec:
     relations: list[str] = field(default_factory=list)
     margin: float = 0.2
     goals: str = "active"
-    tau: list[float] = field(default_factory=lambda: [0.15])
-    h: float = -1.8
-    w0: float = 3.6
-    beta: float = 5.0
-    kappa: float = 0.0
-    w_e: float = 2.0
-    w_r: float = 4.0
-    w_p: float = 4.0
-    w_c: float = 0.0
+    tau: list[float] = field(default_factory=lambda: list(_NEURON_DEFAULTS.tau))
+    h: float = _NEURON_DEFAULTS.h
+    w0: float = _NEURON_DEFAULTS.w0
+    beta: float = _NEURON_DEFAULTS.beta
+    kappa: float = _NEURON_DEFAULTS.kappa
+    w_e: float = _NEURON_DEFAULTS.w_e
+    w_r: float = _NEURON_DEFAULTS.w_r
+    w_p: float = _NEURON_DEFAULTS.w_p
+    w_c: float = _NEURON_DEFAULTS.w_c
 
 
 @dataclass(frozen=True)
@@ -295,12 +302,12 @@ def skill_params(spec: PrecedenceSpec, relations: list[Relation], *,
     """
     W_i, W_g = compile_weights(spec.children, relations)
     W_i = W_i + np.eye(len(spec.children)) * spec.w0
+    neurons = {name: getattr(spec, name) for name in NEURON_FIELDS}
     params = ActivationDynamicsParams(
         children=list(spec.children),
         W_i=[[float(w) for w in row] for row in W_i],
         W_g=[[float(w) for w in row] for row in W_g],
-        tau=list(spec.tau), h=spec.h, w0=spec.w0, beta=spec.beta, kappa=spec.kappa,
-        w_e=spec.w_e, w_r=spec.w_r, w_p=spec.w_p, w_c=spec.w_c, aggregation="sequence",
+        **{**neurons, "tau": list(spec.tau)}, aggregation="sequence",
     )
     if check:
         params.validated()
@@ -512,54 +519,10 @@ def format_fragment(compiled: CompiledSkill, *, source: str = "") -> str:
         *_matrix_yaml("W_g", p.W_g),
         f"    tau: [{', '.join(repr(float(t)) for t in p.tau)}]",
     ]
-    for name in ("h", "w0", "beta", "kappa", "w_e", "w_r", "w_p", "w_c"):
+    for name in NEURON_FIELDS[1:]:
         lines.append(f"    {name}: {float(getattr(p, name))!r}")
     lines.append("    aggregation: sequence")
     return "\n".join(lines) + "\n"
-
-
-# ------------------------------------------------------------------------ drake-hds compile
-
-
-def add_compile_arguments(parser: argparse.ArgumentParser) -> None:
-    """Declares the options of ``drake-hds compile``."""
-    parser.add_argument("precedence", metavar="PRECEDENCE.yaml",
-                        help="a precedence file, e.g. diagrams/precedence/frontal.yaml")
-    parser.add_argument("--out", required=True, metavar="SPEC_FRAGMENT.yaml",
-                        help="where to write the skill's spec fragment")
-    parser.add_argument("--margin", type=float, default=None, metavar="S",
-                        help="the smallest margin every neuron must keep at every stage, in "
-                        "stimulus units (default the file's, 0.2 unless it says otherwise)")
-
-
-def run_compile(args: argparse.Namespace) -> int:
-    """Runs ``drake-hds compile``: exit 0 with the fragment written, 1 when refused."""
-    from drake_hds.neural.skill_analysis import format_sequence
-
-    if args.margin is not None and not (math.isfinite(args.margin) and args.margin >= 0):
-        raise InputError(f"--margin: expected a number >= 0, got {args.margin}")
-    out = check_writable(args.out, key="--out", suffixes=(".yaml", ".yml"))
-    spec, relations = load_precedence(args.precedence)
-    compiled = compile_precedence(spec, relations, margin=args.margin)
-    p = compiled.params
-    width = max(len(c) for c in p.children)
-    print(f"{spec.skill}: {len(relations)} relations over {', '.join(p.children)}")
-    for key, M in (("W_i", p.W_i), ("W_g", p.W_g)):
-        print(f"  {key}:")
-        for child, row in zip(p.children, M, strict=True):
-            print(f"    {child:<{width}} " + " ".join(f"{w:5.1f}" for w in row))
-    if compiled.analysis is not None:
-        print()
-        print(format_sequence(compiled.analysis))
-    if not compiled.ok:
-        for refusal in compiled.refusals:
-            print(f"refused: {refusal.message}", file=sys.stderr)
-        return 1
-    text = format_fragment(compiled, source=str(args.precedence))
-    write_atomically(out, lambda tmp: tmp.write_text(text))
-    print(f"\ncertified: every relation is realised with a margin of at least "
-          f"{compiled.margin:g}; wrote {out}")
-    return 0
 
 
 __all__ = [
@@ -567,6 +530,7 @@ __all__ = [
     "GOAL_WAIT_EACH",
     "GOAL_WAIT_ONE",
     "INHIBITION",
+    "NEURON_FIELDS",
     "PrecedenceSpec",
     "RELATION_FORMS",
     "Refusal",
