@@ -33,20 +33,32 @@ MODELS_DIR: Path = _shipped_dir("models")
 #: The project's declarative skill hierarchies and scenarios.
 DIAGRAMS_DIR: Path = _shipped_dir("diagrams")
 SCENARIOS_DIR: Path = DIAGRAMS_DIR / "scenarios"
+#: The shipped precedence relations of ``drake-hds compile``.
+PRECEDENCE_DIR: Path = DIAGRAMS_DIR / "precedence"
+
+
+def find_shipped(name_or_path: str | Path, directory: Path, *, key: str, what: str) -> Path:
+    """A file: a path, or a file name in ``directory`` (a shipped file, found from any
+    directory). Raises InputError naming ``key`` and ``what`` was expected if there is none."""
+    path = Path(name_or_path)
+    if not path.is_absolute() and not path.is_file():
+        path = directory / name_or_path
+    if not path.is_file():
+        raise InputError(f"{key}: expected {what} in {directory} or a path, "
+                         f"got {str(name_or_path)!r}")
+    return path
 
 
 def find_skill_spec(name_or_path: str | Path, *, key: str = "skill_spec") -> Path:
     """A skill spec file: a path, or a file name in ``diagrams/`` (a shipped spec, found from
     any directory). Raises InputError naming ``key`` if there is none."""
-    path = Path(name_or_path)
-    if not path.is_absolute() and not path.is_file():
-        path = DIAGRAMS_DIR / name_or_path
-    if not path.is_file():
-        raise InputError(
-            f"{key}: expected a skill spec file in {DIAGRAMS_DIR} or a path, "
-            f"got {str(name_or_path)!r}"
-        )
-    return path
+    return find_shipped(name_or_path, DIAGRAMS_DIR, key=key, what="a skill spec file")
 
 
-__all__ = ["DIAGRAMS_DIR", "MODELS_DIR", "SCENARIOS_DIR", "find_skill_spec"]
+def find_precedence(name_or_path: str | Path, *, key: str = "PRECEDENCE") -> Path:
+    """A precedence file: a path, or a file name in ``diagrams/precedence/``."""
+    return find_shipped(name_or_path, PRECEDENCE_DIR, key=key, what="a precedence file")
+
+
+__all__ = ["DIAGRAMS_DIR", "MODELS_DIR", "PRECEDENCE_DIR", "SCENARIOS_DIR", "find_precedence",
+           "find_shipped", "find_skill_spec"]

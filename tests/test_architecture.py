@@ -30,6 +30,7 @@ are independent of each other.
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -249,3 +250,34 @@ def test_the_private_check_knows_whose_a_name_is():
     assert _private_owner("drake_hds.skills.build._helper") == "drake_hds.skills"
     assert _private_owner("drake_hds._io.write_json") == "drake_hds"
     assert _private_owner("drake_hds.skills.build.hull_points") is None
+
+
+#: The shipped skill's object, which the library's code must not mention: it takes whatever
+#: object a scene and a skill spec name (docstrings and comments may use it as an example).
+#: (The can's name is also an English word, so it is not searched for.)
+OBJECT_NAME = "book"
+
+
+def _code_names(tree: ast.AST) -> list[tuple[int, str]]:
+    """(line, text) of every string constant that is not a docstring or other bare string
+    statement, and of every identifier, attribute, argument and definition name."""
+    bare = {id(node.value) for node in ast.walk(tree)
+            if isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant)}
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in bare:
+            found.append((node.lineno, node.value))
+        for attr in ("id", "attr", "name", "arg"):
+            value = getattr(node, attr, None)
+            if isinstance(value, str):
+                found.append((getattr(node, "lineno", 0), value))
+    return found
+
+
+def test_the_library_names_no_object_outside_docstrings_and_comments():
+    pattern = re.compile(rf"(?<![a-z]){OBJECT_NAME}", re.IGNORECASE)
+    offending = [f"{module}:{line}: {text[:60]!r}"
+                 for module, path in MODULES.items()
+                 for line, text in _code_names(ast.parse(path.read_text()))
+                 if pattern.search(text)]
+    assert not offending, offending

@@ -151,3 +151,14 @@ def test_render_names_a_missing_spec_and_finds_shipped_ones_from_anywhere(tmp_pa
     found = _drake_hds("render", "grasp_box.yaml", "--out", tmp_path / "g.dot", cwd=tmp_path)
     assert found.returncode == 0, found.stderr
     assert f"wrote {tmp_path / 'g.dot'}" in found.stdout
+
+
+def test_a_task_gain_for_no_task_of_the_spec_is_one_line_naming_the_key():
+    from drake_hds.errors import InputError
+    from drake_hds.scenario import build_scenario_diagram, load_scenario
+
+    scenario = load_scenario("undisturbed", ["controller.task_gains={Lift: 300}"])
+    with pytest.raises(InputError, match=r"^controller\.task_gains: expected tasks of .*"
+                                         r"grasp_box\.yaml \(Pre-Grasp\.position, .*\), got "
+                                         r"\['Lift'\]$"):
+        build_scenario_diagram(scenario, log_signals=False)

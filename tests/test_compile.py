@@ -166,7 +166,8 @@ def test_malformed_precedence_is_one_line_and_exit_2(tmp_path, text, message):
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["{tmp}/missing.yaml", "--out", "{tmp}/o.yaml"], "cannot read the file"),
+        (["{tmp}/missing.yaml", "--out", "{tmp}/o.yaml"], "PRECEDENCE {tmp}/missing.yaml: "
+         "expected a precedence file in "),
         (["{frontal}", "--out", "{tmp}/o.txt"], "--out {tmp}/o.txt: expected a file name "
          "ending in .yaml, .yml"),
         (["{frontal}", "--out", "{tmp}/o.yaml", "--margin", "-0.1"],

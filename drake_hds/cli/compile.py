@@ -8,6 +8,7 @@ import sys
 
 from drake_hds._io import check_writable, write_atomically
 from drake_hds.errors import InputError
+from drake_hds.paths import find_precedence
 from drake_hds.skills.compile import compile_precedence, format_fragment, load_precedence
 from drake_hds.skills.report import format_sequence
 
@@ -32,7 +33,8 @@ def add_parser(subparsers) -> None:
 def add_compile_arguments(parser: argparse.ArgumentParser) -> None:
     """Declares the options of ``drake-hds compile``."""
     parser.add_argument("precedence", metavar="PRECEDENCE.yaml",
-                        help="a precedence file, e.g. diagrams/precedence/frontal.yaml")
+                        help="a precedence file: a path, or a file name in "
+                        "diagrams/precedence/ (e.g. frontal.yaml, Table I)")
     parser.add_argument("--out", required=True, metavar="SPEC_FRAGMENT.yaml",
                         help="where to write the skill's spec fragment")
     parser.add_argument("--margin", type=float, default=None, metavar="S",
@@ -45,7 +47,8 @@ def run_compile(args: argparse.Namespace) -> int:
     if args.margin is not None and not (math.isfinite(args.margin) and args.margin >= 0):
         raise InputError(f"--margin: expected a number >= 0, got {args.margin}")
     out = check_writable(args.out, key="--out", suffixes=(".yaml", ".yml"))
-    spec, relations = load_precedence(args.precedence)
+    spec, relations = load_precedence(find_precedence(args.precedence,
+                                                      key=f"PRECEDENCE {args.precedence}"))
     compiled = compile_precedence(spec, relations, margin=args.margin)
     p = compiled.params
     width = max(len(c) for c in p.children)

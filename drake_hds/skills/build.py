@@ -309,14 +309,25 @@ def controller_config_of(
     spec: SkillSpec, controller_config: TaskSpaceControllerConfig | None
 ) -> TaskSpaceControllerConfig:
     """The caller's controller config with the spec's per-part task gains (the caller's
-    ``task_gains`` take precedence)."""
+    ``task_gains`` take precedence).
+
+    Raises:
+        InputError: a caller's task gain names no task of the spec (the tasks are the parts,
+            ``<primitive>.<part>``, or the primitive's name where it has one part).
+    """
     config = controller_config or TaskSpaceControllerConfig()
     gains = dict(config.task_gains)
+    tasks = []
     for mp_name, mp_spec in spec.primitives.items():
         for part in mp_spec.parts:
             name = part_name(mp_name, mp_spec, part)
+            tasks.append(name)
             if part.task_gain > 0.0 and name not in gains:
                 gains[name] = float(part.task_gain)
+    unknown = [name for name in config.task_gains if name not in tasks]
+    if unknown:
+        raise InputError(f"controller.task_gains: expected tasks of {spec.source or 'the spec'} "
+                         f"({', '.join(tasks)}), got {unknown}")
     return dataclasses.replace(config, task_gains=gains)
 
 
