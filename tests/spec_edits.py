@@ -1,23 +1,24 @@
-"""A copy of the shipped Grasp Box spec with one text edit, for tests that change a weight."""
+"""``--set spec.*`` overrides of the shipped Grasp Box spec, for tests that change a weight."""
 
-from pathlib import Path
+#: The sequence skills of grasp_box.yaml, under Grasp Box's competition.
+SEQUENCE_SKILLS = ("Frontal", "Top", "Slide-and-Grasp")
 
-from drake_hds.scenario import DIAGRAMS_DIR
+#: ``gate_children: true`` in the three sequence skills: their primitives get the skill's
+#: activation times their neuron's output.
+GATED = [f"spec.skills.{skill}.gate_children=true" for skill in SEQUENCE_SKILLS]
 
+#: w_p = 0 in every activation dynamics: no prediction error inhibits anything.
+WITHOUT_PREDICTION_ERROR = [f"spec.skills.{skill}.w_p=0"
+                            for skill in ("Grasp-Box", *SEQUENCE_SKILLS)]
 
-def edited_grasp_box(tmp_path: Path, old: str, new: str, *, count: int = 1,
-                     name: str = "grasp_box_edited.yaml") -> Path:
-    """Writes diagrams/grasp_box.yaml with every ``old`` replaced by ``new`` (checking that
-    it occurs ``count`` times) into ``tmp_path``; returns the file."""
-    text = (DIAGRAMS_DIR / "grasp_box.yaml").read_text()
-    assert text.count(old) == count, (old, text.count(old))
-    path = tmp_path / name
-    path.write_text(text.replace(old, new))
-    return path
+#: Grasp Box's w_c = 0: the predictor runs, but nothing listens.
+WITHOUT_COST_INHIBITION = ["spec.skills.Grasp-Box.w_c=0"]
 
-
-def gated_grasp_box(tmp_path: Path) -> Path:
-    """grasp_box.yaml with ``gate_children: true`` in the three sequence skills (the skills
-    with w_c = 0): their primitives get the skill's activation times their neuron's output."""
-    return edited_grasp_box(tmp_path, "    w_c: 0.0\n", "    w_c: 0.0\n    gate_children: true\n",
-                            count=3, name="grasp_box_gated.yaml")
+#: Fingers-Close's prediction error disabled: neither its position error, nor a drop of the
+#: grasping force, nor (no load_error_scale) a lost load can raise p.
+_CLOSE = "spec.primitives.Fingers-Close.parts.0.primitive"
+WITHOUT_CLOSE_PREDICTION_ERROR = [
+    f"{_CLOSE}.load_error_scale=null",
+    f"{_CLOSE}.force_error_fraction=1.0e+9",
+    f"{_CLOSE}.prediction.error_scale=1.0e+9",
+]

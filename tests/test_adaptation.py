@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from spec_edits import edited_grasp_box
+from spec_edits import WITHOUT_CLOSE_PREDICTION_ERROR, WITHOUT_PREDICTION_ERROR
 
 
 def _simulate(out: Path, scenario: str, *overrides: str):
@@ -52,11 +52,6 @@ def test_moved_book_is_grasped_by_frontal_where_it_now_stands(tmp_path):
     assert (tmp_path / "activations.png").is_file()
 
 
-def _spec_without_prediction_error(tmp_path: Path) -> Path:
-    """grasp_box.yaml with w_p = 0 in every activation dynamics."""
-    return edited_grasp_box(tmp_path, "    w_p: 4.0\n", "    w_p: 0.0\n", count=4)
-
-
 @pytest.mark.slow
 def test_without_prediction_error_the_falling_book_is_not_recovered(tmp_path):
     """The negative control of the falling book (tests/test_simulate_grasp.py): with w_p = 0
@@ -73,7 +68,7 @@ def test_without_prediction_error_the_falling_book_is_not_recovered(tmp_path):
     switches first, and C stays below 0.2."""
     result, summary, _ = _simulate(
         tmp_path / "out", "falling_book",
-        f"skill_spec={_spec_without_prediction_error(tmp_path)}", "duration=6",
+        *WITHOUT_PREDICTION_ERROR, "duration=6",
         "predictor.enabled=false",
     )
     assert result.returncode == 1, result.stderr  # ran to the end, without success
@@ -125,19 +120,6 @@ def test_slipped_book_is_regrasped_after_the_sequence_re_enters(tmp_path):
     assert (tmp_path / "Frontal.reentry.png").is_file()
 
 
-def _spec_without_close_prediction_error(tmp_path: Path) -> Path:
-    """grasp_box.yaml with Fingers-Close's prediction error disabled: neither its position
-    error, nor a drop of the grasping force, nor (no load_error_scale) a lost load can raise
-    p."""
-    return edited_grasp_box(
-        tmp_path,
-        "        load_error_scale: 1.0\n"
-        "        prediction: {time_constant: 0.05, error_scale: 1.0}\n",
-        "        force_error_fraction: 1.0e+9\n"
-        "        prediction: {time_constant: 0.05, error_scale: 1.0e+9}\n",
-    )
-
-
 @pytest.mark.slow
 def test_without_close_prediction_error_the_slipped_book_is_not_regrasped(tmp_path):
     """The negative control of the slip: with Fingers-Close's prediction error disabled,
@@ -145,7 +127,7 @@ def test_without_close_prediction_error_the_slipped_book_is_not_regrasped(tmp_pa
     stays on the table."""
     result, summary, signals = _simulate(
         tmp_path / "out", "slip",
-        f"skill_spec={_spec_without_close_prediction_error(tmp_path)}",
+        *WITHOUT_CLOSE_PREDICTION_ERROR,
     )
     assert result.returncode == 1, result.stderr  # ran to the end, without success
     assert summary["success"] is False

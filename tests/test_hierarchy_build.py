@@ -5,7 +5,7 @@ update per plant step, and its discrete steps against the continuous equations.
 
 import numpy as np
 import pytest
-from spec_edits import gated_grasp_box
+from spec_edits import GATED
 
 from drake_hds.instrument import counting
 from drake_hds.scenario import (
@@ -35,7 +35,7 @@ def first_second(request, tmp_path_factory):
     1e-6; ``gated``: with ``gate_children`` in the three sequence skills."""
     overrides = ["predictor.enabled=false", "duration=1.0"]
     if request.param == "gated":
-        overrides.append(f"skill_spec={gated_grasp_box(tmp_path_factory.mktemp('gated'))}")
+        overrides += GATED
     continuous = overrides + [
         "hierarchy_time_step=0",
         "simulator_config={integration_scheme: runge_kutta3, accuracy: 1e-6, "

@@ -4,13 +4,12 @@ look-ahead against the live run, and its effect on the skill choice."""
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
-from spec_edits import edited_grasp_box, gated_grasp_box
+from spec_edits import GATED, WITHOUT_COST_INHIBITION
 
 import drake_hds.prediction.predictor as predictor_module
 import drake_hds.skills.build as build_module
@@ -327,17 +326,12 @@ def test_copy_and_live_hierarchy_come_from_one_builder(monkeypatch):
     assert copy_kwargs["logging_outputs"] is False
 
 
-def _spec_without_cost_inhibition(tmp_path: Path) -> Path:
-    """grasp_box.yaml with Grasp Box's w_c = 0: the predictor runs, but nothing listens."""
-    return edited_grasp_box(tmp_path, "w_c: 4.0", "w_c: 0.0")
-
-
 @pytest.mark.slow
 def test_predicted_cost_rises_ahead_of_a_real_collision(tmp_path):
     """The obstacle scene with a spec whose skills ignore C: Frontal reaches into the
     obstacle, and C rises well before the robot touches it."""
     scenario = load_scenario("obstacle", [
-        f"skill_spec={_spec_without_cost_inhibition(tmp_path)}", "duration=2.2",
+        *WITHOUT_COST_INHIBITION, "duration=2.2",
     ])
     summary = run_scenario(scenario, out_dir=tmp_path / "out", progress=False)
     touch, rise = summary["robot_obstacle_contact"], summary["predicted_cost_rise_time"]
@@ -383,7 +377,7 @@ def test_gated_children_stop_the_reach_when_the_cost_switches_frontal_off(tmp_pa
     the box."""
     overrides = list(LATE_SWITCH)
     if gated:
-        overrides.append(f"skill_spec={gated_grasp_box(tmp_path)}")
+        overrides += GATED
     summary = run_scenario(load_scenario("obstacle", overrides), out_dir=tmp_path / "out",
                            progress=False)
     events = summary["events"]

@@ -189,23 +189,16 @@ def test_a_book_tipped_the_other_way_is_lifted_too(tmp_path):
     assert landed[1] < -0.38, landed  # it fell towards -y, not +y
 
 
-def _spec_with_frontal_out_of_its_workspace(tmp_path):
-    """grasp_box.yaml with Pre-Grasp's workspace mixture scaled to 0.6: Frontal's
-    responsibility falls below Top's 0.85, as if the book were at the edge of its reach."""
-    text = (DIAGRAMS / "grasp_box.yaml").read_text()
-    old = ("        responsibility: !GaussianMixtureResponsibility\n"
-           "          centers: [[0.7, -0.3, 0.85], [0.7, -0.3, 0.85]]\n"
-           "          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]\n")
-    assert old in text
-    path = tmp_path / "frontal_low.yaml"
-    path.write_text(text.replace(old, old + "          weights: [0.3, 0.3]\n", 1))
-    return path
+#: Pre-Grasp's workspace mixture scaled to 0.6: Frontal's responsibility falls below Top's
+#: 0.85, as if the book were at the edge of its reach.
+FRONTAL_OUT_OF_ITS_WORKSPACE = (
+    "spec.primitives.Pre-Grasp.parts.0.primitive.responsibility.weights=[0.3, 0.3]")
 
 
 @pytest.mark.slow
 def test_top_grasps_and_lifts_the_upright_book_when_frontal_is_not_responsible(tmp_path):
-    spec = _spec_with_frontal_out_of_its_workspace(tmp_path)
-    result, summary, signals = _simulate(tmp_path / "out", f"skill_spec={spec}", "duration=8")
+    result, summary, signals = _simulate(tmp_path / "out", FRONTAL_OUT_OF_ITS_WORKSPACE,
+                                         "duration=8")
     assert result.returncode == 0, result.stderr
     events = summary["events"]
     assert events["Frontal"]["on"] == []
