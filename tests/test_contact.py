@@ -73,11 +73,13 @@ def test_default_pads_are_point_contact_with_the_models_material(name):
 
 
 @pytest.mark.parametrize("name", sorted(SCENES))
-def test_the_book_is_compliant_and_the_table_rigid_hydroelastic(name):
+def test_every_object_is_compliant_and_the_table_rigid_hydroelastic(name):
     _, scene = _scene(name)
-    book = _properties(scene, scene.plant.GetCollisionGeometriesForBody(scene.objects["book"])[0])
-    assert book.GetProperty("hydroelastic", "hydroelastic_modulus") == 1.0e7
-    assert book.GetProperty("material", "point_contact_stiffness") == 1.0e5
+    assert scene.objects
+    for body in scene.objects.values():
+        properties = _properties(scene, scene.plant.GetCollisionGeometriesForBody(body)[0])
+        assert properties.GetProperty("hydroelastic", "hydroelastic_modulus") == 1.0e7
+        assert properties.GetProperty("material", "point_contact_stiffness") == 1.0e5
     table_body = scene.plant.GetBodyByName("table_top", scene.table)
     table = _properties(scene, scene.plant.GetCollisionGeometriesForBody(table_body)[0])
     assert table.HasProperty("hydroelastic", "compliance_type")
