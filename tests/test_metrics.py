@@ -131,3 +131,31 @@ def test_rms_jerk_of_a_known_motion():
 def test_event_times_lists_every_on_and_off():
     events = {"A": {"on": [0.5, 2.0], "off": [1.0]}, "B": {"on": [0.7], "off": []}}
     assert metrics.event_times(events) == [0.5, 0.7, 1.0, 2.0]
+
+
+def test_lifted_means_held_by_the_fingers_where_the_held_load_is_known():
+    height = np.where(T >= 3.0, 0.2, 0.0)
+    weight = 6.0
+    carried = np.where(T >= 2.9, 5.5, 0.0)
+    assert metrics.lift_time(T, height, held_load=carried, weight=weight) == pytest.approx(3.0)
+    # Carried from 3.5 s only: lifted from then (it rested on the hand, say, before).
+    late = np.where(T >= 3.5, 5.5, 0.0)
+    assert metrics.lift_time(T, height, held_load=late, weight=weight) == pytest.approx(3.5)
+    # Thrown up: high, but nothing carries it.
+    assert metrics.lift_time(T, height, held_load=np.zeros_like(T), weight=weight) is None
+    # Less than half its weight is no hold.
+    assert metrics.lift_time(T, height, held_load=np.full_like(T, 2.9), weight=weight) is None
+    with pytest.raises(ValueError, match="weight: expected a weight > 0"):
+        metrics.lift_time(T, height, held_load=carried)
+
+
+@pytest.mark.slow
+def test_a_book_thrown_up_by_a_push_is_not_lifted(tmp_path):
+    from drake_hds.scenario import load_scenario, run_scenario
+
+    scenario = load_scenario("undisturbed", [
+        "activation_time=.inf", "duration=1.5",
+        "disturbances=[{start: 0.2, duration: 0.05, force: [0, 0, 60]}]"])
+    summary = run_scenario(scenario, out_dir=tmp_path / "out", progress=False, figures=False)
+    assert summary["object"] == "book"
+    assert summary["lift_time"] is None

@@ -17,7 +17,7 @@ def add_parser(subparsers) -> None:
         "sequence <skill>.reentry.png), replay.html and diagram.dot (and diagram.svg with "
         "Graphviz) into --out. "
         "summary.json holds success, the skill that ran, the on/off events (on above 0.6, off "
-        "below 0.4), lift_time (when the target object was lifted, for good), left_table "
+        "below 0.4), lift_time (when the target object was lifted and held, for good), left_table "
         "(when it fell off the table, or null), "
         "dropped (lifted above 10 cm and back below 1 cm), disturbance_time (the first "
         "disturbance's start, or null; for one with `after`, when it started in the run), "

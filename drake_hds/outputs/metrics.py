@@ -68,10 +68,24 @@ def completed_skill(
     return max(done)[1] if done else None
 
 
-def lift_time(t: np.ndarray, height: np.ndarray) -> float | None:
+#: An object is held while the fingers carry at least this share of its weight (held load).
+HELD_LOAD_FRACTION = 0.5
+
+
+def lift_time(t: np.ndarray, height: np.ndarray, held_load: np.ndarray | None = None,
+              weight: float | None = None) -> float | None:
     """When the object was lifted: from then to the end its lowest point stayed above
-    LIFT_HEIGHT; None if it is not lifted at the end (a book that tips over and bounces, or
-    that is lifted and dropped, is not lifted)."""
+    LIFT_HEIGHT and, given its ``held_load`` [N] (the fingers' upward force on it) and
+    ``weight`` [N], the fingers carried at least HELD_LOAD_FRACTION of its weight; None if it
+    is not lifted at the end (a book that tips over and bounces, that is lifted and dropped,
+    or that a push throws up, is not lifted)."""
+    height = np.asarray(height, dtype=float)
+    if held_load is not None:
+        if weight is None or not weight > 0:
+            raise ValueError(f"lift_time: weight: expected a weight > 0 with held_load, "
+                             f"got {weight!r}")
+        held = np.asarray(held_load, dtype=float) >= HELD_LOAD_FRACTION * weight
+        height = np.where(held, height, -np.inf)
     return rounded_time(time_above_to_the_end(t, height, LIFT_HEIGHT))
 
 

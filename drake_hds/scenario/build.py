@@ -197,6 +197,9 @@ def build_scenario_diagram(
     if log_signals:
         for key, port in _signal_ports(hierarchy).items():
             log(key, port)
+        grasp = f"{target_name}::{target.name()}.grasp"
+        if sub.HasOutputPort(grasp):
+            log("object.grasp", sub.GetOutputPort(grasp))
     if meshcat is not None:
         # About 30 frames a second, at plant steps: a publish between them would split the
         # integrator's steps of the MP and AD states, and the run would differ (in the last

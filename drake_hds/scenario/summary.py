@@ -176,6 +176,16 @@ def completed_skill(built: ScenarioDiagram, signals: dict[str, np.ndarray]) -> s
     )
 
 
+def _lift_time(built, signals: dict[str, np.ndarray]) -> float | None:
+    """:func:`metrics.lift_time` of the target object, held where its grasp was logged."""
+    t, height = signals["t"], signals["object.height"]
+    if "object.grasp" not in signals:
+        return metrics.lift_time(t, height)
+    plant = built.scene.plant
+    weight = built.target.default_mass() * -plant.gravity_field().gravity_vector()[2]
+    return metrics.lift_time(t, height, held_load=signals["object.grasp"][1], weight=weight)
+
+
 def summarize(
     built: ScenarioDiagram,
     signals: dict[str, np.ndarray],
@@ -195,8 +205,10 @@ def summarize(
     sequence skill, or null); ``events`` (each skill's and MP's activation switches, on above
     EVENT_ON (0.6) and off below EVENT_OFF (0.4), ``{"on": [t...], "off": [t...]}``);
     ``lift_time`` (when [s] the object was lifted: from then on to the end its lowest point
-    stayed more than LIFT_HEIGHT above the table top; null if it is not lifted at the end; an
-    object that tips over or bounces is not lifted); ``left_table`` (the first time [s] it was
+    stayed more than LIFT_HEIGHT above the table top and, where the skill grasps it (a Fingers
+    Close part names it), the fingers carried at least HELD_LOAD_FRACTION (half) of its weight;
+    null if it is not lifted at the end; an object that tips over, bounces or is thrown up is
+    not lifted); ``left_table`` (the first time [s] it was
     more than LEFT_TABLE_DEPTH below the table top, i.e. it fell off the table, or null);
     ``dropped`` (it was lifted above SUCCESS_HEIGHT and came back below LIFT_HEIGHT);
     ``disturbance_time`` (the start of the first disturbance [s], or null; of one that starts
@@ -245,7 +257,7 @@ def summarize(
         "success": bool(success),
         "skill": completed_skill(built, signals) if error is None else None,
         "events": events,
-        "lift_time": metrics.lift_time(t, height),
+        "lift_time": _lift_time(built, signals),
         "left_table": metrics.left_table_time(t, height),
         "dropped": metrics.dropped(t, height),
         "disturbance_time": disturbance_time,

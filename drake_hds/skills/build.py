@@ -45,7 +45,9 @@ look-ahead builds its copy with its own, longer step.
   g, r, p as its parents see them) for every primitive and skill, and per skill
   ``<skill>.child_activation``, ``<skill>.potential``, ``<skill>.cost_inhibition``,
   ``<skill>.stimulus`` (N each) and ``<skill>.stimulus_terms`` (6 N, term-major) (with a tree:
-  activation, child_activation and signals only). Outputs that nothing reads cost nothing;
+  activation, child_activation and signals only), and ``<model>::<body>.grasp`` (2: the
+  grasp force and held load of :class:`~drake_hds.primitives.GraspForceSensor`) for every
+  body a Fingers Close part grasps. Outputs that nothing reads cost nothing;
 - ``state``: every MP and AD state (with a tree: every MP state, then the tree's), in the
   order of :meth:`SkillHierarchyDiagram.StateLayout`; a Multiplexer that only the predictor
   reads (every 0.1 s).
@@ -695,6 +697,8 @@ def BuildSkillHierarchyDiagram(
                                   "cost_inhibition", "stimulus", "stimulus_terms"):
                     builder.ExportOutput(ad.GetOutputPort(port_name), f"{skill}.{port_name}")
         names = [*spec.primitives, *logged]
+        for sensor in sensors.values():
+            builder.ExportOutput(sensor.get_grasp_output_port(), sensor.get_name())
 
     # The state vector: every AD state, then every MP's, then (with a tree) the tree's.
     blocks, pieces, start = [], [], 0
