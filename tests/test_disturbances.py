@@ -126,7 +126,7 @@ def test_slippery_fingers_drop_the_book_and_the_sequence_re_enters(tmp_path):
     )
     summary = json.loads((out / "summary.json").read_text())
     assert result.returncode == 1, result.stderr  # the book is on the table at the end
-    assert summary["dropped"] is True
+    assert summary["dropped"] is True and summary["outcome"] == "dropped"
     events = summary["events"]
     t_lift = events["Lift"]["on"][0]
     assert t_lift < 5.0

@@ -159,3 +159,17 @@ def test_a_book_thrown_up_by_a_push_is_not_lifted(tmp_path):
     summary = run_scenario(scenario, out_dir=tmp_path / "out", progress=False, figures=False)
     assert summary["object"] == "book"
     assert summary["lift_time"] is None
+
+
+def test_the_outcome_names_what_became_of_the_object_in_order():
+    def outcome(**kw):
+        args = {"diverged": False, "success": False, "left_table": None, "dropped": False}
+        return metrics.outcome(**{**args, **kw})
+
+    assert outcome() == "not_lifted"
+    assert outcome(success=True) == "lifted"
+    assert outcome(dropped=True) == "dropped"
+    # Dropped off the table: the fall is the news; a diverged run says nothing else.
+    assert outcome(dropped=True, left_table=4.2) == "off_table"
+    assert outcome(success=True, diverged=True, left_table=1.0) == "diverged"
+    assert set(metrics.OUTCOMES) == {"diverged", "off_table", "lifted", "dropped", "not_lifted"}

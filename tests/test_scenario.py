@@ -276,6 +276,7 @@ def test_simulate_writes_every_result(tmp_path):
     assert set(summary) >= {"scenario", "success", "skill", "events", "lift_time",
                             "final_object_height", "sim_time", "wall_time", "real_time_factor"}
     assert summary["success"] is False and summary["lift_time"] is None
+    assert summary["outcome"] == "not_lifted" and summary["object"] == "book"
     assert summary["sim_time"] == pytest.approx(0.3)
     assert summary["events"]["Grasp-Box"] == {"on": [], "off": []}
     signals = np.load(out / "signals.npz")

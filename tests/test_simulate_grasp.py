@@ -231,7 +231,8 @@ def test_undisturbed_grasp_is_the_same_with_the_predictor(upright, tmp_path):
 
 
 #: The summary keys that a run stopped by ``stop_when`` shares with the full run.
-OUTCOME_KEYS = ("success", "skill", "lift_time", "left_table", "dropped", "disturbance_time",
+OUTCOME_KEYS = ("success", "skill", "lift_time", "left_table", "dropped", "outcome",
+                "disturbance_time",
                 "disturbance_windows", "reaction_time", "regrasp_count")
 
 

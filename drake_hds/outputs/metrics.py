@@ -52,6 +52,23 @@ def activation_events(
             for name, a in activations.items()}
 
 
+#: The values of a run's ``outcome``, in the order :func:`outcome` decides them.
+OUTCOMES: tuple[str, ...] = ("diverged", "off_table", "lifted", "dropped", "not_lifted")
+
+
+def outcome(*, diverged: bool, success: bool, left_table: float | None, dropped: bool) -> str:
+    """What became of the object, in one word: ``"diverged"`` (the run stopped with an
+    error), ``"off_table"`` (it fell off the table), ``"lifted"`` (success: held up at the
+    end), ``"dropped"`` (lifted and fallen back), else ``"not_lifted"``."""
+    if diverged:
+        return "diverged"
+    if left_table is not None:
+        return "off_table"
+    if success:
+        return "lifted"
+    return "dropped" if dropped else "not_lifted"
+
+
 def completed_skill(
     candidates: Iterable[str],
     activation_at_end: Mapping[str, float],

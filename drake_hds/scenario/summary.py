@@ -211,6 +211,8 @@ def summarize(
     not lifted); ``left_table`` (the first time [s] it was
     more than LEFT_TABLE_DEPTH below the table top, i.e. it fell off the table, or null);
     ``dropped`` (it was lifted above SUCCESS_HEIGHT and came back below LIFT_HEIGHT);
+    ``outcome`` (one of :data:`~drake_hds.outputs.metrics.OUTCOMES`: diverged, off_table,
+    lifted, dropped or not_lifted, see :func:`~drake_hds.outputs.metrics.outcome`);
     ``disturbance_time`` (the start of the first disturbance [s], or null; of one that starts
     after an event, when it did); ``disturbance_windows`` (each disturbance's [start, end] as it
     happened; one whose trigger never fired is left out); ``reaction_time`` (from then to the
@@ -260,6 +262,9 @@ def summarize(
         "lift_time": _lift_time(built, signals),
         "left_table": metrics.left_table_time(t, height),
         "dropped": metrics.dropped(t, height),
+        "outcome": metrics.outcome(diverged=error is not None, success=bool(success),
+                                   left_table=metrics.left_table_time(t, height),
+                                   dropped=metrics.dropped(t, height)),
         "disturbance_time": disturbance_time,
         "disturbance_windows": [[d.start, d.start + d.duration] for d in disturbances],
         "reaction_time": metrics.reaction_time(t, activations, disturbance_time, reference),
