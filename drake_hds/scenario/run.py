@@ -54,28 +54,32 @@ def initialize_context(scenario: Scenario, scene: RobotScene, context) -> None:
         if start.position_noise > 0:
             p = p + np.array([*rng.normal(0.0, start.position_noise, 2), 0.0])
         scene.plant.SetFreeBodyPose(plant_context, body, RigidTransform(R, p))
-    for name, body in scene.objects.items():
-        _check_object_is_clear(scenario, scene, context, name, body)
+    _check_objects_are_clear(scenario, scene, context)
 
 
 #: How deep [m] an object may start in another body (it rests on the table at about 0).
 START_PENETRATION_TOLERANCE = 1e-3
 
 
-def _check_object_is_clear(scenario: Scenario, scene: RobotScene, context, name: str,
-                           body) -> None:
-    """Raises InputError if the object's start pose overlaps another body by more than
+def _check_objects_are_clear(scenario: Scenario, scene: RobotScene, context) -> None:
+    """Raises InputError if an object's start pose overlaps another body by more than
     START_PENETRATION_TOLERANCE: contact would throw it out at the first step, and the run
-    would say nothing of the skills (a position or noise draw next to an obstacle)."""
+    would say nothing of the skills (a position or noise draw next to an obstacle). One
+    distance query for every object."""
     scene_graph = scene.scene_graph
     inspector = scene_graph.model_inspector()
-    own = set(inspector.GetGeometries(
-        scene.plant.GetBodyFrameIdOrThrow(body.index()), Role.kProximity))
+    owner = {geometry: name for name, body in scene.objects.items()
+             for geometry in inspector.GetGeometries(
+                 scene.plant.GetBodyFrameIdOrThrow(body.index()), Role.kProximity)}
+    if not owner:
+        return
     query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
     for pair in query.ComputeSignedDistancePairwiseClosestPoints(max_distance=0.0):
-        if pair.distance >= -START_PENETRATION_TOLERANCE or not ({pair.id_A, pair.id_B} & own):
+        if pair.distance >= -START_PENETRATION_TOLERANCE or not (
+                pair.id_A in owner or pair.id_B in owner):
             continue
-        other = pair.id_B if pair.id_A in own else pair.id_A
+        name = owner.get(pair.id_A, owner.get(pair.id_B))
+        other = pair.id_B if owner.get(pair.id_A) == name else pair.id_A
         start = scenario.objects.get(name, ObjectStart())
         keys = (f"objects.{name}.position" if start.position is not None
                 else f"the scene's pose of {name}")

@@ -253,6 +253,8 @@ def summarize(
     final_height = float(height[-1])
     sim_time = float(context.get_time())
     success = error is None and final_height >= SUCCESS_HEIGHT and len(fingers) >= SUCCESS_FINGERS
+    left_table = metrics.left_table_time(t, height)
+    dropped = metrics.dropped(t, height)
     summary = {
         "scenario": built.scenario.name,
         "object": built.target_name,
@@ -260,11 +262,10 @@ def summarize(
         "skill": completed_skill(built, signals) if error is None else None,
         "events": events,
         "lift_time": _lift_time(built, signals),
-        "left_table": metrics.left_table_time(t, height),
-        "dropped": metrics.dropped(t, height),
+        "left_table": left_table,
+        "dropped": dropped,
         "outcome": metrics.outcome(diverged=error is not None, success=bool(success),
-                                   left_table=metrics.left_table_time(t, height),
-                                   dropped=metrics.dropped(t, height)),
+                                   left_table=left_table, dropped=dropped),
         "disturbance_time": disturbance_time,
         "disturbance_windows": [[d.start, d.start + d.duration] for d in disturbances],
         "reaction_time": metrics.reaction_time(t, activations, disturbance_time, reference),
@@ -284,7 +285,7 @@ def summarize(
         "fingers_in_contact": fingers,
         "sim_time": sim_time,
         "stopped": _stop_reason(built, summary_time=sim_time, error=error,
-                                left_table=metrics.left_table_time(t, height)),
+                                left_table=left_table),
         "wall_time": float(wall_time),
         "real_time_factor": sim_time / wall_time if wall_time > 0 else None,
     }
