@@ -122,6 +122,16 @@ class ObjectStart:
     position_noise: float = 0.0
 
 
+def _validate_nested(config, key: str, where: str) -> None:
+    """Runs a nested config's ``validate()`` and raises its ValueError ("<Type>.<field>: ...")
+    as an InputError naming the scenario key instead ("<where>: <key>.<field>: ...")."""
+    try:
+        config.validate()
+    except ValueError as e:
+        message = str(e).removeprefix(f"{type(config).__name__}.")
+        raise InputError(f"{where}: {key}.{message}") from None
+
+
 @dataclass
 class Scenario:
     """One simulation run.
@@ -251,18 +261,10 @@ class Scenario:
                 math.isfinite(self.hierarchy_time_step) and self.hierarchy_time_step >= 0):
             fail("hierarchy_time_step", "null (the plant's step) or a step >= 0 s (0: "
                  "continuous)", self.hierarchy_time_step)
-        try:
-            self.predictor.validate()
-        except ValueError as e:
-            message = str(e).removeprefix("PredictorConfig.")
-            raise InputError(f"{where}: predictor.{message}") from None
+        _validate_nested(self.predictor, "predictor", where)
         if self.coordinator not in COORDINATORS:
             fail("coordinator", f"one of {list(COORDINATORS)}", self.coordinator)
-        try:
-            self.behaviour_tree.validate()
-        except ValueError as e:
-            message = str(e).removeprefix("BehaviourTreeConfig.")
-            raise InputError(f"{where}: behaviour_tree.{message}") from None
+        _validate_nested(self.behaviour_tree, "behaviour_tree", where)
         if self.start_posture not in POSTURES:
             fail("start_posture", f"one of {sorted(POSTURES)}", self.start_posture)
         sized = [("q_arm_start", self.q_arm_start, 7), ("q_hand_start", self.q_hand_start, 4)]
@@ -282,11 +284,7 @@ class Scenario:
                 push.validate(f"disturbances[{k}]")
             except ValueError as e:
                 raise InputError(f"{where}: {e}") from None
-        try:
-            self.controller.validate()
-        except ValueError as e:
-            message = str(e).removeprefix("TaskSpaceControllerConfig.")
-            raise InputError(f"{where}: controller.{message}") from None
+        _validate_nested(self.controller, "controller", where)
         if self.stop_when is not None:
             self.stop_when.validate(fail)
         self._validate_plant_config(fail)
