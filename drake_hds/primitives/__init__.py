@@ -28,6 +28,7 @@ from drake_hds.primitives.config import (
     LinearAttractorConfig,
     OrientationAttractorConfig,
     PredictionConfig,
+    ReachResponsibility,
     ResponsibilityConfig,
     SigmoidResponsibility,
 )
@@ -96,6 +97,7 @@ __all__ = [
     "PredictionConfig",
     "RelativeOrientation",
     "RelativePosition",
+    "ReachResponsibility",
     "ResponsibilityConfig",
     "SigmoidResponsibility",
     "TaskCoordinate",

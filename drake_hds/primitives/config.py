@@ -168,8 +168,66 @@ class SigmoidResponsibility:
         return len(self.direction)
 
 
+@dataclass
+class ReachResponsibility:
+    """r = 1 / (1 + exp((|s - center| - (reach - margin)) / softness)).
+
+    Whether the arm reaches the situation's point s (a body position in the world): a smooth
+    step that falls from 1 to 0 as the point's distance from the arm's shoulder passes the
+    arm's reach less ``margin``. The reach is the arm's, not a region written for a scene:
+    where ``center`` and ``reach`` are not given, the skill builder measures them on the plant
+    (:func:`drake_hds.skills.build.measure_reach`): ``center`` is the world position of the
+    ``shoulder`` frame's origin (a point that the joints do not move, such as the WAM's
+    ``arm::wam_link1``, where its first two axes meet) and ``reach`` the largest distance from
+    it to the ``tool`` frame's origin over every configuration within the joint limits.
+
+    Attributes:
+        source: "situation" (the ``situation`` input port) or "task_state" (the MP's own y).
+        shoulder: the frame at the centre of the reach, ``"<model>::<frame>"``.
+        tool: the frame that must reach the point (the hand's grasp centre).
+        margin: how much nearer than the full stretch the point must be [m] (the approach
+            distance of the skill and the stretch that a grasp posture cannot use); may be
+            negative for a point that the tool only needs to come near.
+        softness: the width of the step [m] (r = 0.27 and 0.73 at +-softness).
+        center: the shoulder's world position [m] (3); empty: measured.
+        reach: the arm's reach [m]; 0: measured.
+    """
+
+    source: str = "situation"
+    shoulder: str = ""
+    tool: str = ""
+    margin: float = 0.0
+    softness: float = 0.02
+    center: list[float] = field(default_factory=list)
+    reach: float = 0.0
+
+    def validate(self, where: str = "responsibility") -> None:
+        _check_source(where, self.source)
+        if not self.center or not self.reach:
+            for key in ("shoulder", "tool"):
+                value = getattr(self, key)
+                if not isinstance(value, str) or "::" not in value:
+                    _fail(where, key, "a frame '<model>::<frame>' (or center and reach)", value)
+        if not isinstance(self.margin, (int, float)) or not math.isfinite(self.margin):
+            _fail(where, "margin", "a finite number", self.margin)
+        _check_positive(where, "softness", self.softness)
+        if self.center:
+            _check_vector(where, "center", self.center, 3)
+        if self.reach:
+            _check_positive(where, "reach", self.reach)
+
+    @property
+    def measured(self) -> bool:
+        """Whether ``center`` and ``reach`` are known (given, or filled in by the builder)."""
+        return bool(self.center) and bool(self.reach)
+
+    def situation_size(self) -> int:
+        return 3
+
+
 ResponsibilityConfig = (
     ConstantResponsibility | GaussianMixtureResponsibility | SigmoidResponsibility
+    | ReachResponsibility
 )
 
 
@@ -181,12 +239,14 @@ def _check_source(where: str, source) -> None:
 def _check_responsibility(where: str, responsibility) -> None:
     if not isinstance(
         responsibility,
-        (ConstantResponsibility, GaussianMixtureResponsibility, SigmoidResponsibility),
+        (ConstantResponsibility, GaussianMixtureResponsibility, SigmoidResponsibility,
+         ReachResponsibility),
     ):
         _fail(
             where,
             "responsibility",
-            "ConstantResponsibility, GaussianMixtureResponsibility or SigmoidResponsibility",
+            "ConstantResponsibility, GaussianMixtureResponsibility, SigmoidResponsibility or "
+            "ReachResponsibility",
             responsibility,
         )
     responsibility.validate(f"{where}.responsibility")
@@ -529,5 +589,6 @@ __all__ = [
     "OrientationAttractorConfig",
     "PredictionConfig",
     "ResponsibilityConfig",
+    "ReachResponsibility",
     "SigmoidResponsibility",
 ]

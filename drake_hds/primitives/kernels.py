@@ -35,7 +35,7 @@ from drake_hds.kernel import kernel
 # ------------------------------------------------------------------------------ responsibility
 
 #: Codes of the responsibility models in :func:`responsibility`.
-CONSTANT, GAUSSIAN_MIXTURE, SIGMOID = 0, 1, 2
+CONSTANT, GAUSSIAN_MIXTURE, SIGMOID, REACH = 0, 1, 2, 3
 
 
 @kernel
@@ -44,7 +44,9 @@ def responsibility(kind, s, model, K, d):
     (CONSTANT); [centers (K d); 1/widths (K d); weights (K)] for the unnormalised Gaussian
     mixture min(1, sum_k w_k exp(-1/2 |(s - c_k) / sigma_k|^2)) (GAUSSIAN_MIXTURE); or
     [direction (d); threshold; steepness] for the logistic function of steepness
-    (direction . s - threshold), written so that exp never overflows (SIGMOID)."""
+    (direction . s - threshold), written so that exp never overflows (SIGMOID); or
+    [center (d); reach; 1/softness] for the same function of (reach - |s - center|)
+    (REACH)."""
     if kind == CONSTANT:
         return model[0]
     if kind == GAUSSIAN_MIXTURE:
@@ -57,9 +59,14 @@ def responsibility(kind, s, model, K, d):
             r = r + model[2 * K * d + j] * km.exp(-0.5 * q)
         return km.minimum(1.0, r)
     z = 0.0
-    for i in range(d):
-        z = z + model[i] * s[i]
-    z = model[d + 1] * (z - model[d])
+    if kind == REACH:
+        for i in range(d):
+            z = z + (s[i] - model[i]) * (s[i] - model[i])
+        z = model[d + 1] * (model[d] - km.sqrt(z))
+    else:
+        for i in range(d):
+            z = z + model[i] * s[i]
+        z = model[d + 1] * (z - model[d])
     e = km.exp(-km.fabs(z))
     return km.where(z >= 0.0, 1.0 / (1.0 + e), e / (1.0 + e))
 

@@ -34,6 +34,7 @@ from drake_hds.primitives.config import (
     GaussianMixtureResponsibility,
     LinearAttractorConfig,
     OrientationAttractorConfig,
+    ReachResponsibility,
     ResponsibilityConfig,
     SigmoidResponsibility,
 )
@@ -73,6 +74,15 @@ class Responsibility:
             self.kind = k.SIGMOID
             self.model = [*map(float, config.direction), float(config.threshold),
                           float(config.steepness)]
+        elif isinstance(config, ReachResponsibility):
+            if not config.measured:
+                raise ValueError(
+                    f"responsibility: ReachResponsibility: center and reach are measured on "
+                    f"the plant by the skill builder (shoulder {config.shoulder!r}, tool "
+                    f"{config.tool!r}); give both to use it without one, got {config!r}")
+            self.kind = k.REACH
+            self.model = [*map(float, config.center), float(config.reach - config.margin),
+                          1.0 / float(config.softness)]
         else:  # pragma: no cover - validate() rejects other types first.
             raise ValueError(f"responsibility: unknown model {config!r}")
 

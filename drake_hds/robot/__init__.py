@@ -9,6 +9,8 @@ Models live in the project's ``models/`` directory and resolve as ``package://dr
   them).  :class:`HandContact` says how the hand's pads touch an object: point contacts by
   default, compliant hydroelastic in the ``<scene>_hydroelastic`` variants
   (:data:`HAND_CONTACTS`).
+- :func:`measure_reach`: how far the hand gets from the shoulder (:class:`Reach`), for the
+  responsibilities that fall off beyond it.
 - :func:`set_robot_configuration` / :func:`set_default_robot_configuration` set the arm and hand
   (with the coupled hand joints consistent); :func:`solve_arm_ik` solves for a hand pose.
 - :data:`POSTURES`: named arm postures; :data:`READY_Q_ARM`, the book-independent ready posture
@@ -24,6 +26,7 @@ Models live in the project's ``models/`` directory and resolve as ``package://dr
 from drake_hds.robot._control import JointPdController, JointPdGains, add_joint_pd_controller
 from drake_hds.robot._demo import GraspPlanConfig, add_frontal_grasp_demo, frontal_grasp_plan
 from drake_hds.robot._ik import solve_arm_ik
+from drake_hds.robot._reach import Reach, measure_reach
 from drake_hds.robot._scene import (
     DEFAULT_HAND_CONTACT,
     FRONTAL_PRE_GRASP_Q_ARM,
@@ -62,6 +65,7 @@ __all__ = [
     "HandContact",
     "JointPdController",
     "JointPdGains",
+    "Reach",
     "RobotScene",
     "add_frontal_grasp_demo",
     "add_joint_pd_controller",
@@ -73,6 +77,7 @@ __all__ = [
     "hand_pad_geometries",
     "resolve_scene",
     "resolve_scene_file",
+    "measure_reach",
     "scene_names",
     "set_default_robot_configuration",
     "set_robot_configuration",
