@@ -73,7 +73,8 @@ def cholesky_solve(A, b):
 
 @compiled
 def desired_acceleration(J, bias, G, v, merged, gains, commands, activations, regularization,
-                         null_regularization, blending, damping, limit_gain, margin, q_R, v_R,
+                         null_regularization, blending, damping, limit_gain, margin,
+                         posture_gain, q_posture, q_R, v_R,
                          q_lower, q_upper, n_arm, velocity_gain, velocity_scale, v_lower,
                          v_upper, vdot):
     """vdot_R (n_R) into ``vdot``.
@@ -86,6 +87,7 @@ def desired_acceleration(J, bias, G, v, merged, gains, commands, activations, re
         gains, commands, activations: (T,) each task row's k, ydot_des and a.
         q_lower, q_upper: the controlled joints' limits (inf: none); v_lower, v_upper the arm
             joints' velocity limits.
+        posture_gain, q_posture: k_q and the controlled joints' posture (NaN: none).
     """
     M = J.shape[0]
     n_R = G.shape[1]
@@ -110,9 +112,11 @@ def desired_acceleration(J, bias, G, v, merged, gains, commands, activations, re
             target[m] = weighted[m] / W[m] - bias[m]
         else:
             target[m] = -bias[m]
-    # xi = d v_R + k_l grad H (the joint-limit barrier).
+    # xi = d v_R + k_l grad H (the joint-limit barrier) + k_q (q_R - q_posture).
     xi = damping * v_R
     for j in range(n_R):
+        if np.isfinite(q_posture[j]):
+            xi[j] += posture_gain * (q_R[j] - q_posture[j])
         if np.isfinite(q_upper[j]):
             xi[j] += limit_gain * margin * limit_barrier_gradient(
                 (q_R[j] - (q_upper[j] - margin)) / margin)
@@ -174,9 +178,9 @@ def followed_velocity(v, free_starts, followed_w2, followed_u2, v_out):
 def controller_acceleration(J, bias, G, v, follow, free_starts, followed_w2, followed_u2,
                             values, command_index, activation_index, merged, gains,
                             regularization, null_regularization, blending, damping,
-                            limit_gain, margin, q_R, v_R, q_lower, q_upper, n_arm,
-                            velocity_gain, velocity_scale, v_lower, v_upper, v_followed,
-                            vdot):
+                            limit_gain, margin, posture_gain, q_posture, q_R, v_R, q_lower,
+                            q_upper, n_arm, velocity_gain, velocity_scale, v_lower, v_upper,
+                            v_followed, vdot):
     """The controller's step in one call: checks the task inputs (``values``: every command
     and activation, read through ``command_index`` and ``activation_index``), bounds the
     free bodies' followed velocity and computes vdot_R (:func:`desired_acceleration`).
@@ -200,7 +204,8 @@ def controller_acceleration(J, bias, G, v, follow, free_starts, followed_w2, fol
     if follow and followed_velocity(v, free_starts, followed_w2, followed_u2, v_followed):
         return FOLLOWED
     desired_acceleration(J, bias, G, v, merged, gains, commands, activations, regularization,
-                         null_regularization, blending, damping, limit_gain, margin, q_R, v_R,
+                         null_regularization, blending, damping, limit_gain, margin,
+                         posture_gain, q_posture, q_R, v_R,
                          q_lower, q_upper, n_arm, velocity_gain, velocity_scale, v_lower,
                          v_upper, vdot)
     return DONE

@@ -65,6 +65,10 @@ class TaskSpaceControllerConfig:
             pushes a joint inside the limit zone back out of it.
         joint_limit_margin: width m (rad, or m for prismatic joints) of the zone inside each
             position limit where the joint-limit gradient acts.
+        posture_gain: k_q in xi, 1/s^2: the pull of the arm towards its ``posture`` (the
+            constructor's argument; without one there is none) in the tasks' null space. With
+            no task active the null space is everything, and the arm returns to the posture
+            (critically damped for k_q = d^2 / 4, the default 25 with d = 10).
         hand_joint_inertia: I_h (kg m^2), the diagonal virtual inertia that replaces the
             hand's own inertia in the hand part (see :class:`TaskSpaceInverseDynamics`).
         joint_velocity_gain: k_v, 1/s, of the arm's velocity limits: each arm joint's
@@ -89,6 +93,7 @@ class TaskSpaceControllerConfig:
     joint_damping: float = 10.0
     joint_limit_gain: float = 100.0
     joint_limit_margin: float = 0.3
+    posture_gain: float = 25.0
     hand_joint_inertia: float = 0.01
     joint_velocity_gain: float = 0.0
     joint_velocity_limit_scale: float = 1.0
@@ -108,7 +113,8 @@ class TaskSpaceControllerConfig:
             value = getattr(self, key)
             if not _is_number(value) or not math.isfinite(value) or value <= 0:
                 _fail(key, "a finite number > 0", value)
-        for key in ("joint_damping", "joint_limit_gain", "joint_velocity_gain"):
+        for key in ("joint_damping", "joint_limit_gain", "joint_velocity_gain",
+                    "posture_gain"):
             value = getattr(self, key)
             if not _is_number(value) or not math.isfinite(value) or value < 0:
                 _fail(key, "a finite number >= 0", value)
@@ -222,8 +228,9 @@ class TaskSpaceInverseDynamics(LeafSystem):
     damping and springs. Contact forces and the object's acceleration are not modelled: a
     task relative to a moving object sees the object's motion through ydot_curr only.
 
-    **Null space.** xi = d v_R + k_l grad H, where H is a barrier potential in the zone of
-    width m (``joint_limit_margin``) inside each position limit l, u and 0 between:
+    **Null space.** xi = d v_R + k_l grad H + k_q (q_arm - q_posture), where H is a barrier
+    potential in the zone of width m (``joint_limit_margin``) inside each position limit l, u
+    and 0 between:
     grad_j = m s / (1 - s) with s = (q_j - (u_j - m)) / m near the upper limit (and with the
     opposite sign near the lower one), continued linearly beyond s = 0.95
     (:func:`drake_hds.control.kernels.limit_barrier_gradient`). A joint entering the zone
@@ -240,6 +247,10 @@ class TaskSpaceInverseDynamics(LeafSystem):
     the task directions (1e-2 for lambda = 1e-4 and a 0.1 m singular value), which would
     disturb the tasks. With lambda_N = 1e-10 the leak is below 1e-8. Joint-limit avoidance
     acts in the null space only: a task that itself drives a joint into its limit wins.
+    The posture term (``posture``, ``posture_gain`` k_q; arm joints only) resolves the arm's
+    redundancy towards a posture, the ready posture in the skill hierarchy: the elbow stays
+    near where it is at rest, which keeps J2 and the other joints off their limits where the
+    tasks leave a choice, and with no task active (every skill off) the arm returns there.
 
     **Blending.** W_y = diag(w(a)) (:func:`blending_weights`, same law for J# with lambda
     and for N with lambda_N). With the paper's w = a, J# is continuous in a for lambda > 0,
@@ -319,6 +330,7 @@ class TaskSpaceInverseDynamics(LeafSystem):
         couplings: Sequence[tuple[Joint, Joint, float]] = (),
         tasks: Sequence[TaskCoordinate],
         config: TaskSpaceControllerConfig | None = None,
+        posture: Sequence[float] | None = None,
     ):
         """Declares the ports.
 
@@ -331,6 +343,8 @@ class TaskSpaceInverseDynamics(LeafSystem):
                 BarrettHand's distal joints; the follower must not be controlled itself.
             tasks: the task coordinates, with distinct names (each gets two input ports).
             config: gains; the default TaskSpaceControllerConfig() if None. Not modified.
+            posture: (len(arm_joints),) the arm joints' rest positions that the null space
+                pulls towards with ``config.posture_gain``; None: no pull.
 
         Raises:
             ValueError: naming the argument or config key that is not as expected.
@@ -408,6 +422,15 @@ class TaskSpaceInverseDynamics(LeafSystem):
         self._lower_zone_start = self._q_lower[self._lower_index] + m
         self._n_arm = len(arm_joints)
         self._n_R = len(v_index)
+        # The posture target per controlled joint; NaN where none (the hand, or no posture).
+        self._q_posture = np.full(self._n_R, np.nan)
+        if posture is not None:
+            posture = np.asarray(posture, dtype=float)
+            if posture.shape != (self._n_arm,) or not np.isfinite(posture).all():
+                raise ValueError(
+                    f"TaskSpaceInverseDynamics.posture: expected {self._n_arm} finite joint "
+                    f"positions (one per arm joint), got {posture!r}")
+            self._q_posture[:self._n_arm] = posture
         # G (nv x n_R): v = G v_R on the robot, with coupled joints following their leaders.
         self._G = np.zeros((nv, self._n_R))
         self._G[self._v_R, np.arange(self._n_R)] = 1.0
@@ -678,7 +701,8 @@ class TaskSpaceInverseDynamics(LeafSystem):
                 self._command_index, self._activation_index, self._merged_row,
                 self._row_gain, cfg.regularization, cfg.null_space_regularization,
                 self._blending, cfg.joint_damping, cfg.joint_limit_gain,
-                cfg.joint_limit_margin, x[self._q_R], x[nq + self._v_R], self._q_lower,
+                cfg.joint_limit_margin, cfg.posture_gain, self._q_posture, x[self._q_R],
+                x[nq + self._v_R], self._q_lower,
                 self._q_upper, self._n_arm, cfg.joint_velocity_gain,
                 cfg.joint_velocity_limit_scale, self._v_lower, self._v_upper, v_followed, vdot)
         status = kernels.controller_acceleration(J, bias, self._G, v, True, *args)
@@ -764,6 +788,7 @@ class MergedTaskSpaceInverseDynamics(TaskSpaceInverseDynamics):
         couplings: Sequence[tuple[Joint, Joint, float]] = (),
         primitives: Sequence[tuple[str, Sequence[TaskCoordinate]]],
         config: TaskSpaceControllerConfig | None = None,
+        posture: Sequence[float] | None = None,
     ):
         """As :class:`TaskSpaceInverseDynamics`, with ``kinematics`` the TaskKinematics that
         evaluates the tasks (each must be one of its coordinates, by name) and ``primitives``
@@ -778,6 +803,7 @@ class MergedTaskSpaceInverseDynamics(TaskSpaceInverseDynamics):
         super().__init__(
             plant, arm_joints=arm_joints, hand_joints=hand_joints, couplings=couplings,
             tasks=[t for _, parts in self._primitives for t in parts], config=config,
+            posture=posture,
         )
 
     def _declare_task_inputs(self, tasks: list[TaskCoordinate]) -> None:
