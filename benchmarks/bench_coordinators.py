@@ -97,6 +97,11 @@ def table(reports: dict[str, dict], commands: dict[str, list], argv: list[str] =
         for name, key in ROWS:
             cells = [_cell(column, key) for column in report["columns"]]
             lines.append(f"| {scenario} | {name} | " + " | ".join(cells) + " |")
+        outcomes = sorted({o for column in report["columns"] for o in column.get("outcomes", {})})
+        if outcomes:
+            cells = [", ".join(f"{o} {column.get('outcomes', {}).get(o, 0)}" for o in outcomes)
+                     for column in report["columns"]]
+            lines.append(f"| {scenario} | outcomes | " + " | ".join(cells) + " |")
         contacts = [column.get("obstacle_contacts", {"runs": 0}) for column in report["columns"]]
         if any(c["runs"] for c in contacts):
             cells = [f"{c['touched']}/{c['runs']}" if c["runs"] else "-" for c in contacts]

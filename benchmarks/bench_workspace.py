@@ -171,8 +171,9 @@ def failure_cause(summary: dict) -> str | None:
 
 
 def _record(pose: Pose, overrides: list[str], out_dir: Path, summary: dict) -> dict:
-    keys = ("success", "skill", "lift_time", "final_object_height", "fingers_in_contact",
-            "sim_time", "wall_time", "real_time_factor", "error")
+    keys = ("success", "skill", "outcome", "lift_time", "final_object_height",
+            "fingers_in_contact", "predicted_cost_rise_time", "sim_time", "wall_time",
+            "real_time_factor", "error")
     record = {
         "kind": pose.kind, "index": pose.index, "scene": pose.scene,
         "book_position": list(pose.p_WB), "book_rpy_deg": list(pose.rpy_WB_deg),
@@ -250,9 +251,22 @@ def success_rates(records: list[dict]) -> dict[str, dict]:
     return rates
 
 
+#: The upright poses are the frontal grasp's: each should be lifted by Frontal within this
+#: time [s] of the run (the undisturbed run lifts at about 3.3 s); a later lift, or another
+#: skill, means that something (a predicted cost, a lost responsibility) held Frontal back.
+FRONTAL_LIFT_TIME = 4.5
+
+
+def frontal_in_time(record: dict) -> bool:
+    """An upright pose lifted by Frontal within FRONTAL_LIFT_TIME."""
+    return (record["success"] and record["skill"] == "Frontal"
+            and record["lift_time"] is not None and record["lift_time"] <= FRONTAL_LIFT_TIME)
+
+
 def _print_report(records: list[dict], rates: dict[str, dict]) -> None:
     header = (f"{'kind':7s} {'k':>2s} {'x':>6s} {'y':>7s} {'yaw':>6s}  {'ok':3s} "
-              f"{'skill':16s} {'lift s':>6s} {'height cm':>9s} {'fingers':7s} {'wall s':>6s}")
+              f"{'skill':16s} {'lift s':>6s} {'height cm':>9s} {'fingers':7s} {'cost s':>6s} "
+              f"{'wall s':>6s}")
     print()
     print(header)
     print("-" * len(header))
@@ -264,12 +278,19 @@ def _print_report(records: list[dict], rates: dict[str, dict]) -> None:
             f"{_fmt(r['lift_time'], '6.2f'):>6s} "
             f"{_fmt(_cm(r['final_object_height']), '9.1f'):>9s} "
             f"{','.join(r['fingers_in_contact'] or []) or '-':7s} "
+            f"{_fmt(r.get('predicted_cost_rise_time'), '6.2f'):>6s} "
             f"{_fmt(r['wall_time'], '6.1f'):>6s}"
         )
     print()
     for kind, rate in rates.items():
         share = "-" if rate["rate"] is None else f"{100 * rate['rate']:.0f} %"
         print(f"success {kind:8s} {rate['successes']:3d} / {rate['runs']:<3d} {share}")
+    upright = [r for r in records if r["kind"] == "upright"]
+    if upright:
+        late = [r for r in upright if not frontal_in_time(r)]
+        print(f"upright lifted by Frontal within {FRONTAL_LIFT_TIME:g} s: "
+              f"{len(upright) - len(late)} / {len(upright)}"
+              + (f" (not: {', '.join(str(r['index']) for r in late)})" if late else ""))
     failures = [r for r in records if not r["success"]]
     if failures:
         print(f"\nfailures ({len(failures)}):")

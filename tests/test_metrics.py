@@ -166,10 +166,38 @@ def test_the_outcome_names_what_became_of_the_object_in_order():
         args = {"diverged": False, "success": False, "left_table": None, "dropped": False}
         return metrics.outcome(**{**args, **kw})
 
-    assert outcome() == "not_lifted"
+    assert outcome() == "not_finished"
     assert outcome(success=True) == "lifted"
     assert outcome(dropped=True) == "dropped"
+    assert outcome(stalled=True) == "stalled"
+    # Out of reach and so without progress: the reach is the news.
+    assert outcome(out_of_reach=True, stalled=True) == "out_of_reach"
     # Dropped off the table: the fall is the news; a diverged run says nothing else.
-    assert outcome(dropped=True, left_table=4.2) == "off_table"
+    assert outcome(dropped=True, left_table=4.2) == "left_table"
     assert outcome(success=True, diverged=True, left_table=1.0) == "diverged"
-    assert set(metrics.OUTCOMES) == {"diverged", "off_table", "lifted", "dropped", "not_lifted"}
+    assert metrics.OUTCOMES == ("diverged", "left_table", "lifted", "dropped", "out_of_reach",
+                                "stalled", "not_finished")
+
+
+def test_progress_is_an_event_or_an_active_primitive_coming_nearer_its_goal():
+    t = np.arange(0.0, 10.0, 0.01)
+    on = (t >= 1.0).astype(float)
+    # A primitive on from 1 s whose goal distance falls from 1 to 0 between 1 s and 3 s, then
+    # stays: its last progress is the sample where it has come 0.05 nearer for the last time.
+    g = np.clip(1.0 - (t - 1.0) / 2.0, 0.0, 1.0)
+    events = {"Reach": {"on": [1.0], "off": []}}
+    last = metrics.last_progress(t, events, {"Reach": (on, g)})
+    assert 2.9 <= last <= 3.0
+    assert metrics.stalled(t, events, {"Reach": (on, g)}, start=0.5)
+    # The same with the goal distance still falling at the end: no stall.
+    slow = np.clip(1.0 - (t - 1.0) / 9.0, 0.0, 1.0)
+    assert not metrics.stalled(t, events, {"Reach": (on, slow)}, start=0.5)
+    # A goal distance that chatters by less than STALL_PROGRESS is no progress.
+    chatter = 0.5 + 0.02 * np.sin(20 * t)
+    assert metrics.last_progress(t, events, {"Reach": (on, chatter)}) == 1.0
+    # An event within the last STALL_TIME is progress; a primitive that is off makes none.
+    assert not metrics.stalled(t, {"Reach": {"on": [8.5], "off": []}}, {}, start=0.5)
+    assert metrics.last_progress(t, {}, {"Reach": (np.zeros_like(t), g)}) is None
+    assert metrics.stalled(t, {}, {"Reach": (np.zeros_like(t), g)}, start=0.5)
+    # A run shorter than STALL_TIME after the root came on cannot have stalled.
+    assert not metrics.stalled(t[:200], {}, {}, start=0.5)

@@ -220,7 +220,7 @@ def _bad_spec(tmp_path: Path, old: str, new: str) -> Path:
          r"bad_spec.yaml: .*Grsp"),
         ("W_i: [[3.6, -4.0, -4.0],\n          [-4.0, 3.6, -4.0],\n",
          "W_i: [[3.6, -4.0, -4.0],\n", r"bad_spec.yaml: .*W_i"),
-        ("w_r: 1.5", "w_r: .nan", r"bad_spec.yaml: .*w_r: expected a number, got NaN"),
+        ("w_r: 4.0", "w_r: .nan", r"bad_spec.yaml: .*w_r: expected a number, got NaN"),
     ],
     ids=["unknown-mp", "w_i-shape", "nan-weight"],
 )
@@ -276,7 +276,8 @@ def test_simulate_writes_every_result(tmp_path):
     assert set(summary) >= {"scenario", "success", "skill", "events", "lift_time",
                             "final_object_height", "sim_time", "wall_time", "real_time_factor"}
     assert summary["success"] is False and summary["lift_time"] is None
-    assert summary["outcome"] == "not_lifted" and summary["object"] == "book"
+    # Nothing was activated, and 0.3 s is shorter than a stall: the run was cut short.
+    assert summary["outcome"] == "not_finished" and summary["object"] == "book"
     assert summary["sim_time"] == pytest.approx(0.3)
     assert summary["events"]["Grasp-Box"] == {"on": [], "off": []}
     signals = np.load(out / "signals.npz")

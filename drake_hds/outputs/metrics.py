@@ -52,21 +52,75 @@ def activation_events(
             for name, a in activations.items()}
 
 
+#: stalled: this long [s] at the end of a run without progress, where progress is an on/off
+#: event of any activation or an active primitive's goal distance falling by STALL_PROGRESS.
+STALL_TIME = 2.0
+STALL_PROGRESS = 0.05
+
 #: The values of a run's ``outcome``, in the order :func:`outcome` decides them.
-OUTCOMES: tuple[str, ...] = ("diverged", "off_table", "lifted", "dropped", "not_lifted")
+OUTCOMES: tuple[str, ...] = ("diverged", "left_table", "lifted", "dropped", "out_of_reach",
+                             "stalled", "not_finished")
 
 
-def outcome(*, diverged: bool, success: bool, left_table: float | None, dropped: bool) -> str:
-    """What became of the object, in one word: ``"diverged"`` (the run stopped with an
-    error), ``"off_table"`` (it fell off the table), ``"lifted"`` (success: held up at the
-    end), ``"dropped"`` (lifted and fallen back), else ``"not_lifted"``."""
+def outcome(*, diverged: bool, success: bool, left_table: float | None, dropped: bool,
+            out_of_reach: bool = False, stalled: bool = False) -> str:
+    """How the run ended, in one word, the first that holds: ``"diverged"`` (it stopped with
+    an error), ``"left_table"`` (the object fell off the table), ``"lifted"`` (success: held
+    up at the end), ``"dropped"`` (lifted and fallen back), ``"out_of_reach"`` (no skill on
+    at the end and the object beyond the arm's reach), ``"stalled"`` (no progress for the
+    last STALL_TIME, :func:`stalled`), else ``"not_finished"`` (still progressing when the
+    run ended)."""
     if diverged:
         return "diverged"
     if left_table is not None:
-        return "off_table"
+        return "left_table"
     if success:
         return "lifted"
-    return "dropped" if dropped else "not_lifted"
+    if dropped:
+        return "dropped"
+    if out_of_reach:
+        return "out_of_reach"
+    return "stalled" if stalled else "not_finished"
+
+
+def last_progress(
+    t: np.ndarray,
+    events: Mapping[str, Mapping[str, Sequence[float]]],
+    primitives: Mapping[str, tuple[np.ndarray, np.ndarray]],
+) -> float | None:
+    """The last time [s] that the hierarchy made progress: the last on/off event, or the last
+    sample at which an active primitive (activation above ON_LEVEL) had come STALL_PROGRESS
+    nearer its goal than at any earlier active sample since it was last at least that far
+    (a running maximum of its goal distance, reset by that much progress). None if it never
+    did.
+
+    Args:
+        t: (N,) sample times.
+        events: :func:`activation_events` of the run.
+        primitives: name -> (activation (N,), goal distance (N,)) of each primitive.
+    """
+    times = [x for e in events.values() for x in (*e["on"], *e["off"])]
+    for activation, g in primitives.values():
+        top = None
+        for i in np.flatnonzero(np.asarray(activation) > ON_LEVEL):
+            gi = float(g[i])
+            if top is None or gi > top:
+                top = gi
+            elif top - gi >= STALL_PROGRESS:
+                times.append(float(t[i]))
+                top = gi
+    return rounded_time(max(times)) if times else None
+
+
+def stalled(t: np.ndarray, events, primitives, *, start: float = 0.0) -> bool:
+    """Whether the run made no progress (:func:`last_progress`) in its last STALL_TIME,
+    counting from ``start`` (the root's activation time) for a run that made none at all;
+    False for a run shorter than that."""
+    end = float(t[-1])
+    if end - start < STALL_TIME:
+        return False
+    last = last_progress(t, events, primitives)
+    return end - (start if last is None else max(last, start)) >= STALL_TIME
 
 
 def completed_skill(

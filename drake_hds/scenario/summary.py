@@ -11,6 +11,7 @@ from drake_hds.errors import SimulationDivergedError
 from drake_hds.outputs import metrics
 from drake_hds.outputs.metrics import CONTACT_FORCE, SUCCESS_FINGERS, SUCCESS_HEIGHT
 from drake_hds.prediction import PredictionCost
+from drake_hds.primitives.laws import Responsibility
 from drake_hds.primitives.task_coordinates import HeightAboveTable
 from drake_hds.robot import RobotScene, hand_contact_forces
 from drake_hds.scenario.build import ScenarioDiagram
@@ -186,6 +187,23 @@ def _lift_time(built, signals: dict[str, np.ndarray]) -> float | None:
     return metrics.lift_time(t, height, held_load=signals["object.grasp"][1], weight=weight)
 
 
+def beyond_reach(built: ScenarioDiagram, position) -> bool:
+    """Whether the target object at ``position`` (world, 3) is beyond every reach
+    responsibility of the parts that read its situation (each below 1/2); False where no part
+    has one."""
+    target = f"{built.target_name}::{built.target.name()}"
+    models = [r for body, r in built.hierarchy.reach.values() if body == target]
+    return bool(models) and all(Responsibility(r)(position) < 0.5 for r in models)
+
+
+def arm_from_ready(built: ScenarioDiagram, context) -> float:
+    """The largest distance [rad] of an arm joint from the scene's ready posture."""
+    scene = built.scene
+    plant_context = scene.plant.GetMyContextFromRoot(context)
+    q = np.array([j.GetOnePosition(plant_context) for j in scene.arm_joints])
+    return float(np.max(np.abs(q - scene.nominal_q_arm)))
+
+
 def summarize(
     built: ScenarioDiagram,
     signals: dict[str, np.ndarray],
@@ -211,8 +229,13 @@ def summarize(
     not lifted); ``left_table`` (the first time [s] it was
     more than LEFT_TABLE_DEPTH below the table top, i.e. it fell off the table, or null);
     ``dropped`` (it was lifted above SUCCESS_HEIGHT and came back below LIFT_HEIGHT);
-    ``outcome`` (one of :data:`~drake_hds.outputs.metrics.OUTCOMES`: diverged, off_table,
-    lifted, dropped or not_lifted, see :func:`~drake_hds.outputs.metrics.outcome`);
+    ``outcome`` (one of :data:`~drake_hds.outputs.metrics.OUTCOMES`, the first that holds:
+    diverged; left_table; lifted (success); dropped; out_of_reach (at the end no child of the
+    root is on, and the object is beyond every reach responsibility of the parts that read
+    it, :func:`beyond_reach`); stalled (no on/off event and no active primitive coming
+    STALL_PROGRESS (0.05) nearer its goal in the last STALL_TIME (2 s)); else not_finished,
+    see :func:`~drake_hds.outputs.metrics.outcome`); ``arm_from_ready`` (the largest arm
+    joint distance from the ready posture at the end [rad]);
     ``disturbance_time`` (the start of the first disturbance [s], or null; of one that starts
     after an event, when it did); ``disturbance_windows`` (each disturbance's [start, end] as it
     happened; one whose trigger never fired is left out); ``reaction_time`` (from then to the
@@ -255,6 +278,11 @@ def summarize(
     success = error is None and final_height >= SUCCESS_HEIGHT and len(fingers) >= SUCCESS_FINGERS
     left_table = metrics.left_table_time(t, height)
     dropped = metrics.dropped(t, height)
+    final_position = [float(v) for v in signals["object.pose"][4:, -1]]
+    root_on = any(activations[c][-1] > metrics.EVENT_OFF
+                  for c in spec.skills[spec.root].children if c in activations)
+    progress = {n: (signals[f"{n}.activation"], signals[f"{n}.g"]) for n in spec.primitives
+                if f"{n}.activation" in signals and f"{n}.g" in signals}
     summary = {
         "scenario": built.scenario.name,
         "object": built.target_name,
@@ -264,8 +292,11 @@ def summarize(
         "lift_time": _lift_time(built, signals),
         "left_table": left_table,
         "dropped": dropped,
-        "outcome": metrics.outcome(diverged=error is not None, success=bool(success),
-                                   left_table=left_table, dropped=dropped),
+        "outcome": metrics.outcome(
+            diverged=error is not None, success=bool(success), left_table=left_table,
+            dropped=dropped, out_of_reach=not root_on and beyond_reach(built, final_position),
+            stalled=metrics.stalled(t, events, progress,
+                                    start=built.scenario.activation_time)),
         "disturbance_time": disturbance_time,
         "disturbance_windows": [[d.start, d.start + d.duration] for d in disturbances],
         "reaction_time": metrics.reaction_time(t, activations, disturbance_time, reference),
@@ -281,7 +312,8 @@ def summarize(
             t, signals["hand.velocity"], start=built.scenario.activation_time
         ),
         "final_object_height": final_height,
-        "final_object_position": [float(v) for v in signals["object.pose"][4:, -1]],
+        "final_object_position": final_position,
+        "arm_from_ready": arm_from_ready(built, context),
         "fingers_in_contact": fingers,
         "sim_time": sim_time,
         "stopped": _stop_reason(built, summary_time=sim_time, error=error,

@@ -91,12 +91,13 @@ from drake_hds.primitives import (
     LinearAttractorLaw,
     MovementPrimitive,
     PartLaw,
+    ReachResponsibility,
     TaskKinematics,
 )
 from drake_hds.primitives import task_coordinates as tc
 from drake_hds.primitives.laws import make_law
 from drake_hds.primitives.task_coordinates import TaskCoordinate
-from drake_hds.robot import HAND_COUPLINGS, RobotScene
+from drake_hds.robot import HAND_COUPLINGS, Reach, RobotScene, measure_reach
 from drake_hds.skills.graph import HierarchyGraph, part_name
 from drake_hds.skills.situation import BodySituation
 from drake_hds.skills.spec import (
@@ -275,6 +276,28 @@ def part_law(name: str, part: PrimitivePart) -> PartLaw:
     return make_law(config)
 
 
+def with_measured_reach(part: PrimitivePart, plant, where: str,
+                        reaches: dict[tuple[str, str], Reach] | None = None) -> PrimitivePart:
+    """``part`` with its :class:`~drake_hds.primitives.ReachResponsibility`'s ``center`` and
+    ``reach`` measured on ``plant`` (:func:`~drake_hds.robot.measure_reach`) where the spec
+    leaves them out; any other part unchanged. ``reaches`` caches measurements by (shoulder,
+    tool) frame names; ``where`` is the part's key for messages."""
+    r = part.primitive.responsibility
+    if not isinstance(r, ReachResponsibility) or r.measured:
+        return part
+    reaches = {} if reaches is None else reaches
+    key = (r.shoulder, r.tool)
+    if key not in reaches:
+        shoulder = find_in_plant(plant, r.shoulder, "frame", f"{where}.responsibility.shoulder")
+        tool = find_in_plant(plant, r.tool, "frame", f"{where}.responsibility.tool")
+        reaches[key] = measure_reach(plant, shoulder, tool)
+    reach = reaches[key]
+    measured = dataclasses.replace(r, center=[float(c) for c in reach.center],
+                                   reach=reach.radius)
+    return dataclasses.replace(
+        part, primitive=dataclasses.replace(part.primitive, responsibility=measured))
+
+
 def situation_bodies(spec: SkillSpec, plant) -> dict[tuple[str, int], RigidBody]:
     """(primitive, part index) -> the body whose situation the part's responsibility reads."""
     where = spec.source or "<skill spec>"
@@ -367,6 +390,9 @@ class SkillHierarchyDiagram:
         time_step: the MPs' and ADs' step (0: continuous).
         coordinator: ``"activation_dynamics"`` or ``"behaviour_tree"``.
         tree: the :class:`~drake_hds.coordination.BehaviourTreeCoordinator`, or None.
+        reach: part (task) name -> (the body its situation reads, ``"<model>::<body>"``; its
+            ReachResponsibility with ``center`` and ``reach`` measured), for every part that
+            has one.
     """
 
     diagram: Diagram
@@ -385,6 +411,7 @@ class SkillHierarchyDiagram:
     blocks: list[StateBlock] = field(default_factory=list)
     coordinator: str = "activation_dynamics"
     tree: BehaviourTreeCoordinator | None = None
+    reach: dict[str, tuple[str, ReachResponsibility]] = field(default_factory=dict)
 
     def StateLayout(self) -> list[StateBlock]:
         """The blocks of the state vector: one per AD, then one per MP (then the tree)."""
@@ -549,10 +576,17 @@ def BuildSkillHierarchyDiagram(
 
     # The primitives.
     mp_systems: dict[str, MovementPrimitive] = {}
+    reaches: dict[tuple[str, str], Reach] = {}
+    reach: dict[str, tuple[str, ReachResponsibility]] = {}
     for mp_name, mp_spec in spec.primitives.items():
         laws, task_starts, situation_starts = [], [], []
         for k, part in enumerate(mp_spec.parts):
             pname = part_name(mp_name, mp_spec, part)
+            part = with_measured_reach(part, plant, f"{where}: primitives.{mp_name}.parts[{k}]"
+                                       ".primitive", reaches)
+            if isinstance(part.primitive.responsibility, ReachResponsibility):
+                reach[pname] = (part.situation.body if part.situation else "",
+                                part.primitive.responsibility)
             law = part_law(pname, part)
             laws.append(law)
             task_starts.append(kinematics.task_state_slice(
@@ -633,7 +667,7 @@ def BuildSkillHierarchyDiagram(
         hand_joints=scene.hand_actuated_joints, couplings=hand_couplings(scene),
         primitives=[(mp_name, [coordinates[p] for p in graph.parts[mp_name]])
                     for mp_name in spec.primitives],
-        config=config,
+        config=config, posture=scene.nominal_q_arm,
     ))
     builder.Connect(kinematics.get_jacobians_output_port(),
                     controller.get_task_jacobians_input_port())
@@ -724,7 +758,7 @@ def BuildSkillHierarchyDiagram(
         primitives={m: list(p) for m, p in graph.parts.items()}, names=names,
         mp_systems=mp_systems, ad_systems=ad_systems, kinematics=kinematics,
         controller=controller, situation=situation, time_step=time_step, blocks=blocks,
-        coordinator=coordinator, tree=tree,
+        coordinator=coordinator, tree=tree, reach=reach,
     )
 
 
@@ -765,5 +799,6 @@ __all__ = [
     "hand_couplings",
     "make_coordinate",
     "part_law",
+    "with_measured_reach",
     "situation_bodies",
 ]

@@ -15,7 +15,9 @@
    ``dropped``, ``not lifted`` (lift_time null), ``lifted too low`` (final height below
    SUCCESS_HEIGHT), ``not grasped`` (fewer than SUCCESS_FINGERS fingers on the book at the
    end), else ``other``.
-6. The completed skills: how many runs ended with each skill (``none``: no skill completed).
+6. The outcomes (summary.json's ``outcome``: lifted, out_of_reach, stalled, ...; a run that
+   raised without a summary: diverged or error), how many runs ended each way. The
+   completed skills: how many runs ended with each skill (``none``: no skill completed).
 7. In a scene with obstacles: how many runs touched one (``robot_obstacle_contact`` not null)
    of the runs that report it.
 """
@@ -84,6 +86,15 @@ def failure_cause(record: dict) -> str | None:
     return "other"
 
 
+def record_outcome(record: dict) -> str:
+    """The run's ``outcome`` (its summary's; ``"diverged"`` for a run that raised, ``"error"``
+    for one that has no summary)."""
+    summary = record.get("summary") or {}
+    if "outcome" in summary:
+        return summary["outcome"]
+    return "diverged" if "SimulationDivergedError" in str(record.get("error", "")) else "error"
+
+
 def _rate(records: list[dict]) -> dict:
     n = len(records)
     k = sum(succeeded(r) for r in records)
@@ -138,10 +149,13 @@ def _bins(plan: SweepPlan, records: list[dict]) -> dict[str, list[dict]]:
 def _column(label: str, records: list[dict], bins: dict[str, list[dict]]) -> dict:
     causes: dict[str, int] = {}
     skills: dict[str, int] = {}
+    outcomes: dict[str, int] = {}
     for r in records:
         cause = failure_cause(r)
         if cause is not None:
             causes[cause] = causes.get(cause, 0) + 1
+        ended = record_outcome(r)
+        outcomes[ended] = outcomes.get(ended, 0) + 1
         skill = (r.get("summary") or {}).get("skill") or "none"
         skills[skill] = skills.get(skill, 0) + 1
     by_key = {
@@ -157,6 +171,7 @@ def _column(label: str, records: list[dict], bins: dict[str, list[dict]]) -> dic
         "max_torque_jump": _distribution(records, "max_torque_jump"),
         "hand_rms_jerk": _distribution(records, "hand_rms_jerk"),
         "obstacle_contacts": _obstacle_contacts(records),
+        "outcomes": dict(sorted(outcomes.items(), key=lambda kv: (-kv[1], kv[0]))),
         "failures": dict(sorted(causes.items(), key=lambda kv: (-kv[1], kv[0]))),
         "skills": dict(sorted(skills.items(), key=lambda kv: (-kv[1], kv[0]))),
         "by_key": by_key,
@@ -175,7 +190,8 @@ def build_report(plan: SweepPlan, records: list[dict]) -> dict:
     """The content of report.json: ``sweep`` (the parameters, without the base scenario),
     ``runs``, ``columns`` (fact 1; each with ``label``, ``success``, ``errors``,
     ``lift_time``, ``reaction_time``, ``max_torque_jump``, ``hand_rms_jerk``,
-    ``obstacle_contacts``, ``failures``, ``skills``, ``by_key``) and ``figures`` (filled in
+    ``obstacle_contacts``, ``outcomes``, ``failures``, ``skills``, ``by_key``) and
+    ``figures`` (filled in
     by :func:`write_report`)."""
     parameters = {k: v for k, v in plan.parameters().items() if k != "base_scenario"}
     bins = _bins(plan, records)
@@ -239,7 +255,8 @@ def format_markdown(report: dict) -> str:
         rows = [[b["bin"], *(_percent(c["by_key"][key][k]) for c in columns)]
                 for k, b in enumerate(columns[0]["by_key"][key])]
         lines += _table([key, *labels], rows)
-    for title, field in (("Failures", "failures"), ("Completed skill", "skills")):
+    for title, field in (("Outcomes", "outcomes"), ("Failures", "failures"),
+                         ("Completed skill", "skills")):
         names = sorted({n for c in columns for n in c[field]},
                        key=lambda n: (-sum(c[field].get(n, 0) for c in columns), n))
         lines += ["", f"## {title}", ""]
