@@ -37,9 +37,10 @@
 # Responsibility (situations read the can's pose, standing in for perception):
 # - upright: every orientation part reads the can's up axis (its z axis in the world) and is
 #   responsible above 0.7, as Frontal's: a can lying on its side is not this skill's;
-# - workspace: every hand-position part needs the can's centre within the arm's reach, a
-#   Gaussian mixture on its position (two equal components, so that r saturates at 1 within
-#   about 40 cm of the centre (0.75, -0.35, 0.81): the table region in front of the robot).
+# - reach: every hand-position part needs the can's centre within the arm's reach, measured
+#   on the arm (!ReachResponsibility: the grasp centre's farthest distance from the shoulder,
+#   1.075 m; r falls from 0.99 to 0.01 within 5 cm of it), so no part claims a can that the
+#   arm cannot reach.
 #
 # Table I's weights: Grasp waits for Pre-Grasp's and Fingers-Open's goals (-0.8 each), Close
 # for Grasp's (-1.5), Lift for Close's (-1.5); Grasp and Close switch Pre-Grasp off, Close
@@ -66,7 +67,9 @@ skills:
     w0: 3.6
     beta: 5.0
     w_e: 2.0
-    w_r: 1.5
+    # 4, as Grasp Box's: a skill that is on goes off once its responsibility falls below 0.24
+    # (with the paper's 1.5 it would stay on at r = 0).
+    w_r: 4.0
     w_p: 4.0
     w_c: 4.0
 
@@ -114,9 +117,8 @@ primitives:
         goal_range: 0.15
         avoid: {center: [0.0, 0.0, 0.0], half_extents: [0.075, 0.1, 0.09], influence: 0.03}
         prediction: {time_constant: 0.05, error_scale: 0.05}
-        responsibility: !GaussianMixtureResponsibility
-          centers: [[0.75, -0.35, 0.81], [0.75, -0.35, 0.81]]
-          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
+        responsibility: !ReachResponsibility
+          {shoulder: arm::wam_link1, tool: hand::bh_grasp_frame, softness: 0.01}
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: table::table_top,
@@ -154,9 +156,8 @@ primitives:
         max_speed: 0.25
         goal_range: 0.06
         prediction: {time_constant: 0.05, error_scale: 0.05}
-        responsibility: !GaussianMixtureResponsibility
-          centers: [[0.75, -0.35, 0.81], [0.75, -0.35, 0.81]]
-          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
+        responsibility: !ReachResponsibility
+          {shoulder: arm::wam_link1, tool: hand::bh_grasp_frame, softness: 0.01}
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: table::table_top,
@@ -189,9 +190,8 @@ primitives:
         max_speed: 0.12
         goal_range: 0.18
         prediction: {time_constant: 0.05, error_scale: 0.08}
-        responsibility: !GaussianMixtureResponsibility
-          centers: [[0.75, -0.35, 0.81], [0.75, -0.35, 0.81]]
-          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
+        responsibility: !ReachResponsibility
+          {shoulder: arm::wam_link1, tool: hand::bh_grasp_frame, softness: 0.01}
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: table::table_top,

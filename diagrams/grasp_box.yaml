@@ -36,9 +36,14 @@
 #   the flat one, so it is the next best skill in both cases, yet enough for its own sequence
 #   to run (w_e - w_r (1 - r) = 2 - 4 x 0.15 = 1.4 clears the neuron's fold at 1.03);
 # - Slide-and-Grasp for a flat book (up-axis z below 0.3);
-# - every hand-position primitive also needs the book within the arm's workspace (a Gaussian
-#   mixture on the book position that saturates at r = 1 over the table region in front of
-#   the robot).
+# - every hand-position primitive also needs the book's centre within the arm's reach
+#   (!ReachResponsibility: measured on the arm, the grasp centre's farthest distance from the
+#   shoulder, 1.075 m for the WAM; r falls from 0.99 to 0.01 within 5 cm of it; the grasp
+#   points lie 3 to 12 cm nearer than the centre; Slide-and-Grasp's parts need it 7 cm
+#   nearer, margin 0.07: its push and lift with the wrist low do not reach a flat book more
+#   than about 0.95 m from the base axis). A book beyond it is no skill's: with
+#   Grasp Box's w_r = 4 every skill goes off, and the arm returns to its ready posture (the
+#   controller's null-space posture, see docs/deviations.md).
 #
 # Shared primitives: Fingers-Close is a child of all three sequence skills, Fingers-Open of
 # Frontal (the other skills pre-shape the fingers in their own primitives); a shared
@@ -64,7 +69,10 @@ skills:
     w0: 3.6
     beta: 5.0
     w_e: 2.0
-    w_r: 1.5
+    # 4, not the paper's 1.5: with 1.5 a child that is on stays on when its responsibility
+    # drops to 0 (`drake-hds analyse neuron --w-r 1.5`), so a skill whose object has gone
+    # out of reach would hold the arm for ever; with 4 it goes off below r = 0.24.
+    w_r: 4.0
     w_p: 4.0
     w_c: 4.0
 
@@ -165,9 +173,8 @@ primitives:
         goal_range: 0.15
         avoid: {center: [0.0, 0.0, 0.0], half_extents: [0.09, 0.1, 0.15], influence: 0.03}
         prediction: {time_constant: 0.05, error_scale: 0.05}
-        responsibility: !GaussianMixtureResponsibility
-          centers: [[0.7, -0.3, 0.85], [0.7, -0.3, 0.85]]
-          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
+        responsibility: !ReachResponsibility
+          {shoulder: arm::wam_link1, tool: hand::bh_grasp_frame, softness: 0.01}
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: book::book,
@@ -198,9 +205,8 @@ primitives:
         max_speed: 0.25
         goal_range: 0.06
         prediction: {time_constant: 0.05, error_scale: 0.05}
-        responsibility: !GaussianMixtureResponsibility
-          centers: [[0.7, -0.3, 0.85], [0.7, -0.3, 0.85]]
-          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
+        responsibility: !ReachResponsibility
+          {shoulder: arm::wam_link1, tool: hand::bh_grasp_frame, softness: 0.01}
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: book::book,
@@ -234,9 +240,8 @@ primitives:
         max_speed: 0.12
         goal_range: 0.18
         prediction: {time_constant: 0.05, error_scale: 0.08}
-        responsibility: !GaussianMixtureResponsibility
-          centers: [[0.7, -0.3, 0.85], [0.7, -0.3, 0.85]]
-          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
+        responsibility: !ReachResponsibility
+          {shoulder: arm::wam_link1, tool: hand::bh_grasp_frame, softness: 0.01}
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: table::table_top,
@@ -317,9 +322,8 @@ primitives:
         max_speed: 0.5
         goal_range: 0.04
         prediction: {time_constant: 0.05, error_scale: 0.05}
-        responsibility: !GaussianMixtureResponsibility
-          centers: [[0.7, -0.3, 0.8], [0.7, -0.3, 0.8]]
-          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
+        responsibility: !ReachResponsibility
+          {shoulder: arm::wam_link1, tool: hand::bh_grasp_frame, softness: 0.01}
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: book::book, axes: across,
@@ -352,9 +356,8 @@ primitives:
         max_speed: 0.2
         goal_range: 0.015
         prediction: {time_constant: 0.05, error_scale: 0.05}
-        responsibility: !GaussianMixtureResponsibility
-          centers: [[0.7, -0.3, 0.8], [0.7, -0.3, 0.8]]
-          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
+        responsibility: !ReachResponsibility
+          {shoulder: arm::wam_link1, tool: hand::bh_grasp_frame, softness: 0.01}
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: book::book, axes: across,
@@ -424,9 +427,9 @@ primitives:
         max_speed: 0.25
         goal_range: 0.03
         prediction: {time_constant: 0.05, error_scale: 0.05}
-        responsibility: !GaussianMixtureResponsibility
-          centers: [[0.7, -0.3, 0.8], [0.7, -0.3, 0.8]]
-          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
+        responsibility: !ReachResponsibility
+          {shoulder: arm::wam_link1, tool: hand::bh_grasp_frame, softness: 0.01,
+           margin: 0.07}
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading,
@@ -465,9 +468,9 @@ primitives:
         max_speed: 0.15
         goal_range: 0.015
         prediction: {time_constant: 0.05, error_scale: 0.05}
-        responsibility: !GaussianMixtureResponsibility
-          centers: [[0.7, -0.3, 0.8], [0.7, -0.3, 0.8]]
-          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
+        responsibility: !ReachResponsibility
+          {shoulder: arm::wam_link1, tool: hand::bh_grasp_frame, softness: 0.01,
+           margin: 0.07}
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: book::book, axes: heading,
@@ -509,9 +512,9 @@ primitives:
         max_speed: 0.1
         goal_range: 0.02
         prediction: {time_constant: 0.05, error_scale: 0.1}
-        responsibility: !GaussianMixtureResponsibility
-          centers: [[0.7, -0.3, 0.8], [0.7, -0.3, 0.8]]
-          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
+        responsibility: !ReachResponsibility
+          {shoulder: arm::wam_link1, tool: hand::bh_grasp_frame, softness: 0.01,
+           margin: 0.07}
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: table::table_top,
@@ -544,9 +547,9 @@ primitives:
         max_speed: 0.12
         goal_range: 0.18
         prediction: {time_constant: 0.05, error_scale: 0.08}
-        responsibility: !GaussianMixtureResponsibility
-          centers: [[0.7, -0.3, 0.8], [0.7, -0.3, 0.8]]
-          widths: [[0.35, 0.35, 0.35], [0.35, 0.35, 0.35]]
+        responsibility: !ReachResponsibility
+          {shoulder: arm::wam_link1, tool: hand::bh_grasp_frame, softness: 0.01,
+           margin: 0.07}
     - name: orientation
       coordinate: !RelativeOrientation
         {frame: hand::bh_grasp_frame, relative_to: table::table_top,

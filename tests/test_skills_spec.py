@@ -35,7 +35,9 @@ def test_grasp_box_spec_holds_table_one_and_section_four(spec):
     assert box.children == ["Frontal", "Top", "Slide-and-Grasp"]
     assert box.aggregation == "competition"
     np.testing.assert_allclose(box.W_i, np.full((3, 3), -4.0) + np.eye(3) * (W0 + 4.0), atol=0)
-    assert (box.w_e, box.w_r, box.w_p, box.w_c) == (2.0, 1.5, 4.0, 4.0)
+    # w_r 4, not Section IV's 1.5, so that a skill that loses its responsibility goes off
+    # (docs/deviations.md).
+    assert (box.w_e, box.w_r, box.w_p, box.w_c) == (2.0, 4.0, 4.0, 4.0)
     frontal = spec.skills["Frontal"]
     assert frontal.children == ["Pre-Grasp", "Grasp", "Fingers-Open", "Fingers-Close", "Lift"]
     np.testing.assert_allclose(frontal.W_i, TABLE_I_W_I, atol=0)
@@ -149,7 +151,7 @@ BAD_SPECS = [
     (
         ("      situation: {body: book::book, signal: position}\n", ""),
         "bad.yaml: primitives.Pre-Grasp.parts[0].situation: expected {body: '<model>::<body>', "
-        "signal: ...} for the responsibility model !GaussianMixtureResponsibility, got none",
+        "signal: ...} for the responsibility model !ReachResponsibility, got none",
     ),
     (
         ("{frame: hand::bh_grasp_frame, relative_to: book::book}",
