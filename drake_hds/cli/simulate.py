@@ -77,7 +77,7 @@ def run_simulate(args) -> int:
     if args.meshcat and meshcat is not None:
         print(f"Meshcat: {meshcat.web_url()}")
     summary = run_scenario(scenario, out_dir=out_dir, meshcat=meshcat,
-                           progress=not args.no_progress)
+                           progress=not args.no_progress, overrides=args.overrides)
     first_on = sorted((ev["on"][0], name) for name, ev in summary["events"].items() if ev["on"])
     events = ", ".join(f"{name} {t:.2f}" for t, name in first_on)
     lift, left = summary["lift_time"], summary["left_table"]

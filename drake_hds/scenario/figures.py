@@ -5,6 +5,7 @@ Here and not in :mod:`drake_hds.outputs`, which knows no scenario: this is the g
 picks, for each skill of the built diagram, the signals its figure shows.
 """
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -13,10 +14,17 @@ from drake_hds.outputs import metrics
 from drake_hds.scenario.build import ScenarioDiagram
 
 
+def run_title(name: str, overrides: Sequence[str] = ()) -> str:
+    """What a run's figures are titled by: the scenario's ``name`` and, if any, the
+    ``--set`` overrides it was loaded with, in order (``undisturbed (--set duration=4,
+    spec.skills.Top.w_p=0)``)."""
+    return f"{name} (--set {', '.join(overrides)})" if overrides else name
+
+
 def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summary: dict,
-                  out_dir: Path) -> None:
+                  out_dir: Path, *, overrides: Sequence[str] = ()) -> None:
     """The run's figures (see :func:`~drake_hds.scenario.run.run_scenario`) from its signals
-    and summary."""
+    and summary, titled by :func:`run_title` of the scenario's name and ``overrides``."""
     from drake_hds._io import write_atomically
     from drake_hds.neural.neuron import STIMULUS_TERM_NAMES
     from drake_hds.outputs.figures import (
@@ -26,7 +34,8 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
         figure_skill_signals,
     )
 
-    scenario = built.scenario
+    run = run_title(built.scenario.name, overrides)
+    windows = [tuple(w) for w in summary["disturbance_windows"]]
     for name, skill in built.spec.skills.items():
         children = list(skill.children)
         fig = figure_skill_signals(
@@ -37,10 +46,11 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
             potential=signals.get(f"{name}.potential"),
             activation=signals[f"{name}.child_activation"],
             object_height=signals["object.height"],
-            title=f"{scenario.name}: {name}",
+            disturbance_windows=windows,
+            title=f"{run}: {name}",
         )
         write_atomically(out_dir / f"{name}.png", lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
-    if scenario.disturbances:
+    if built.scenario.disturbances:
         spec = built.spec
         fig = figure_disturbance_response(
             signals["t"],
@@ -48,12 +58,12 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
             skill_activations={n: signals[f"{n}.activation"] for n in spec.skills
                                if n != spec.root},
             disturbance_time=summary["disturbance_time"],
+            disturbance_windows=windows,
             object_height=signals["object.height"],
-            title=f"{scenario.name}: activations",
+            title=f"{run}: activations",
         )
         write_atomically(out_dir / "activations.png",
                          lambda tmp: fig.savefig(tmp, dpi=110))
-    windows = [tuple(w) for w in summary["disturbance_windows"]]
     for name, skill in built.spec.skills.items():
         children = list(skill.children)
         if skill.aggregation != "sequence" or not metrics.reentry_count(
@@ -65,7 +75,7 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
             activations={c: signals[f"{c}.activation"] for c in children},
             object_height=signals["object.height"],
             disturbance_windows=windows,
-            title=f"{scenario.name}: {name} re-enters its sequence",
+            title=f"{run}: {name} re-enters its sequence",
         )
         write_atomically(out_dir / f"{name}.reentry.png",
                          lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
@@ -83,7 +93,7 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
                 activation=signals[f"{name}.child_activation"],
                 stimulus_terms=terms,
                 term_names=STIMULUS_TERM_NAMES,
-                title=f"{scenario.name}: predicted cost and {name}",
+                title=f"{run}: predicted cost and {name}",
             )
             write_atomically(out_dir / f"{name}.predicted_cost.png",
                              lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))

@@ -8,7 +8,7 @@ import dataclasses
 import sys
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -255,24 +255,26 @@ def run_scenario(
     progress: bool = True,
     wall_timeout: float | None = None,
     figures: bool = True,
+    overrides: Sequence[str] = (),
 ) -> dict:
     """Builds, simulates and writes a scenario's results into ``out_dir``.
 
     Writes ``summary.json``, ``signals.npz`` and, with ``figures`` (the default), the Fig. 5
-    style figures (``<skill>.png`` per activation dynamics), with disturbances the Fig. 6
-    style ``activations.png``, with a predictor the Fig. 7 style figure
-    (``<skill>.predicted_cost.png`` per activation dynamics with w_c != 0), for a sequence
-    that re-entered an earlier stage ``<skill>.reentry.png`` (its primitives' prediction
-    errors and activations and the object's height), ``diagram.dot``
-    and, where Graphviz is installed, ``diagram.svg``; ``replay.html`` with a Meshcat.
-    Without ``figures`` (a sweep's trial) only the summary and the signals, from which every
-    figure can be drawn later. Bad input raises :class:`InputError` before ``out_dir`` is
-    created. The files are written into a staged directory that replaces ``out_dir`` only
-    when all are written (:func:`drake_hds._io.staged_directory`): ``out_dir`` holds either
-    the whole previous run or the whole new one (Ctrl-C leaves the previous), and files in it
-    that no run wrote are kept. If the simulation diverges, what was logged up to then is
-    still written, the summary says ``"success": false`` with the error, and the error is
-    raised afterwards.
+    style figures (``<skill>.png`` per activation dynamics), with disturbances the Fig. 6 style
+    ``activations.png``, with a predictor the Fig. 7 style figure
+    (``<skill>.predicted_cost.png`` per activation dynamics with w_c != 0), for a sequence that
+    re-entered an earlier stage ``<skill>.reentry.png`` (its primitives' prediction errors and
+    activations and the object's height), ``diagram.dot`` and, where Graphviz is installed,
+    ``diagram.svg``; ``replay.html`` with a Meshcat. Without ``figures`` (a sweep's trial) only
+    the summary and the signals, from which every figure can be drawn later. The figures' titles
+    name the scenario and ``overrides``, the ``--set`` texts it was loaded with
+    (:func:`~drake_hds.scenario.figures.run_title`; they are not part of the scenario, whose
+    dumped YAML says what a run is). Bad input raises :class:`InputError` before ``out_dir`` is
+    created. The files are written into a staged directory that replaces ``out_dir`` only when
+    all are written (:func:`drake_hds._io.staged_directory`): ``out_dir`` holds either the whole
+    previous run or the whole new one (Ctrl-C leaves the previous), and files in it that no run
+    wrote are kept. If the simulation diverges, what was logged up to then is still written, the
+    summary says ``"success": false`` with the error, and the error is raised afterwards.
 
     Returns:
         The summary.
@@ -315,7 +317,7 @@ def run_scenario(
             write_atomically(stage / "signals.npz", lambda tmp: np.savez_compressed(
                 tmp.open("wb"), **signals))
             if figures:
-                write_figures(built, signals, summary, stage)
+                write_figures(built, signals, summary, stage, overrides=overrides)
         if meshcat is not None:
             meshcat.StopRecording()
             meshcat.PublishRecording()
