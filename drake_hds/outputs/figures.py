@@ -60,7 +60,7 @@ def _legend_right(ax: Axes, handles=None, labels=None, *, fontsize: str = "small
 def _plot_height(ax: Axes, t: np.ndarray, object_height: np.ndarray) -> None:
     """The object's height [m] in cm, on an axis at least :data:`MIN_HEIGHT_SPAN_CM` tall."""
     height = np.asarray(object_height, dtype=float) * 100.0
-    ax.plot(t, height, color="black", label="object")
+    ax.plot(t, height, color="black")  # the only line of its panel: its y label names it
     ax.set_ylabel("object height\n[cm]")
     finite = height[np.isfinite(height)]
     if finite.size:
@@ -205,7 +205,7 @@ def figure_predicted_cost(
         twin = ax.twinx()
         twin.plot(t, first, color="tab:red", linestyle=":", label="first predicted contact")
         twin.set_ylabel("first contact\nin [s]", color="tab:red")
-        twin.set_ylim(0.0, max(1.0, float(np.nanmax(first))))
+        twin.set_ylim(0.0, 1.05 * max(1.0, float(np.nanmax(first))))
         more, more_labels = twin.get_legend_handles_labels()
         handles, labels = handles + more, labels + more_labels
         # The legend right of the C panel, beyond the twin axis' labels.

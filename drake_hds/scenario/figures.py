@@ -5,13 +5,19 @@ Here and not in :mod:`drake_hds.outputs`, which knows no scenario: this is the g
 picks, for each skill of the built diagram, the signals its figure shows.
 """
 
+from __future__ import annotations
+
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from drake_hds.outputs import metrics
 from drake_hds.scenario.build import ScenarioDiagram
+
+if TYPE_CHECKING:  # matplotlib is imported when a figure is drawn
+    from matplotlib.figure import Figure
 
 
 def run_title(name: str, overrides: Sequence[str] = ()) -> str:
@@ -24,8 +30,17 @@ def run_title(name: str, overrides: Sequence[str] = ()) -> str:
 def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summary: dict,
                   out_dir: Path, *, overrides: Sequence[str] = ()) -> None:
     """The run's figures (see :func:`~drake_hds.scenario.run.run_scenario`) from its signals
-    and summary, titled by :func:`run_title` of the scenario's name and ``overrides``."""
+    and summary, titled by :func:`run_title` of the scenario's name and ``overrides``: the
+    files of :func:`draw_figures`."""
     from drake_hds._io import write_atomically
+
+    for name, fig in draw_figures(built, signals, summary, overrides=overrides).items():
+        write_atomically(out_dir / name, lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
+
+
+def draw_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summary: dict, *,
+                 overrides: Sequence[str] = ()) -> dict[str, Figure]:
+    """File name -> figure of each figure of a run (:func:`write_figures`)."""
     from drake_hds.neural.neuron import STIMULUS_TERM_NAMES
     from drake_hds.outputs.figures import (
         figure_disturbance_response,
@@ -34,6 +49,7 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
         figure_skill_signals,
     )
 
+    figures: dict[str, Figure] = {}
     run = run_title(built.scenario.name, overrides)
     windows = [tuple(w) for w in summary["disturbance_windows"]]
     for name, skill in built.spec.skills.items():
@@ -49,7 +65,7 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
             disturbance_windows=windows,
             title=f"{run}: {name}",
         )
-        write_atomically(out_dir / f"{name}.png", lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
+        figures[f"{name}.png"] = fig
     if built.scenario.disturbances:
         spec = built.spec
         fig = figure_disturbance_response(
@@ -62,8 +78,7 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
             object_height=signals["object.height"],
             title=f"{run}: activations",
         )
-        write_atomically(out_dir / "activations.png",
-                         lambda tmp: fig.savefig(tmp, dpi=110))
+        figures["activations.png"] = fig
     for name, skill in built.spec.skills.items():
         children = list(skill.children)
         if skill.aggregation != "sequence" or not metrics.reentry_count(
@@ -77,8 +92,7 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
             disturbance_windows=windows,
             title=f"{run}: {name} re-enters its sequence",
         )
-        write_atomically(out_dir / f"{name}.reentry.png",
-                         lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
+        figures[f"{name}.reentry.png"] = fig
     if "predicted_cost" in signals:
         for name, skill in built.spec.skills.items():
             terms = signals.get(f"{name}.stimulus_terms")
@@ -95,5 +109,5 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
                 term_names=STIMULUS_TERM_NAMES,
                 title=f"{run}: predicted cost and {name}",
             )
-            write_atomically(out_dir / f"{name}.predicted_cost.png",
-                             lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
+            figures[f"{name}.predicted_cost.png"] = fig
+    return figures
