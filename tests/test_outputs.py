@@ -111,8 +111,8 @@ def test_reentry_figure_marks_each_second_rise_and_shades_the_disturbance():
     )
     p_ax, a_ax, h_ax = fig.axes
     np.testing.assert_array_equal(p_ax.lines[0].get_ydata(), p_close)
-    marks = [text.get_text() for text in a_ax.texts]
-    assert marks == ["close again"]  # only the re-entry, not the first rise
-    assert a_ax.texts[0].xy[0] == pytest.approx(3.01)
+    marks = [line for line in a_ax.lines if line.get_label().endswith(" again")]
+    assert [line.get_label() for line in marks] == ["close again"]  # not the first rise
+    np.testing.assert_allclose(marks[0].get_xdata(), [3.01])
     assert all(len(ax.patches) == 1 for ax in fig.axes)  # the shaded window
     np.testing.assert_allclose(max(h_ax.lines[0].get_ydata()), 5.0)
