@@ -9,7 +9,8 @@ One room per job, each importing only the rooms before it:
   (:func:`build_scenario_diagram`, :class:`ScenarioDiagram`);
 - :mod:`~drake_hds.scenario.summary`: the logged signals and the summary of a run
   (:func:`collect_signals`, :func:`summarize`);
-- :mod:`~drake_hds.scenario.figures`: the figures of a run (:func:`write_figures`);
+- :mod:`~drake_hds.scenario.figures`: the figures of a run (:func:`draw_figures`,
+  :func:`write_figures`, titled by :func:`run_title`);
 - :mod:`~drake_hds.scenario.run`: the start state, the simulator and its stop rule, and
   :func:`run_scenario`, which builds, simulates and writes a run.
 
@@ -48,7 +49,7 @@ from drake_hds.scenario.config import (
     resolve_scenario,
     resolve_skill_spec,
 )
-from drake_hds.scenario.figures import write_figures
+from drake_hds.scenario.figures import draw_figures, run_title, write_figures
 from drake_hds.scenario.run import (
     START_PENETRATION_TOLERANCE,
     initialize_context,
@@ -92,6 +93,7 @@ __all__ = [
     "default_scene",
     "effective_controller_config",
     "ensure_valid",
+    "draw_figures",
     "fingers_touching",
     "grasping_primitives",
     "initialize_context",
@@ -104,6 +106,7 @@ __all__ = [
     "resolve_scenario",
     "resolve_skill_spec",
     "run_scenario",
+    "run_title",
     "scenario_disturbances",
     "scenario_target",
     "simulate",
