@@ -203,7 +203,9 @@ def figure_predicted_cost(
     if first is not None and np.isfinite(first).any():
         first = np.where(np.isfinite(first), first, np.nan)
         twin = ax.twinx()
-        twin.plot(t, first, color="tab:red", linestyle=":", label="first predicted contact")
+        # Dotted, with a dot per sample: a contact may be predicted for a few samples only.
+        twin.plot(t, first, color="tab:red", linestyle=":", marker=".", markersize=3,
+                  label="first predicted contact")
         twin.set_ylabel("first contact\nin [s]", color="tab:red")
         twin.set_ylim(0.0, 1.05 * max(1.0, float(np.nanmax(first))))
         more, more_labels = twin.get_legend_handles_labels()
