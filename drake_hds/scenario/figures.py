@@ -5,19 +5,42 @@ Here and not in :mod:`drake_hds.outputs`, which knows no scenario: this is the g
 picks, for each skill of the built diagram, the signals its figure shows.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from drake_hds.outputs import metrics
 from drake_hds.scenario.build import ScenarioDiagram
 
+if TYPE_CHECKING:  # matplotlib is imported when a figure is drawn
+    from matplotlib.figure import Figure
+
+
+def run_title(name: str, overrides: Sequence[str] = ()) -> str:
+    """What a run's figures are titled by: the scenario's ``name`` and, if any, the
+    ``--set`` overrides it was loaded with, in order (``undisturbed (--set duration=4,
+    spec.skills.Top.w_p=0)``)."""
+    return f"{name} (--set {', '.join(overrides)})" if overrides else name
+
 
 def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summary: dict,
-                  out_dir: Path) -> None:
+                  out_dir: Path, *, overrides: Sequence[str] = ()) -> None:
     """The run's figures (see :func:`~drake_hds.scenario.run.run_scenario`) from its signals
-    and summary."""
+    and summary, titled by :func:`run_title` of the scenario's name and ``overrides``: the
+    files of :func:`draw_figures`."""
     from drake_hds._io import write_atomically
+
+    for name, fig in draw_figures(built, signals, summary, overrides=overrides).items():
+        write_atomically(out_dir / name, lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
+
+
+def draw_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summary: dict, *,
+                 overrides: Sequence[str] = ()) -> dict[str, Figure]:
+    """File name -> figure of each figure of a run (:func:`write_figures`)."""
     from drake_hds.neural.neuron import STIMULUS_TERM_NAMES
     from drake_hds.outputs.figures import (
         figure_disturbance_response,
@@ -26,7 +49,9 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
         figure_skill_signals,
     )
 
-    scenario = built.scenario
+    figures: dict[str, Figure] = {}
+    run = run_title(built.scenario.name, overrides)
+    windows = [tuple(w) for w in summary["disturbance_windows"]]
     for name, skill in built.spec.skills.items():
         children = list(skill.children)
         fig = figure_skill_signals(
@@ -37,10 +62,11 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
             potential=signals.get(f"{name}.potential"),
             activation=signals[f"{name}.child_activation"],
             object_height=signals["object.height"],
-            title=f"{scenario.name}: {name}",
+            disturbance_windows=windows,
+            title=f"{run}: {name}",
         )
-        write_atomically(out_dir / f"{name}.png", lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
-    if scenario.disturbances:
+        figures[f"{name}.png"] = fig
+    if built.scenario.disturbances:
         spec = built.spec
         fig = figure_disturbance_response(
             signals["t"],
@@ -48,12 +74,11 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
             skill_activations={n: signals[f"{n}.activation"] for n in spec.skills
                                if n != spec.root},
             disturbance_time=summary["disturbance_time"],
+            disturbance_windows=windows,
             object_height=signals["object.height"],
-            title=f"{scenario.name}: activations",
+            title=f"{run}: activations",
         )
-        write_atomically(out_dir / "activations.png",
-                         lambda tmp: fig.savefig(tmp, dpi=110))
-    windows = [tuple(w) for w in summary["disturbance_windows"]]
+        figures["activations.png"] = fig
     for name, skill in built.spec.skills.items():
         children = list(skill.children)
         if skill.aggregation != "sequence" or not metrics.reentry_count(
@@ -65,10 +90,9 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
             activations={c: signals[f"{c}.activation"] for c in children},
             object_height=signals["object.height"],
             disturbance_windows=windows,
-            title=f"{scenario.name}: {name} re-enters its sequence",
+            title=f"{run}: {name} re-enters its sequence",
         )
-        write_atomically(out_dir / f"{name}.reentry.png",
-                         lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
+        figures[f"{name}.reentry.png"] = fig
     if "predicted_cost" in signals:
         for name, skill in built.spec.skills.items():
             terms = signals.get(f"{name}.stimulus_terms")
@@ -83,7 +107,7 @@ def write_figures(built: ScenarioDiagram, signals: dict[str, np.ndarray], summar
                 activation=signals[f"{name}.child_activation"],
                 stimulus_terms=terms,
                 term_names=STIMULUS_TERM_NAMES,
-                title=f"{scenario.name}: predicted cost and {name}",
+                title=f"{run}: predicted cost and {name}",
             )
-            write_atomically(out_dir / f"{name}.predicted_cost.png",
-                             lambda tmp, fig=fig: fig.savefig(tmp, dpi=110))
+            figures[f"{name}.predicted_cost.png"] = fig
+    return figures
