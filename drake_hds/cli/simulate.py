@@ -1,6 +1,7 @@
 """``drake-hds simulate``: one scenario run (:func:`drake_hds.scenario.run_scenario`), its
 outcome in three lines, and its exit code (0 success, 1 none)."""
 
+import json
 import logging
 import sys
 
@@ -38,6 +39,10 @@ def add_parser(subparsers) -> None:
                         dest="overrides", help="override a scenario field, e.g. "
                         "--set duration=8, or of the skill spec, --set spec.skills.Top.tau=[0.2] "
                         "(repeatable)")
+    parser.add_argument("--fragment", action="append", default=[], metavar="FRAGMENT.yaml",
+                        dest="fragments", help="a spec fragment (as compile and learn write "
+                        "them) merged over the skill spec, after the scenario's "
+                        "spec_fragments (repeatable)")
     parser.add_argument("--out", metavar="DIR", help="output directory (default out/<name>)")
     parser.add_argument("--meshcat", action="store_true",
                         help="show the run live in Meshcat (printed URL)")
@@ -61,12 +66,17 @@ def _start_meshcat(*, required: bool):
 def run_simulate(args) -> int:
     from pathlib import Path
 
-    from drake_hds.scenario import load_scenario, resolve_skill_spec, run_scenario
-    from drake_hds.skills import load_skill_spec
+    from drake_hds.scenario import load_scenario, load_scenario_spec, run_scenario
 
-    scenario = load_scenario(args.scenario, args.overrides)
+    overrides = list(args.overrides)
+    if args.fragments:
+        # After the --set overrides, so that --fragment adds to a list that --set replaced.
+        scenario = load_scenario(args.scenario, overrides)
+        fragments = [*scenario.spec_fragments, *(str(f) for f in args.fragments)]
+        overrides.append(f"spec_fragments={json.dumps(fragments)}")
+    scenario = load_scenario(args.scenario, overrides)
     # Check the skill spec too before anything is started or written.
-    load_skill_spec(resolve_skill_spec(scenario))
+    load_scenario_spec(scenario)
     out_dir = Path(args.out) if args.out else Path("out") / scenario.name
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(f"--out {out_dir}: expected a directory, found a file")

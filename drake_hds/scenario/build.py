@@ -28,8 +28,8 @@ from drake_hds.disturbances import (
 from drake_hds.errors import InputError
 from drake_hds.prediction import AddPredictor, Predictor
 from drake_hds.robot import RobotScene, add_robot_scene
-from drake_hds.scenario.config import Scenario, ensure_valid, resolve_skill_spec
-from drake_hds.skills import SkillHierarchyDiagram, add_skill_hierarchy, load_skill_spec
+from drake_hds.scenario.config import Scenario, ensure_valid, load_scenario_spec
+from drake_hds.skills import SkillHierarchyDiagram, add_skill_hierarchy
 
 
 def _add_root_activation(builder: DiagramBuilder, t_on: float):
@@ -117,7 +117,7 @@ def build_scenario_diagram(
     loggers (every activation, potential, stimulus term, g, r, p and the plant state) and,
     if ``meshcat`` is given, a recording Meshcat visualizer."""
     ensure_valid(scenario)
-    spec = load_skill_spec(resolve_skill_spec(scenario), scenario.spec_overrides)
+    spec = load_scenario_spec(scenario)
     builder = DiagramBuilder()
     scene = add_robot_scene(builder, scene=scenario.scene, plant_config=scenario.plant_config)
     plant = scene.plant
@@ -239,8 +239,7 @@ def spec_target(spec, scene: RobotScene) -> RigidBody:
 
 def scenario_target(scenario: Scenario, scene: RobotScene) -> RigidBody:
     """:func:`spec_target` of the scenario's skill spec (with its overrides) in ``scene``."""
-    return spec_target(load_skill_spec(resolve_skill_spec(scenario), scenario.spec_overrides),
-                       scene)
+    return spec_target(load_scenario_spec(scenario), scene)
 
 
 def scenario_disturbances(scenario: Scenario, kind: type, target: RigidBody

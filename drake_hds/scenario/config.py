@@ -27,7 +27,7 @@ from drake_hds.errors import InputError
 from drake_hds.paths import SCENARIOS_DIR, find_skill_spec
 from drake_hds.prediction import PredictorConfig
 from drake_hds.robot import POSTURES, default_plant_config
-from drake_hds.skills import load_skill_spec
+from drake_hds.skills import SkillSpec, load_skill_spec
 
 #: The values of MultibodyPlantConfig.contact_model that Drake accepts (AddMultibodyPlant
 #: throws on any other); pydrake has no function that lists them.
@@ -157,6 +157,11 @@ class Scenario:
             items, :class:`~drake_hds.disturbances.Push`) and changes of a body's friction
             (``!FrictionChange`` items, :class:`~drake_hds.disturbances.FrictionChange`);
             one that names no body acts on the skill spec's target object.
+        spec_fragments: spec fragments (``skills:`` and/or ``primitives:`` entries, as
+            ``drake-hds compile`` and ``drake-hds learn`` write them) merged over the skill
+            spec in order, before ``spec_overrides`` (:func:`drake_hds.skills.merge_fragment`).
+            A relative path in a scenario file is read from the file's directory; one given
+            with ``--set`` (or ``simulate --fragment``) from the current directory.
         spec_overrides: ``dotted.key=value`` overrides of the skill spec, applied in order
             when it is loaded (``--set spec.skills.Frontal.w_p=0`` adds
             ``skills.Frontal.w_p=0``).
@@ -205,6 +210,7 @@ class Scenario:
     q_hand_start: list[float] | None = None
     objects: dict[str, ObjectStart] = field(default_factory=dict)
     disturbances: list[Push | FrictionChange] = field(default_factory=list)
+    spec_fragments: list[str] = field(default_factory=list)
     spec_overrides: list[str] = field(default_factory=list)
     plant_config: MultibodyPlantConfig = field(default_factory=_default_plant_config)
     simulator_config: SimulatorConfig = field(default_factory=_default_simulator_config)
@@ -382,6 +388,11 @@ def load_scenario(name_or_path: str | Path, overrides: Sequence[str] = ()) -> Sc
     """
     path = resolve_scenario(name_or_path)
     scenario = load_typed(Scenario, filename=path, defaults=Scenario(name=path.stem))
+    if scenario.spec_fragments:
+        # The file's own fragments are read from its directory, as its author wrote them.
+        scenario = dataclasses.replace(scenario, spec_fragments=[
+            str(Path(f) if Path(f).is_absolute() else path.parent / f)
+            for f in scenario.spec_fragments])
     scenario = override_scenario(scenario, overrides)
     scenario.validate(where=str(path) + (" with the --set overrides" if overrides else ""))
     return scenario
@@ -415,11 +426,28 @@ def override_scenario(scenario: Scenario, overrides: Sequence[str], *,
     for text in overrides:
         if not text.startswith(SPEC_OVERRIDE_PREFIX):
             result = apply_overrides(result, [text], key=key)
+            if text.startswith("spec_fragments"):
+                try:
+                    load_scenario_spec(result)
+                except InputError as e:
+                    raise InputError(f"{key} {text}: {e}") from None
             continue
         spec_overrides = [*result.spec_overrides, text.removeprefix(SPEC_OVERRIDE_PREFIX)]
-        load_skill_spec(resolve_skill_spec(result), spec_overrides)
+        load_skill_spec(resolve_skill_spec(result), spec_overrides, result.spec_fragments)
         result = dataclasses.replace(result, spec_overrides=spec_overrides)
     return result
+
+
+def load_scenario_spec(scenario: Scenario) -> SkillSpec:
+    """The scenario's skill spec: its file, its ``spec_fragments`` merged over it, then its
+    ``spec_overrides`` (:func:`drake_hds.skills.load_skill_spec`).
+
+    Raises:
+        InputError: naming the spec file, fragment or override, the key and what was
+            expected.
+    """
+    return load_skill_spec(resolve_skill_spec(scenario), scenario.spec_overrides,
+                           scenario.spec_fragments)
 
 
 def resolve_skill_spec(scenario: Scenario) -> Path:

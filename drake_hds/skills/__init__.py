@@ -35,6 +35,7 @@ from drake_hds.skills.spec import (
     SkillEntry,
     SkillSpec,
     load_skill_spec,
+    merge_fragment,
     validate_skill_spec,
 )
 
@@ -54,5 +55,6 @@ __all__ = [
     "compile_precedence",
     "load_precedence",
     "load_skill_spec",
+    "merge_fragment",
     "validate_skill_spec",
 ]

@@ -425,16 +425,73 @@ def validate_skill_spec(spec: SkillSpec) -> None:
                       "skill's children, or remove it)")
 
 
-def load_skill_spec(path: str | Path, overrides: Sequence[str] = ()) -> SkillSpec:
-    """Loads and validates a skill spec file, with ``dotted.key=value`` overrides layered on
-    top (as a scenario's ``--set``: ``skills.Frontal.w_p=0``), each checked as in the file.
+#: The top-level keys a spec fragment may have.
+FRAGMENT_KEYS = ("skills", "primitives")
+
+
+def _check_fragment(path: Path) -> None:
+    """Raises InputError naming ``path`` and the key unless the fragment's top level is
+    ``skills:`` and/or ``primitives:``, each a mapping of names to mappings."""
+    from pydrake.common.yaml import yaml_load_data
+
+    try:
+        data = yaml_load_data(path.read_text())
+    except OSError as e:
+        raise InputError(f"{path}: cannot read the fragment ({e.strerror})") from None
+    except Exception as e:  # the YAML parser's own error types
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise InputError(f"{path}: not valid YAML ({first})") from None
+    if not isinstance(data, dict) or not data:
+        raise InputError(f"{path}: expected a spec fragment, a mapping with skills and/or "
+                         f"primitives, got {str(data)[:40]!r}")
+    for key, entries in data.items():
+        if key not in FRAGMENT_KEYS:
+            raise InputError(f"{path}: {key}: unknown key (a spec fragment has only skills "
+                             f"and primitives; root and target are set in the spec itself)")
+        if not isinstance(entries, dict):
+            raise InputError(f"{path}: {key}: expected a mapping of names to entries, got "
+                             f"{str(entries)[:40]!r}")
+        for name, entry in entries.items():
+            if not isinstance(entry, dict):
+                raise InputError(f"{path}: {key}.{name}: expected a mapping of the entry's "
+                                 f"keys, got {str(entry)[:40]!r}")
+
+
+def merge_fragment(spec: SkillSpec, path: str | Path) -> SkillSpec:
+    """``spec`` with the spec fragment at ``path`` merged over it, entry by entry.
+
+    A fragment is a partial spec with top-level ``skills:`` and/or ``primitives:``
+    (``skills: {Frontal: {W_i: ..., tau: [0.2]}}``): each ``skills.<name>`` or
+    ``primitives.<name>`` mapping replaces the keys it names in that entry (a list, such as
+    ``W_i`` or ``parts``, is replaced whole) and keeps the others; a name the spec does not
+    have adds an entry. Written by ``drake-hds compile`` and ``drake-hds learn``. The
+    result is not validated (:func:`load_skill_spec` does that once every layer is on).
 
     Raises:
-        InputError: one line naming the file (or the override, as ``--set spec.<its
-            text>``), the key and what was expected.
+        InputError: naming the fragment file and the key, for other top-level keys, an
+            entry that is not a mapping, an unknown key or a value of the wrong type.
+    """
+    path = Path(path)
+    _check_fragment(path)
+    return load_typed(SkillSpec, filename=path, defaults=spec)
+
+
+def load_skill_spec(path: str | Path, overrides: Sequence[str] = (),
+                    fragments: Sequence[str | Path] = ()) -> SkillSpec:
+    """Loads and validates a skill spec file, with spec fragments (:func:`merge_fragment`)
+    merged over it in order and then ``dotted.key=value`` overrides layered on top (as a
+    scenario's ``--set``: ``skills.Frontal.w_p=0``), each checked as in the file.
+
+    Raises:
+        InputError: one line naming the file (or the fragment, or the override, as ``--set
+            spec.<its text>``), the key and what was expected. A spec that is invalid only
+            once merged names its key and the fragments and overrides that it was loaded
+            with.
     """
     path = Path(path)
     spec = load_typed(SkillSpec, filename=path)
+    for fragment in fragments:
+        spec = merge_fragment(spec, fragment)
     spec = apply_overrides(spec, list(overrides), prefix="spec.")
     if spec.source:
         raise InputError(f"{path}: source: unknown key (it is set by the loader)")
@@ -442,16 +499,19 @@ def load_skill_spec(path: str | Path, overrides: Sequence[str] = ()) -> SkillSpe
     try:
         validate_skill_spec(spec)
     except InputError as e:
-        if not overrides:
+        layers = [f"the fragment {f}" for f in fragments]
+        if overrides:
+            layers.append(f"--set {', '.join('spec.' + o for o in overrides)}")
+        if not layers:
             raise
-        raise InputError(f"{e} (with --set {', '.join('spec.' + o for o in overrides)})"
-                         ) from None
+        raise InputError(f"{e} (with {' and '.join(layers)})") from None
     return spec
 
 
 __all__ = [
     "CoordinateSpec",
     "DEFAULT_FINGER_JOINTS",
+    "FRAGMENT_KEYS",
     "FingersCloseConfig",
     "FingersOpenConfig",
     "HeightAbove",
@@ -466,5 +526,6 @@ __all__ = [
     "SkillEntry",
     "SkillSpec",
     "load_skill_spec",
+    "merge_fragment",
     "validate_skill_spec",
 ]

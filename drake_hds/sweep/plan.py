@@ -262,8 +262,7 @@ class SweepPlan:
                 the option, the trial and the value.
         """
         from drake_hds.robot import resolve_scene
-        from drake_hds.scenario import resolve_skill_spec
-        from drake_hds.skills import load_skill_spec
+        from drake_hds.scenario import load_scenario_spec
 
         drawn = self.base
         parameters: dict[str, Any] = {}
@@ -289,10 +288,11 @@ class SweepPlan:
             where = f"{self.scenario} trial {index} ({', '.join(chosen + compared)})"
             scenario.validate(where=where)
             # What validate leaves to the build: the skill spec loads, the scene exists.
-            files = (scenario.skill_spec, tuple(scenario.spec_overrides), scenario.scene)
+            files = (scenario.skill_spec, tuple(scenario.spec_fragments),
+                     tuple(scenario.spec_overrides), scenario.scene)
             if files not in self.checked:
                 try:
-                    load_skill_spec(resolve_skill_spec(scenario), scenario.spec_overrides)
+                    load_scenario_spec(scenario)
                     resolve_scene(scenario.scene)
                 except InputError as e:
                     raise InputError(f"{where}: {e}") from None
