@@ -8,7 +8,8 @@ circle). From the top:
 
 - ``drake_hds.cli``: the ``drake-hds`` command, the argparse of every sub-command.
 - ``drake_hds.sweep``, ``drake_hds.bench``: Monte Carlo trials on Dask; the hierarchy against
-  its physics floor.
+  its physics floor. ``drake_hds.learning``: a sequence skill's weights imitated from a
+  demonstration.
 - ``drake_hds.scenario``: a run, room by room: config -> build -> summary -> figures -> run.
 - ``drake_hds.prediction``: the look-ahead, on its own copy of the hierarchy.
 - ``drake_hds.skills``: the skill spec, its graph, the one build of a hierarchy, the stage

@@ -54,7 +54,7 @@ FLOORS: list[set[str]] = [
     {"skills"},
     {"prediction"},
     {"scenario"},
-    {"bench", "sweep"},
+    {"bench", "sweep", "learning"},
     {"cli"},
 ]
 

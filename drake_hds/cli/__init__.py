@@ -1,6 +1,6 @@
 """The ``drake-hds`` command: the top floor, the argparse of every sub-command.
 
-Each sub-command is a module of this package (``analyse``, ``compile``, ``view``,
+Each sub-command is a module of this package (``analyse``, ``compile``, ``learn``, ``view``,
 ``simulate``, ``sweep``, ``render``, ``bench``) with an ``add_parser(subparsers)`` function
 that declares its arguments and sets ``func`` to the function that runs it; the library's
 packages below hold no argparse. A run function returns the exit code. Bad input raises
@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from drake_hds.cli import analyse, bench, render, simulate, sweep, view
+from drake_hds.cli import analyse, bench, learn, render, simulate, sweep, view
 from drake_hds.cli import compile as compile_command
 from drake_hds.errors import InputError, SimulationDivergedError
 
@@ -28,8 +28,9 @@ class _Parser(argparse.ArgumentParser):
 #: The exit codes of every command but ``sweep`` (which documents its own).
 EXIT_CODES = (
     "exit codes: 0 done (simulate: and the task achieved); 1 done, not achieved (simulate: no "
-    "success; analyse skill: a deadlock, cycle or tie; compile: a relation not realised); 2 "
-    "bad input, or a file that cannot be read or written; 3 the simulation diverged; 130 "
+    "success; analyse skill: a deadlock, cycle or tie; compile: a relation not realised; "
+    "learn: a demonstrated order not realised or a fit not certified); 2 bad input, or a "
+    "file that cannot be read or written; 3 the simulation diverged; 130 "
     "interrupted (Ctrl-C)."
 )
 
@@ -51,7 +52,7 @@ def make_parser() -> argparse.ArgumentParser:
         epilog=EXIT_CODES,
     )
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for command in (analyse, compile_command, view, simulate, sweep, render, bench):
+    for command in (analyse, compile_command, learn, view, simulate, sweep, render, bench):
         command.add_parser(subparsers)
     _add_exit_codes(parser)
     return parser
