@@ -35,6 +35,8 @@ DIAGRAMS_DIR: Path = _shipped_dir("diagrams")
 SCENARIOS_DIR: Path = DIAGRAMS_DIR / "scenarios"
 #: The shipped precedence relations of ``drake-hds compile``.
 PRECEDENCE_DIR: Path = DIAGRAMS_DIR / "precedence"
+#: Shipped demonstrations of ``drake-hds learn sequence``.
+DEMONSTRATIONS_DIR: Path = DIAGRAMS_DIR / "demonstrations"
 
 
 def find_shipped(name_or_path: str | Path, directory: Path, *, key: str, what: str) -> Path:
@@ -55,10 +57,16 @@ def find_skill_spec(name_or_path: str | Path, *, key: str = "skill_spec") -> Pat
     return find_shipped(name_or_path, DIAGRAMS_DIR, key=key, what="a skill spec file")
 
 
+def find_demonstration(name_or_path: str | Path, *, key: str = "DEMO") -> Path:
+    """A demonstration file: a path, or a file name in ``diagrams/demonstrations/``."""
+    return find_shipped(name_or_path, DEMONSTRATIONS_DIR, key=key, what="a demonstration")
+
+
 def find_precedence(name_or_path: str | Path, *, key: str = "PRECEDENCE") -> Path:
     """A precedence file: a path, or a file name in ``diagrams/precedence/``."""
     return find_shipped(name_or_path, PRECEDENCE_DIR, key=key, what="a precedence file")
 
 
-__all__ = ["DIAGRAMS_DIR", "MODELS_DIR", "PRECEDENCE_DIR", "SCENARIOS_DIR", "find_precedence",
-           "find_shipped", "find_skill_spec"]
+__all__ = ["DEMONSTRATIONS_DIR", "DIAGRAMS_DIR", "MODELS_DIR", "PRECEDENCE_DIR",
+           "SCENARIOS_DIR", "find_demonstration", "find_precedence", "find_shipped",
+           "find_skill_spec"]

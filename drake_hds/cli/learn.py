@@ -33,7 +33,8 @@ def add_parser(subparsers) -> None:
         "no fragment written). See docs/learning.md.",
     )
     sequence.add_argument("demo", metavar="DEMO",
-                          help="a timeline (.yaml, .csv) or a run's signals.npz")
+                          help="a timeline (.yaml, .csv) or a run's signals.npz: a path, or "
+                          "a file name in diagrams/demonstrations/ (e.g. open_first.yaml)")
     sequence.add_argument("--spec", required=True, metavar="SPEC",
                           help="the skill spec: a path, or a file name in diagrams/")
     sequence.add_argument("--skill", required=True, metavar="NAME",
@@ -71,7 +72,7 @@ def run_learn_sequence(args: argparse.Namespace) -> int:
         load_demonstration,
         sequence_report,
     )
-    from drake_hds.paths import find_skill_spec
+    from drake_hds.paths import find_demonstration, find_skill_spec
     from drake_hds.skills import load_skill_spec
 
     _check("--margin", args.margin)
@@ -91,7 +92,8 @@ def run_learn_sequence(args: argparse.Namespace) -> int:
     if entry.aggregation != "sequence":
         raise InputError(f"--skill {args.skill}: expected a sequence skill (aggregation "
                          f"sequence), got aggregation {entry.aggregation}")
-    demo = load_demonstration(args.demo, entry.children, skill=args.skill)
+    demo = load_demonstration(find_demonstration(args.demo, key=f"DEMO {args.demo}"),
+                              entry.children, skill=args.skill)
     try:
         result = learn_sequence(entry, demo, skill=args.skill, margin=args.margin,
                                 window=args.window, regularization=args.regularization,
