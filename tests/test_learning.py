@@ -14,7 +14,7 @@ import pytest
 from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, Integrator, VectorLogSink
 
 from drake_hds.cli import main
 from drake_hds.learning import ChildTimes, goal_distance, load_demonstration, write_timeline
@@ -299,3 +299,115 @@ def test_an_unknown_skill_is_one_line_exit_2(tmp_path, capsys):
                         "--skill", "Nope", "--out", str(tmp_path / "o.yaml")], capsys)
     assert code == 2
     assert len(err.strip().splitlines()) == 1 and "--skill Nope: not a skill" in err
+
+
+# -------------------------------------------------------------------------- learn primitive
+
+
+def simulate_dmp(config, y0, t_final):
+    """(times, y (n, T)) of the DMP alone driving an Integrator (y' = ydot_des)."""
+    from drake_hds.primitives import DmpPrimitive, connect_task_state
+
+    builder = DiagramBuilder()
+    dmp = builder.AddSystem(DmpPrimitive(config))
+    plant = builder.AddSystem(Integrator(dmp.num_y))
+    source = builder.AddSystem(ConstantVectorSource([1.0]))
+    builder.Connect(source.get_output_port(), dmp.get_activation_input_port())
+    builder.Connect(dmp.get_task_command_output_port(), plant.get_input_port())
+    connect_task_state(builder, y=plant.get_output_port(),
+                       ydot=dmp.get_task_command_output_port(), primitive=dmp)
+    log = builder.AddSystem(VectorLogSink(dmp.num_y, publish_period=0.0025))
+    builder.Connect(plant.get_output_port(), log.get_input_port())
+    simulator = Simulator(builder.Build())
+    simulator.get_mutable_integrator().set_target_accuracy(1e-8)
+    context = simulator.get_mutable_context()
+    plant.set_integral_value(plant.GetMyMutableContextFromRoot(context), np.asarray(y0))
+    simulator.AdvanceTo(t_final)
+    data = log.FindLog(context)
+    return data.sample_times(), data.data()
+
+
+def learned_part(fragment, name="Pre-Grasp"):
+    spec = load_skill_spec("diagrams/grasp_box.yaml", fragments=[fragment])
+    return spec.primitives[name].parts[0].primitive
+
+
+def test_learned_primitive_reproduces_a_csv_reach_within_1_cm(tmp_path, capsys):
+    t = np.linspace(0.0, 1.2, 301)
+    s = t / t[-1]
+    smooth = 10 * s**3 - 15 * s**4 + 6 * s**5
+    start, goal = np.array([-0.45, 0.35, 0.33]), np.array([-0.12, 0.0, 0.0])
+    path = start + np.outer(smooth, goal - start)
+    path[:, 2] += 0.08 * np.sin(np.pi * s) ** 2  # over the top, not a straight line
+    demo = tmp_path / "reach.csv"
+    demo.write_text("t,x,y,z\n" + "\n".join(
+        f"{a},{b[0]},{b[1]},{b[2]}" for a, b in zip(t, path, strict=True)) + "\n")
+    out = tmp_path / "pre_grasp.yaml"
+    code, _, err = run(["learn", "primitive", str(demo), "--coordinate", "Pre-Grasp.position",
+                        "--out", str(out)], capsys)
+    assert code == 0, err
+    config = learned_part(out)
+    assert type(config).__name__ == "DmpConfig"
+    # The fragment keeps the part's other settings and the primitive's other parts.
+    original = SPEC.primitives["Pre-Grasp"]
+    spec = load_skill_spec("diagrams/grasp_box.yaml", fragments=[out])
+    assert spec.primitives["Pre-Grasp"].parts[1] == original.parts[1]
+    assert config.goal_range == original.parts[0].primitive.goal_range
+    times, y = simulate_dmp(config, path[0], t[-1])
+    reproduced = np.array([np.interp(t, times, row) for row in y]).T
+    assert np.max(np.linalg.norm(reproduced - path, axis=1)) < 0.01
+
+
+@pytest.mark.slow
+def test_learned_primitive_reproduces_a_run_s_hand_path_within_1_cm(tmp_path, capsys):
+    from pydrake.systems.framework import DiagramBuilder as Builder
+
+    from drake_hds.robot import add_robot_scene
+    from drake_hds.scenario import default_scene
+
+    run_dir = tmp_path / "run"
+    code, _, err = run(["simulate", "undisturbed", "--set", "duration=2.2", "--no-progress",
+                        "--out", str(run_dir)], capsys)
+    signals = run_dir / "signals.npz"
+    assert signals.is_file(), err
+    out = tmp_path / "pre_grasp.yaml"
+    code, _, err = run(["learn", "primitive", str(signals), "--coordinate",
+                        "Pre-Grasp.position", "--out", str(out)], capsys)
+    assert code == 0, err
+    # The demonstrated path, by forward kinematics of the logged state computed here: the
+    # grasp frame's position in the book's frame while Pre-Grasp is on.
+    data = np.load(signals)
+    t = data["t"]
+    events = hysteresis_events(t, data["Pre-Grasp.activation"])
+    on = events["on"][0]
+    off = next((x for x in events["off"] if x > on), t[-1])
+    window = (t >= on) & (t <= off)
+    robot = add_robot_scene(Builder(), scene=default_scene())
+    plant = robot.plant
+    context = plant.CreateDefaultContext()
+    hand = plant.GetFrameByName("bh_grasp_frame")
+    body = plant.GetBodyByName("book").body_frame()
+    path = []
+    for x in data["plant.state"][:, window].T:
+        plant.SetPositionsAndVelocities(context, x)
+        path.append(plant.CalcRelativeTransform(context, body, hand).translation())
+    path = np.array(path)
+    times = t[window] - t[window][0]
+    assert np.linalg.norm(path[-1] - path[0]) > 0.2  # a reach, not a rest
+    sim_t, y = simulate_dmp(learned_part(out), path[0], times[-1])
+    reproduced = np.array([np.interp(times, sim_t, row) for row in y]).T
+    assert np.max(np.linalg.norm(reproduced - path, axis=1)) < 0.01
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--coordinate", "Nope.position"], "--coordinate Nope.position: expected"),
+    (["--coordinate", "Pre-Grasp.orientation"], "an orientation coordinate"),
+    (["--coordinate", "Pre-Grasp.position"], "line 1: expected a header t and 3 columns"),
+])
+def test_bad_primitive_input_is_one_line_exit_2(tmp_path, capsys, args, message):
+    demo = tmp_path / "reach.csv"
+    demo.write_text("t,x\n0,1\n1,2\n2,3\n")
+    code, _, err = run(["learn", "primitive", str(demo), *args, "--out",
+                        str(tmp_path / "o.yaml")], capsys)
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and message in err, err

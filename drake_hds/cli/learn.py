@@ -55,6 +55,33 @@ def add_parser(subparsers) -> None:
     sequence.add_argument("--iterations", type=int, default=100, metavar="K",
                           help="the solver's iteration limit (default 100)")
     sequence.set_defaults(func=run_learn_sequence)
+    primitive = targets.add_parser(
+        "primitive",
+        help="Fit a DMP to a demonstrated task-space path and write it as a spec fragment.",
+        description="Reads a demonstrated path of one primitive part's task coordinate (a CSV "
+        "t,<values...> in the coordinate's units, or a run's signals.npz, where the "
+        "coordinate is computed from the logged plant state by forward kinematics with the "
+        "scene's MultibodyPlant, over the interval in which --during is first on, by default "
+        "the primitive itself), fits a discrete DMP to it (fit_dmp) and writes a fragment in "
+        "which that part's primitive is the fitted !DmpConfig. See docs/learning.md.",
+    )
+    primitive.add_argument("demo", metavar="DEMO", help="a CSV path or a run's signals.npz")
+    primitive.add_argument("--coordinate", required=True, metavar="PRIMITIVE.PART",
+                           help="the part whose coordinate was demonstrated, e.g. "
+                           "Pre-Grasp.position")
+    primitive.add_argument("--out", required=True, metavar="FRAGMENT.yaml",
+                           help="where to write the spec fragment")
+    primitive.add_argument("--spec", default="grasp_box.yaml", metavar="SPEC",
+                           help="the skill spec (default grasp_box.yaml)")
+    primitive.add_argument("--scene", metavar="SCENE",
+                           help="the scene of the run (signals.npz; default the undisturbed "
+                           "scenario's)")
+    primitive.add_argument("--during", metavar="CHILD",
+                           help="signals.npz: the primitive or skill whose first on interval "
+                           "is the demonstration (default the primitive)")
+    primitive.add_argument("--basis", type=int, default=30, metavar="N",
+                           help="basis functions per dimension (default 30)")
+    primitive.set_defaults(func=run_learn_primitive)
 
 
 def _check(key: str, value: float, *, positive: bool = False) -> None:
@@ -126,4 +153,55 @@ def run_learn_sequence(args: argparse.Namespace) -> int:
     write_atomically(out, lambda tmp: tmp.write_text(text))
     print(f"certified: largest event error {result.max_error * 1000:.1f} ms; wrote {out}, "
           f"{report} and {figure}")
+    return 0
+
+
+def run_learn_primitive(args: argparse.Namespace) -> int:
+    """Runs ``drake-hds learn primitive``: exit 0 with the fragment written."""
+    from drake_hds.learning.primitive import (
+        find_part,
+        format_primitive_fragment,
+        learn_primitive,
+        read_csv_path,
+        read_signals_path,
+    )
+    from drake_hds.paths import find_skill_spec
+    from drake_hds.skills import load_skill_spec
+
+    if args.basis < 2:
+        raise InputError(f"--basis: expected at least 2 basis functions, got {args.basis}")
+    out = check_writable(args.out, key="--out", suffixes=(".yaml", ".yml"))
+    spec = load_skill_spec(find_skill_spec(args.spec, key=f"--spec {args.spec}"))
+    name, index, part = find_part(spec, args.coordinate)
+    demo = Path(args.demo)
+    if not demo.is_file():
+        raise InputError(f"{demo}: expected a demonstration file (.csv or signals .npz)")
+    if demo.suffix.lower() == ".npz":
+        from drake_hds.scenario import default_scene
+
+        if args.during is not None and args.during not in {*spec.primitives, *spec.skills}:
+            raise InputError(f"--during {args.during}: not a primitive or skill of "
+                             f"{args.spec}")
+        times, values = read_signals_path(demo, spec, name, part,
+                                          scene=args.scene or default_scene(),
+                                          during=args.during)
+    elif demo.suffix.lower() == ".csv":
+        size = len(part.primitive.goal)
+        times, values = read_csv_path(demo, size)
+    else:
+        raise InputError(f"{demo}: expected a .csv path or a signals .npz, got "
+                         f"{demo.suffix or 'a file without extension'}")
+    dmp = learn_primitive(times, values, part, name=f"{name}.{part.name}",
+                          num_basis=args.basis)
+    text = format_primitive_fragment(spec, name, index, dmp, source=str(demo))
+    # The fragment must load over the spec as simulate will merge it.
+    check = out.with_name(f".{out.name}.check.yaml")
+    try:
+        check.write_text(text)
+        load_skill_spec(Path(spec.source), fragments=[check])
+    finally:
+        check.unlink(missing_ok=True)
+    write_atomically(out, lambda tmp: tmp.write_text(text))
+    print(f"{name}.{part.name}: a DMP of {len(times)} samples over {times[-1] - times[0]:.3f} s "
+          f"from {values[0].round(4).tolist()} to {values[-1].round(4).tolist()}; wrote {out}")
     return 0
