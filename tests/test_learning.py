@@ -140,6 +140,22 @@ def test_scenario_fragments_are_read_beside_the_scenario_file(tmp_path, monkeypa
     assert load_scenario_spec(scenario).skills["Frontal"].tau == [0.3]
 
 
+def test_a_sweep_s_trials_carry_the_fragment(tmp_path, monkeypatch):
+    from drake_hds._yaml import load_typed
+    from drake_hds.scenario import Scenario
+    from drake_hds.sweep.plan import make_plan
+
+    (tmp_path / "slow.yaml").write_text("skills:\n  Frontal: {tau: [0.3]}\n")
+    monkeypatch.chdir(tmp_path)
+    plan = make_plan("undisturbed", trials=1, vary=[], overrides=["spec_fragments=[slow.yaml]"],
+                     seed=0, compare=None)
+    (trial,) = plan.trial_runs(0, [None])
+    # The trial's scenario, as a worker loads it, from another directory.
+    monkeypatch.chdir(tmp_path.parent)
+    scenario = load_typed(Scenario, data=trial.scenario_yaml, where="trial scenario")
+    assert load_scenario_spec(scenario).skills["Frontal"].tau == [0.3]
+
+
 @pytest.mark.parametrize("text, message", [
     ("root: Top\n", "root: unknown key"),
     ("skills:\n  Frontal: {tau: x}\n", "skills.Frontal.tau: expected a list"),

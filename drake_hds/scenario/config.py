@@ -427,6 +427,10 @@ def override_scenario(scenario: Scenario, overrides: Sequence[str], *,
         if not text.startswith(SPEC_OVERRIDE_PREFIX):
             result = apply_overrides(result, [text], key=key)
             if text.startswith("spec_fragments"):
+                # Read from the working directory now, wherever the run is built (a sweep's
+                # workers).
+                result = dataclasses.replace(result, spec_fragments=[
+                    str(Path(f).absolute()) for f in result.spec_fragments])
                 try:
                     load_scenario_spec(result)
                 except InputError as e:
