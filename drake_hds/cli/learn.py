@@ -65,7 +65,9 @@ def add_parser(subparsers) -> None:
         "the primitive itself), fits a discrete DMP to it (fit_dmp) and writes a fragment in "
         "which that part's primitive is the fitted !DmpConfig. See docs/learning.md.",
     )
-    primitive.add_argument("demo", metavar="DEMO", help="a CSV path or a run's signals.npz")
+    primitive.add_argument("demo", metavar="DEMO",
+                           help="a CSV path or a run's signals.npz: a path, or a file name in "
+                           "diagrams/demonstrations/ (e.g. reach.csv)")
     primitive.add_argument("--coordinate", required=True, metavar="PRIMITIVE.PART",
                            help="the part whose coordinate was demonstrated, e.g. "
                            "Pre-Grasp.position")
@@ -165,7 +167,7 @@ def run_learn_primitive(args: argparse.Namespace) -> int:
         read_csv_path,
         read_signals_path,
     )
-    from drake_hds.paths import find_skill_spec
+    from drake_hds.paths import find_demonstration, find_skill_spec
     from drake_hds.skills import load_skill_spec
 
     if args.basis < 2:
@@ -173,9 +175,7 @@ def run_learn_primitive(args: argparse.Namespace) -> int:
     out = check_writable(args.out, key="--out", suffixes=(".yaml", ".yml"))
     spec = load_skill_spec(find_skill_spec(args.spec, key=f"--spec {args.spec}"))
     name, index, part = find_part(spec, args.coordinate)
-    demo = Path(args.demo)
-    if not demo.is_file():
-        raise InputError(f"{demo}: expected a demonstration file (.csv or signals .npz)")
+    demo = find_demonstration(args.demo, key=f"DEMO {args.demo}")
     if demo.suffix.lower() == ".npz":
         from drake_hds.scenario import default_scene
 
