@@ -374,30 +374,62 @@ def test_learned_primitive_reproduces_a_csv_reach_within_1_cm(tmp_path, capsys):
     assert np.max(np.linalg.norm(reproduced - path, axis=1)) < 0.01
 
 
+@pytest.fixture(scope="module")
+def undisturbed_run(tmp_path_factory):
+    """signals.npz of `simulate undisturbed` up to just after the lift starts."""
+    run_dir = tmp_path_factory.mktemp("run")
+    main(["simulate", "undisturbed", "--set", "duration=3.8", "--no-progress", "--out",
+          str(run_dir)])
+    signals = run_dir / "signals.npz"
+    assert signals.is_file()
+    return signals
+
+
 @pytest.mark.slow
-def test_learned_primitive_reproduces_a_run_s_hand_path_within_1_cm(tmp_path, capsys):
+def test_learning_from_a_run_s_signals_reproduces_its_events(undisturbed_run, tmp_path,
+                                                             capsys):
+    out = tmp_path / "learned.yaml"
+    code, _, err = run(["learn", "sequence", str(undisturbed_run), "--spec", "grasp_box.yaml",
+                        "--skill", "Frontal", "--out", str(out), "--iterations", "60"], capsys)
+    assert code == 0, err
+    report = json.loads(out.with_suffix(".json").read_text())
+    data = np.load(undisturbed_run)
+    for i, child in enumerate(FRONTAL.children):
+        events = hysteresis_events(data["t"], data["Frontal.child_activation"][i])
+        learned = {e["event"]: e["learned"] for e in report["events"] if e["child"] == child}
+        assert learned["on"] == pytest.approx(events["on"][0] - data["t"][0], abs=0.02)
+        if events["off"]:
+            assert learned["off"] == pytest.approx(events["off"][0] - data["t"][0], abs=0.02)
+    # The relations read from the run are Table I's goal waits.
+    for relation in ("Grasp starts when Pre-Grasp and Fingers-Open reach their goals",
+                     "Fingers-Close starts when Grasp reaches its goal",
+                     "Lift starts when Fingers-Close reaches its goal"):
+        assert relation in report["relations"]
+
+
+@pytest.mark.slow
+def test_learned_primitive_reproduces_a_run_s_hand_path_within_1_cm(undisturbed_run, tmp_path,
+                                                                    capsys):
     from pydrake.systems.framework import DiagramBuilder as Builder
 
     from drake_hds.robot import add_robot_scene
     from drake_hds.scenario import default_scene
 
-    run_dir = tmp_path / "run"
-    code, _, err = run(["simulate", "undisturbed", "--set", "duration=2.2", "--no-progress",
-                        "--out", str(run_dir)], capsys)
-    signals = run_dir / "signals.npz"
-    assert signals.is_file(), err
+    signals = undisturbed_run
     out = tmp_path / "pre_grasp.yaml"
     code, _, err = run(["learn", "primitive", str(signals), "--coordinate",
                         "Pre-Grasp.position", "--out", str(out)], capsys)
     assert code == 0, err
     # The demonstrated path, by forward kinematics of the logged state computed here: the
-    # grasp frame's position in the book's frame while Pre-Grasp is on.
+    # grasp frame's position in the book's frame from Pre-Grasp's onset (its activation last
+    # below 0.05 before its on event) to its off.
     data = np.load(signals)
-    t = data["t"]
-    events = hysteresis_events(t, data["Pre-Grasp.activation"])
+    t, activation = data["t"], data["Pre-Grasp.activation"]
+    events = hysteresis_events(t, activation)
     on = events["on"][0]
     off = next((x for x in events["off"] if x > on), t[-1])
-    window = (t >= on) & (t <= off)
+    onset = t[np.flatnonzero((t < on) & (activation < 0.05))[-1]]
+    window = (t >= onset) & (t <= off)
     robot = add_robot_scene(Builder(), scene=default_scene())
     plant = robot.plant
     context = plant.CreateDefaultContext()

@@ -141,7 +141,8 @@ def run_learn_sequence(args: argparse.Namespace) -> int:
         print(f"  {e.child:<{width}} {e.event:<3} demonstrated {ms(e.demonstrated)} "
               f"learned {ms(e.learned)} {error}")
     write_json(report, sequence_report(result))
-    figure_sequence(result, figure)
+    fig = figure_sequence(result)
+    write_atomically(figure, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     if result.analysis is not None and result.analysis.stages:
         stage, child, margin = result.analysis.smallest_margin
         print(f"stage walk: {result.analysis.outcome}; smallest margin {margin:.3f} "

@@ -12,7 +12,9 @@ they are (a fragment's ``parts`` replaces the list whole):
   ``plant.state`` with the scene's MultibodyPlant (forward kinematics of the part's own task
   coordinate, e.g. the grasp centre relative to the object for ``Pre-Grasp.position``), over
   the first interval in which a child is on (``during``, by default the primitive itself;
-  on above 0.6, off below 0.4).
+  on above 0.6, off below 0.4), from the movement's onset (the last sample before the on
+  at which the activation was below :data:`ONSET_LEVEL`, so that the path starts at rest, as
+  a DMP does).
 
 The DMP keeps the part's prediction and responsibility models and its ``goal_range`` where
 the part's primitive has one; its goal is the demonstration's last sample (in the units of the
@@ -34,6 +36,9 @@ from drake_hds.primitives import fit_dmp
 from drake_hds.primitives.config import DmpConfig, OrientationAttractorConfig
 from drake_hds.skills.spec import PrimitivePart, PrimitiveSpec, SkillSpec
 
+#: The activation below which a primitive is at rest: a signals.npz demonstration starts
+#: at the last sample below it before the on event.
+ONSET_LEVEL = 0.05
 #: Default number of basis functions per dimension.
 DEFAULT_BASIS = 30
 
@@ -107,8 +112,14 @@ def read_signals_path(path: Path, spec: SkillSpec, primitive: str, part: Primiti
     events = hysteresis_events(t, data[f"{child}.activation"], on=ON_LEVEL, off=OFF_LEVEL)
     if not events["on"]:
         raise InputError(f"{where}: {child}.activation: {child} never comes on in the run")
-    start = events["on"][0]
-    end = next((x for x in events["off"] if x > start), float(t[-1]))
+    on = events["on"][0]
+    end = next((x for x in events["off"] if x > on), float(t[-1]))
+    # From the movement's onset: the last sample before the on event at which the
+    # activation was still at rest (below ONSET_LEVEL), so that the path starts at rest, as
+    # a DMP does.
+    activation = np.asarray(data[f"{child}.activation"], dtype=float)
+    rest = np.flatnonzero((t < on) & (activation < ONSET_LEVEL))
+    start = float(t[rest[-1]]) if rest.size else float(t[0])
     window = (t >= start) & (t <= end)
     builder = DiagramBuilder()
     robot = add_robot_scene(builder, scene=scene)
@@ -160,6 +171,7 @@ def format_primitive_fragment(spec: SkillSpec, primitive: str, index: int, dmp: 
 
 __all__ = [
     "DEFAULT_BASIS",
+    "ONSET_LEVEL",
     "find_part",
     "format_primitive_fragment",
     "learn_primitive",

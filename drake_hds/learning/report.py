@@ -4,7 +4,6 @@ report (JSON) and the figure of demonstrated against learned activations."""
 from __future__ import annotations
 
 import textwrap
-from pathlib import Path
 
 import numpy as np
 
@@ -93,18 +92,16 @@ def sequence_report(result: LearnedSequence) -> dict:
     }
 
 
-def figure_sequence(result: LearnedSequence, path: str | Path) -> None:
+def figure_sequence(result: LearnedSequence):
     """Demonstrated against learned (and compile's) activations, one row per child, with the
-    goal distances the rollout ran with; written to ``path`` (png, pdf or svg)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    goal distances the rollout ran with: a matplotlib Figure."""
+    from matplotlib.figure import Figure
 
     demo = result.demonstration
     grid = result.rollouts.get("grid", demo)
     n = len(demo.children)
-    fig, axes = plt.subplots(n, 1, figsize=(8, 1.4 * n + 0.8), sharex=True, squeeze=False)
+    fig = Figure(figsize=(8, 1.4 * n + 0.8), layout="constrained")
+    axes = fig.subplots(n, 1, sharex=True, squeeze=False)
     for i, (child, ax) in enumerate(zip(demo.children, axes[:, 0], strict=True)):
         e = demo.times[child]
         if demo.activation is not None:
@@ -125,9 +122,7 @@ def figure_sequence(result: LearnedSequence, path: str | Path) -> None:
     axes[0, 0].set_title(f"{result.skill}: demonstrated and learned activations "
                          f"(largest event error {result.max_error * 1000:.1f} ms)")
     axes[-1, 0].set_xlabel("t [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
 
 
 __all__ = ["figure_sequence", "format_sequence_fragment", "sequence_report"]

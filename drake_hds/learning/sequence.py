@@ -69,8 +69,11 @@ DEFAULT_REGULARIZATION = 0.1
 DEFAULT_MARGIN = 0.2
 #: Default window [s] within which a child's off follows the start that switches it off.
 DEFAULT_WINDOW = 0.3
-#: A goal distance at or below this counts as reached (recorded g of a signals.npz).
-GOAL_REACHED = 0.05
+#: A recorded goal distance (signals.npz) at or below this counts as reached when the
+#: relations are read from the order: a successor starts on a goal distance that is small,
+#: not 0 (Fingers-Close of diagrams/grasp_box.yaml starts once Grasp's g is below 0.65). The
+#: fit itself runs on the recorded g.
+GOAL_REACHED = 0.5
 
 
 @dataclass(frozen=True)
@@ -411,8 +414,6 @@ def initial_params(spec_entry: ActivationDynamicsParams, demo: Demonstration, *,
     """
     relations = derive_relations(demo, window=window)
     children = list(demo.children)
-    for k, text in enumerate(relations):  # the derived sentences are compile's forms
-        parse_relation(text, k, children)
     neurons = {name: getattr(spec_entry, name) for name in NEURON_FIELDS}
     spec = PrecedenceSpec(skill=skill or "skill", children=children, relations=relations,
                           margin=margin, goals="active",
