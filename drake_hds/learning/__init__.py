@@ -1,15 +1,18 @@
-"""Imitation learning of sequences (the paper's future work): a sequence skill's W_i, W_g and
-tau fitted to a demonstrated timeline, from compile's weights for the demonstrated order, by
-gradient (Drake's AutoDiffXd through the activation dynamics) and certified by the stage walk
-of ``drake-hds analyse skill``.
+"""Imitation learning of sequences and primitives (the paper's future work): a sequence
+skill's W_i, W_g and tau fitted to a demonstrated timeline, from compile's weights for the
+demonstrated order, by gradient (Drake's AutoDiffXd through the activation dynamics) and
+certified by the stage walk of ``drake-hds analyse skill``; a DMP fitted to a demonstrated
+path.
 
 - :mod:`~drake_hds.learning.demonstration`: the demonstration files (a YAML or CSV timeline,
   or a run's signals.npz) and the goal model of a timeline.
 - :mod:`~drake_hds.learning.sequence`: the relations of the demonstrated order, the rollout,
   the fit and the certificate.
 - :mod:`~drake_hds.learning.report`: the spec fragment, the JSON report and the figure.
+- :mod:`~drake_hds.learning.primitive`: a DMP primitive fitted to a demonstrated path of a
+  part's task coordinate (a CSV, or a run's plant state by forward kinematics).
 
-Above :mod:`drake_hds.skills` (compile and the stage walk), below the ``drake-hds`` command.
+Above :mod:`drake_hds.scenario` (a run's scene and signals), below the ``drake-hds`` command.
 """
 
 from drake_hds.learning.demonstration import (
