@@ -245,7 +245,7 @@ def test_bad_scenario_file_names_file_and_key(tmp_path):
         "'coordinator', 'disturbances', 'duration', 'hierarchy_time_step', "
         "'log_period', 'name', 'objects', 'plant_config', 'predictor', 'q_arm_start', "
         "'q_hand_start', 'random_seed', 'scene', 'simulator_config', 'skill_spec', "
-        "'spec_overrides', 'start_posture', 'stop_when'])"
+        "'spec_fragments', 'spec_overrides', 'start_posture', 'stop_when'])"
     )
 
 
