@@ -87,7 +87,8 @@ def desired_acceleration(J, bias, G, v, merged, gains, commands, activations, re
         gains, commands, activations: (T,) each task row's k, ydot_des and a.
         q_lower, q_upper: the controlled joints' limits (inf: none); v_lower, v_upper the arm
             joints' velocity limits.
-        posture_gain, q_posture: k_q and the controlled joints' posture (NaN: none).
+        posture_gain, q_posture: k_q and the controlled joints' posture (NaN: none); the pull
+            is k_q (1 - a_arm), a_arm the largest activation of a row with an arm part.
     """
     M = J.shape[0]
     n_R = G.shape[1]
@@ -96,12 +97,18 @@ def desired_acceleration(J, bias, G, v, merged, gains, commands, activations, re
     W = np.zeros(M)
     W_N = np.zeros(M)
     weighted = np.zeros(M)
+    arm_activation = 0.0
     for t in range(merged.shape[0]):
         m = merged[t]
         n2 = 0.0
+        n2_arm = 0.0
         for j in range(n_R):
             n2 += J_R[m, j] * J_R[m, j]
+            if j < n_arm:
+                n2_arm += J_R[m, j] * J_R[m, j]
         a = activations[t]
+        if n2_arm > 1e-12 and a > arm_activation:
+            arm_activation = a
         w = blending_weight(a, n2, regularization, blending)
         W[m] += w
         W_N[m] += blending_weight(a, n2, null_regularization, blending)
@@ -112,11 +119,14 @@ def desired_acceleration(J, bias, G, v, merged, gains, commands, activations, re
             target[m] = weighted[m] / W[m] - bias[m]
         else:
             target[m] = -bias[m]
-    # xi = d v_R + k_l grad H (the joint-limit barrier) + k_q (q_R - q_posture).
+    # xi = d v_R + k_l grad H (the joint-limit barrier) + k_q (1 - a_arm) (q_R - q_posture),
+    # a_arm the largest activation of a task row that moves the arm: the rest posture holds
+    # only as far as no arm task is active.
     xi = damping * v_R
+    rest = posture_gain * (1.0 - arm_activation)
     for j in range(n_R):
         if np.isfinite(q_posture[j]):
-            xi[j] += posture_gain * (q_R[j] - q_posture[j])
+            xi[j] += rest * (q_R[j] - q_posture[j])
         if np.isfinite(q_upper[j]):
             xi[j] += limit_gain * margin * limit_barrier_gradient(
                 (q_R[j] - (q_upper[j] - margin)) / margin)

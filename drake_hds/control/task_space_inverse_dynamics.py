@@ -66,9 +66,10 @@ class TaskSpaceControllerConfig:
         joint_limit_margin: width m (rad, or m for prismatic joints) of the zone inside each
             position limit where the joint-limit gradient acts.
         posture_gain: k_q in xi, 1/s^2: the pull of the arm towards its ``posture`` (the
-            constructor's argument; without one there is none) in the tasks' null space. With
-            no task active the null space is everything, and the arm returns to the posture
-            (critically damped for k_q = d^2 / 4, the default 25 with d = 10).
+            constructor's argument; without one there is none) in the tasks' null space,
+            scaled by 1 - a_arm (the largest activation of an arm task). With no task active
+            the null space is everything, and the arm returns to the posture (critically
+            damped for k_q = d^2 / 4, the default 25 with d = 10).
         hand_joint_inertia: I_h (kg m^2), the diagonal virtual inertia that replaces the
             hand's own inertia in the hand part (see :class:`TaskSpaceInverseDynamics`).
         joint_velocity_gain: k_v, 1/s, of the arm's velocity limits: each arm joint's
@@ -228,9 +229,9 @@ class TaskSpaceInverseDynamics(LeafSystem):
     damping and springs. Contact forces and the object's acceleration are not modelled: a
     task relative to a moving object sees the object's motion through ydot_curr only.
 
-    **Null space.** xi = d v_R + k_l grad H + k_q (q_arm - q_posture), where H is a barrier
-    potential in the zone of width m (``joint_limit_margin``) inside each position limit l, u
-    and 0 between:
+    **Null space.** xi = d v_R + k_l grad H + k_q (1 - a_arm) (q_arm - q_posture), where H
+    is a barrier potential in the zone of width m (``joint_limit_margin``) inside each
+    position limit l, u and 0 between:
     grad_j = m s / (1 - s) with s = (q_j - (u_j - m)) / m near the upper limit (and with the
     opposite sign near the lower one), continued linearly beyond s = 0.95
     (:func:`drake_hds.control.kernels.limit_barrier_gradient`). A joint entering the zone
@@ -247,10 +248,13 @@ class TaskSpaceInverseDynamics(LeafSystem):
     the task directions (1e-2 for lambda = 1e-4 and a 0.1 m singular value), which would
     disturb the tasks. With lambda_N = 1e-10 the leak is below 1e-8. Joint-limit avoidance
     acts in the null space only: a task that itself drives a joint into its limit wins.
-    The posture term (``posture``, ``posture_gain`` k_q; arm joints only) resolves the arm's
-    redundancy towards a posture, the ready posture in the skill hierarchy: the elbow stays
-    near where it is at rest, which keeps J2 and the other joints off their limits where the
-    tasks leave a choice, and with no task active (every skill off) the arm returns there.
+    The posture term (``posture``, ``posture_gain`` k_q; arm joints only) pulls the arm
+    towards a rest posture, the ready posture in the skill hierarchy, scaled by 1 - a_arm,
+    a_arm the largest activation of a task row that moves the arm: with no arm task active
+    (every skill off) the arm returns to rest, and while one is active the tasks and the
+    limit barrier resolve the redundancy alone. (Pulled towards the ready posture at full
+    gain during a reach, the elbow's self-motion drove J2 to within 0.03 rad of its limit at
+    an upright pose of ``benchmarks/bench_workspace.py`` that it otherwise grasps.)
 
     **Blending.** W_y = diag(w(a)) (:func:`blending_weights`, same law for J# with lambda
     and for N with lambda_N). With the paper's w = a, J# is continuous in a for lambda > 0,
