@@ -77,9 +77,13 @@ class PredictorConfig:
         step: the prediction's own step [s]: the step of the copy's MP and AD states (an
             exponential-Euler step, each linear decay exact: the MPs' 20 ms latches and
             50 ms predictions, the neurons' leaks, the cost inhibition's 10 ms rise), of the
-            kinematic model's joint states and of the dynamic model's plant. 20 ms follows
-            the 10 ms explicit steps that earlier versions took (``tests/test_prediction.py``
-            compares the obstacle scenario's events).
+            kinematic model's joint states and of the dynamic model's plant. 10 ms: with
+            20 ms steps the look-ahead of an upright pose of ``benchmarks/bench_workspace.py``
+            (x 0.78, y -0.36, yaw +18 deg) drove J2 into its limit, 1 s ahead from 1.1 s on,
+            while the motion itself kept it 0.13 rad inside, and the false cost switched
+            Frontal off; with 10 ms (and 5 ms) that prediction keeps J2 off the limit too.
+            It costs 1.8 times the look-ahead's time (296 against 163 ms per second of
+            horizon, ``drake-hds bench``).
         robot_model: ``"kinematic"`` (default): the controller's commanded accelerations are
             integrated (:class:`KinematicRobot`), without contact, the scene's geometry there
             for the distance queries; ``"dynamic"``: the scene's MultibodyPlant at ``step``,
@@ -110,7 +114,7 @@ class PredictorConfig:
     enabled: bool = True
     period: float = 0.1
     horizon: float = 1.0
-    step: float = 0.02
+    step: float = 0.01
     robot_model: str = "kinematic"
     collision_margin: float = 0.03
     joint_limit_margin: float = 0.03
