@@ -55,11 +55,12 @@ def test_moved_book_is_grasped_by_frontal_where_it_now_stands(tmp_path):
 @pytest.mark.slow
 def test_without_prediction_error_the_falling_book_is_not_recovered(tmp_path):
     """The negative control of the falling book (tests/test_simulate_grasp.py): with w_p = 0
-    in every activation dynamics nothing switches. Frontal stays on over the fallen book and
-    nothing lifts it. (With w_p = 0 in the sequence skills alone the book is still
-    recovered: the switch between skills is made by Grasp Box, whose own w_p reads
-    Frontal's prediction error; the responsibility, which also drops for a flat book, is
-    not enough on its own with Grasp Box's w_r = 1.5.)
+    in every activation dynamics and Grasp Box's w_r at the paper's 1.5, nothing switches.
+    Frontal stays on over the fallen book and nothing lifts it. (With w_p = 0 in the
+    sequence skills alone the book is still recovered: the switch between skills is made by
+    Grasp Box, whose own w_p reads Frontal's prediction error. The responsibility, which also
+    drops for a flat book, is not enough on its own with w_r = 1.5; with the shipped w_r = 4
+    it is a second way to the switch: Frontal went off at 1.60 s with w_p = 0.)
 
     The predictor is off here, because it is a second way to the switch: with it on, the
     look-ahead sees Frontal, which goes on following the fallen book, drive J6 into its
@@ -68,7 +69,7 @@ def test_without_prediction_error_the_falling_book_is_not_recovered(tmp_path):
     switches first, and C stays below 0.2."""
     result, summary, _ = _simulate(
         tmp_path / "out", "falling_book",
-        *WITHOUT_PREDICTION_ERROR, "duration=6",
+        *WITHOUT_PREDICTION_ERROR, "spec.skills.Grasp-Box.w_r=1.5", "duration=6",
         "predictor.enabled=false",
     )
     assert result.returncode == 1, result.stderr  # ran to the end, without success

@@ -321,9 +321,13 @@ def test_an_unknown_skill_is_one_line_exit_2(tmp_path, capsys):
 
 
 def simulate_dmp(config, y0, t_final):
-    """(times, y (n, T)) of the DMP alone driving an Integrator (y' = ydot_des)."""
-    from drake_hds.primitives import DmpPrimitive, connect_task_state
+    """(times, y (n, T)) of the DMP alone driving an Integrator (y' = ydot_des), responsible
+    everywhere (alone it has no plant whose reach a !ReachResponsibility would measure)."""
+    import dataclasses
 
+    from drake_hds.primitives import ConstantResponsibility, DmpPrimitive, connect_task_state
+
+    config = dataclasses.replace(config, responsibility=ConstantResponsibility())
     builder = DiagramBuilder()
     dmp = builder.AddSystem(DmpPrimitive(config))
     plant = builder.AddSystem(Integrator(dmp.num_y))

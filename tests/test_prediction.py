@@ -371,7 +371,7 @@ LATE_SWITCH = ["objects.book.position.0=0.8132", "objects.book.position.1=-0.381
 @pytest.mark.slow
 @pytest.mark.parametrize("gated", [False, True], ids=["paper", "gated"])
 def test_gated_children_stop_the_reach_when_the_cost_switches_frontal_off(tmp_path, gated):
-    """At this pose Frontal is switched off 0.04 s after Pre-Grasp came on. With the paper's
+    """At this pose Frontal is switched off just after Pre-Grasp came on. With the paper's
     f(u_i), Pre-Grasp's self-sustained neuron keeps it on and the hand runs into the box;
     with gate_children in the sequence skills it goes off with Frontal, and nothing touches
     the box."""
@@ -382,12 +382,17 @@ def test_gated_children_stop_the_reach_when_the_cost_switches_frontal_off(tmp_pa
                            progress=False)
     events = summary["events"]
     frontal_off = events["Frontal"]["off"][0]
-    assert events["Pre-Grasp"]["on"][0] < frontal_off
+    pre_grasp = events["Pre-Grasp"]
     if gated:
-        assert events["Pre-Grasp"]["off"][0] <= frontal_off
+        # Gated, Pre-Grasp rises only with Frontal (a_AD f(u)), so at this pose it may not
+        # even reach 0.6 before the switch; it is never on after Frontal went off.
+        assert len(pre_grasp["off"]) == len(pre_grasp["on"])
+        assert all(t_on < frontal_off for t_on in pre_grasp["on"])
+        assert all(t_off <= frontal_off for t_off in pre_grasp["off"])
         assert summary["robot_obstacle_contact"] is None
         assert summary["min_obstacle_distance"] > 0.05
     else:
+        assert pre_grasp["on"][0] < frontal_off
         # Still on at least 0.5 s after Frontal went off (or to the end of the run).
         pre_grasp_off = (events["Pre-Grasp"]["off"] or [summary["sim_time"]])[0]
         assert pre_grasp_off > frontal_off + 0.5

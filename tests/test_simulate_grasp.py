@@ -170,10 +170,6 @@ def test_a_tipped_book_is_lifted_by_the_skill_grasp_box_switches_to(tipped):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "at y = -0.435 Slide-and-Grasp drives J5 and J6 into their limits (the run without the "
-    "predictor reaches them, 0.000 rad, and lifts the book); the look-ahead predicts it, "
-    "inhibits Slide-and-Grasp, and Top, which takes over, cannot grasp the book there"))
 def test_a_book_tipped_the_other_way_is_lifted_too(tmp_path):
     """The same push towards -y: the book lands at y = -0.435, farther out on the arm's side,
     and the switch to Slide-and-Grasp still lifts it there."""
@@ -189,10 +185,10 @@ def test_a_book_tipped_the_other_way_is_lifted_too(tmp_path):
     assert landed[1] < -0.38, landed  # it fell towards -y, not +y
 
 
-#: Pre-Grasp's workspace mixture scaled to 0.6: Frontal's responsibility falls below Top's
-#: 0.85, as if the book were at the edge of its reach.
+#: Pre-Grasp's reach 20 cm shorter (margin 0.2 m): the book, 0.92 m from the shoulder, is
+#: beyond it, so Frontal is not responsible, as if the book were out of its reach.
 FRONTAL_OUT_OF_ITS_WORKSPACE = (
-    "spec.primitives.Pre-Grasp.parts.0.primitive.responsibility.weights=[0.3, 0.3]")
+    "spec.primitives.Pre-Grasp.parts.0.primitive.responsibility.margin=0.2")
 
 
 @pytest.mark.slow

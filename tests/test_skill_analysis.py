@@ -208,16 +208,19 @@ def test_competition_winners_and_margins(spec):
     assert by_r[(1.0, 0.0, 0.0)].winner == "Frontal"
     assert by_r[(0.0, 1.0, 0.5)].winner == "Top"
     assert by_r[(0.5, 0.0, 1.0)].winner == "Slide-and-Grasp"
-    assert by_r[(0.0, 0.0, 0.0)].outcome == "none"  # s = 2 - 1.5 = 0.5 < s_upper
-    for r in [(1.0, 1.0, 0.0), (0.5, 0.5, 0.5), (1.0, 1.0, 1.0)]:
+    assert box.w_r == 4.0
+    # No child is responsible enough to come on: s = 2 - 4 (1 - r) < s_upper for r <= 0.5.
+    for r in [(0.0, 0.0, 0.0), (0.5, 0.5, 0.5)]:
+        assert by_r[r].outcome == "none"  # s = 2 - 4 = -2 and 2 - 2 = 0
+    for r in [(1.0, 1.0, 0.0), (1.0, 1.0, 1.0)]:
         assert by_r[r].outcome == "tie"
     # The winner at r = (1, 0, 0): Frontal's stimulus is w_e = 2 less the others' outputs;
     # the losers' w_e - w_r - 4 f(Frontal).
     q = by_r[(1.0, 0.0, 0.0)]
     f = q.activation
     np.testing.assert_allclose(q.stimulus, [2.0 - 4 * (f[1] + f[2]),
-                                            2.0 - 1.5 - 4 * (f[0] + f[2]),
-                                            2.0 - 1.5 - 4 * (f[0] + f[1])], atol=1e-9)
+                                            2.0 - 4.0 - 4 * (f[0] + f[2]),
+                                            2.0 - 4.0 - 4 * (f[0] + f[1])], atol=1e-9)
     assert q.margins["Frontal"] == pytest.approx(q.stimulus[0] - S_LOWER, abs=1e-4)
     assert q.margins["Top"] == pytest.approx(S_UPPER - q.stimulus[1], abs=1e-4)
     assert analysis.smallest_margin > 2.0
