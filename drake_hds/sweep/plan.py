@@ -186,7 +186,9 @@ class Run:
         overrides: the run's own ``--set`` options after the sweep's ``--set`` (fact 4).
         scenario_yaml: the validated scenario, as ``yaml_dump_typed`` writes it (what the
             worker loads).
-        compare_value: the ``--compare`` value, or None.
+        compare_value: the ``--compare`` value, or None; whatever else tells runs of one
+            index apart in the records (``drake-hds tune``'s candidate).
+        directory: the run's directory under ``trials/``, when not :attr:`name`'s default.
     """
 
     index: int
@@ -195,11 +197,14 @@ class Run:
     overrides: tuple[str, ...]
     scenario_yaml: str
     compare_value: Any = None
+    directory: str | None = None
 
     @property
     def name(self) -> str:
         """The run's directory under ``trials/``: ``<index>``, with --compare
-        ``<index>-<position of the value>``."""
+        ``<index>-<position of the value>``, unless :attr:`directory` gives another."""
+        if self.directory is not None:
+            return self.directory
         return str(self.index) if self.compare is None else f"{self.index}-{self.compare}"
 
 

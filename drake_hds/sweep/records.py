@@ -60,29 +60,43 @@ def check_sweep_file(out_dir: Path, parameters: dict) -> bool:
     Raises:
         InputError: the directory holds another sweep (or records without a sweep.json).
     """
-    path = out_dir / SWEEP_FILE
+    return check_parameters_file(out_dir, parameters, name=SWEEP_FILE, what="sweep",
+                                 extendable=("trials",))
+
+
+def check_parameters_file(out_dir: Path, parameters: dict, *, name: str, what: str,
+                          extendable: tuple[str, ...]) -> bool:
+    """Checks that ``out_dir`` holds no parameters file ``name`` (of a ``what``: "sweep",
+    "tune") or one with these parameters, where an integer of ``extendable`` may be larger
+    now (fact 1); True if it must be (re)written: there is none yet, or these parameters
+    extend it. Reads only.
+
+    Raises:
+        InputError: the directory holds another ``what`` (or records without ``name``).
+    """
+    path = out_dir / name
     if not path.exists():
         if (out_dir / RECORDS_FILE).exists():
-            raise InputError(f"--out {out_dir}: has {RECORDS_FILE} but no {SWEEP_FILE}; "
-                             f"expected a sweep's directory or a new one")
+            raise InputError(f"--out {out_dir}: has {RECORDS_FILE} but no {name}; "
+                             f"expected a {what}'s directory or a new one")
         return True
     try:
         stored = json.loads(path.read_text())
     except (OSError, ValueError) as e:
-        raise InputError(f"--out {out_dir}: cannot read {SWEEP_FILE} ({e})") from None
+        raise InputError(f"--out {out_dir}: cannot read {name} ({e})") from None
     extends = False
     for key, value in parameters.items():
-        if key == "trials" and isinstance(stored.get(key), int) and value > stored[key]:
+        if key in extendable and isinstance(stored.get(key), int) and value > stored[key]:
             extends = True
             continue
         if stored.get(key) != value:
             if key == "base_scenario":
                 raise InputError(
                     f"--out {out_dir}: the scenario {parameters['scenario']} loads differently "
-                    f"now from when this sweep started (see its {SWEEP_FILE}); use another --out"
+                    f"now from when this {what} started (see its {name}); use another --out"
                 )
             raise InputError(
-                f"--out {out_dir}: holds a sweep with other parameters ({key}: "
+                f"--out {out_dir}: holds a {what} with other parameters ({key}: "
                 f"{stored.get(key)!r} there, {value!r} now); use another --out or the same "
                 f"parameters"
             )

@@ -84,7 +84,9 @@ def failure_cause(record: dict) -> str | None:
     return "other"
 
 
-def _rate(records: list[dict]) -> dict:
+def success_rate(records: list[dict]) -> dict:
+    """``runs``, ``successes``, ``rate`` (None without runs) and ``ci95``, the 95% Wilson
+    interval as ``[low, high]`` (None without runs), of ``records`` (fact 2)."""
     n = len(records)
     k = sum(succeeded(r) for r in records)
     interval = wilson_interval(k, n)
@@ -146,11 +148,12 @@ def _column(label: str, records: list[dict], bins: dict[str, list[dict]]) -> dic
         skills[skill] = skills.get(skill, 0) + 1
     by_key = {
         key: [{**{k: v for k, v in b.items() if k != "trials"},
-               **_rate([r for r in records if r["index"] in b["trials"]])} for b in key_bins]
+               **success_rate([r for r in records if r["index"] in b["trials"]])}
+              for b in key_bins]
         for key, key_bins in bins.items()
     }
     return {
-        "label": label, "success": _rate(records),
+        "label": label, "success": success_rate(records),
         "errors": sum("error" in r for r in records),
         "lift_time": _distribution(records, "lift_time"),
         "reaction_time": _distribution(records, "reaction_time"),

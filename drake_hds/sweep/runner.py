@@ -30,7 +30,7 @@ import sys
 import threading
 import time
 import uuid
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from drake_hds.errors import InputError
@@ -191,9 +191,12 @@ class SweepProgress:
     all, failures (no success, errors included), errors, and the time left at this session's
     rate. On a terminal one line, rewritten; otherwise a line per finished run."""
 
-    def __init__(self, total: int, recorded: list[dict], *, enabled: bool):
-        """``recorded``: the records of earlier sessions, counted as done."""
+    def __init__(self, total: int, recorded: list[dict], *, enabled: bool,
+                 label: str = "sweep"):
+        """``recorded``: the records of earlier sessions, counted as done; ``label``: the
+        command the line names."""
         self._line = StatusLine()
+        self._label = label
         self._enabled = enabled
         self._total = total
         self._done = self._start_done = len(recorded)
@@ -210,7 +213,7 @@ class SweepProgress:
         rate = (self._done - self._start_done) / (time.perf_counter() - self._start)
         left = self._total - self._done
         eta = _format_duration(left / rate) if left and rate > 0 else "-"
-        self._line.show(f"sweep: {self._done}/{self._total} runs, {self._failed} failed "
+        self._line.show(f"{self._label}: {self._done}/{self._total} runs, {self._failed} failed "
                         f"({self._errors} errors), ETA {eta}", width=70)
 
     def close(self) -> None:
@@ -228,9 +231,11 @@ def _task_error(error: BaseException) -> str:
     return one_line(error)
 
 
-def _record(run: Run, plan: SweepPlan, outcome: dict) -> dict:
+def _record(run: Run, outcome: dict) -> dict:
+    """The record of ``run`` (records.py, fact 2): ``compare`` when the run has a --compare
+    value or another value that tells it apart (:attr:`Run.compare_value`)."""
     record = {"index": run.index}
-    if plan.compare is not None:
+    if run.compare is not None or run.compare_value is not None:
         record["compare"] = run.compare_value
     record["parameters"] = run.parameters
     record["summary"] = outcome.get("summary")
@@ -281,8 +286,13 @@ def run_sweep(
             with dask_client(workers=workers, scheduler=scheduler) as client:
                 if new:
                     write_sweep_file(out_dir, parameters)
-                _run_on(client, plan, todo, records, len(runs), out_dir,
-                        scheduler=scheduler, progress=progress, figures=figures)
+                bar = SweepProgress(len(runs), list(records.records.values()),
+                                    enabled=progress)
+                try:
+                    run_on_client(client, todo, records, out_dir, bar=bar,
+                                  scheduler=scheduler, progress=progress, figures=figures)
+                finally:
+                    bar.close()
         except KeyboardInterrupt:
             raise SweepInterruptedError(len(records), len(runs)) from None
     elif new:
@@ -290,20 +300,37 @@ def run_sweep(
     return [records.records[key] for key in keys]
 
 
-def _run_on(client, plan: SweepPlan, todo: list[Run], records: TrialRecords, total: int,
-            out_dir: Path, *, scheduler: str | None, progress: bool, figures: bool) -> None:
-    """Submits ``todo`` and appends each record as its future completes (facts 2-5)."""
+def run_on_client(
+    client,
+    todo: list[Run],
+    records: TrialRecords,
+    out_dir: Path,
+    *,
+    bar: SweepProgress,
+    scheduler: str | None,
+    progress: bool,
+    figures: bool = False,
+    on_record: Callable[[Run, dict], None] | None = None,
+    label: str = "sweep",
+) -> None:
+    """Submits ``todo`` to ``client`` and appends each record to ``records`` as its future
+    completes (facts 2-5), counting it into ``bar`` and then passing the run and its record
+    to ``on_record``. The runs' directories are ``out_dir/trials/<run.name>``.
+
+    Raises:
+        KeyboardInterrupt: Ctrl-C, after cancelling the runs not yet recorded.
+        SweepCancelledError: the scheduler cancelled a run.
+    """
     from dask.distributed import as_completed
 
     if progress and scheduler and not client.scheduler_info()["workers"]:
-        print(f"sweep: waiting for workers to join {scheduler}", file=sys.stderr)
+        print(f"{label}: waiting for workers to join {scheduler}", file=sys.stderr)
     trials_dir = out_dir.resolve() / "trials"
     futures = {
         client.submit(run_trial, run.scenario_yaml, str(trials_dir / run.name), figures,
                       key=f"trial-{run.name}-{uuid.uuid4().hex[:12]}", pure=False): run
         for run in todo
     }
-    bar = SweepProgress(total, list(records.records.values()), enabled=progress)
     try:
         with records.open() as appender:
             for future in as_completed(futures):
@@ -315,13 +342,13 @@ def _run_on(client, plan: SweepPlan, todo: list[Run], records: TrialRecords, tot
                 else:
                     raise SweepCancelledError(
                         f"the scheduler cancelled trial {run.name} ({future.status}); rerun "
-                        f"the command to complete the sweep"
+                        f"the command to complete the {label}"
                     )
-                record = _record(run, plan, outcome)
+                record = _record(run, outcome)
                 if appender.append(record):
                     bar.update(record)
+                    if on_record is not None:
+                        on_record(run, record)
     except KeyboardInterrupt:
         client.cancel(list(futures))
         raise
-    finally:
-        bar.close()
