@@ -213,6 +213,18 @@ def test_records_keep_one_per_run_and_cut_a_torn_last_line(tmp_path):
     assert len(TrialRecords(path)) == 2
 
 
+def test_records_opened_again_keep_what_the_last_opening_appended(tmp_path):
+    # tune appends a generation at a time through one TrialRecords: a later opening cuts
+    # only a torn line, never the records appended since the file was read.
+    path = tmp_path / "trials.jsonl"
+    records = TrialRecords(path)
+    for index in range(3):
+        with records.open() as appender:
+            assert appender.append({"index": index, "parameters": {}, "summary": None})
+    assert [json.loads(line)["index"] for line in path.read_text().splitlines()] == [0, 1, 2]
+    assert len(TrialRecords(path)) == 3
+
+
 def summary(**fields):
     base = {"success": False, "skill": None, "lift_time": None, "left_table": None,
             "dropped": False, "reaction_time": None, "final_object_height": 0.0,

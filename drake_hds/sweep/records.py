@@ -164,6 +164,8 @@ class _Appender:
         self._file.flush()
         os.fsync(self._file.fileno())
         self._records.records[key] = record
+        # The file is whole up to here: the next open must not cut this record off (fact 4).
+        self._records._complete_size += len(line)
         return True
 
     def __exit__(self, *exc) -> None:
