@@ -7,6 +7,7 @@ private names (``tests/test_architecture.py`` checks both, and that there is no 
 circle). From the top:
 
 - ``drake_hds.cli``: the ``drake-hds`` command, the argparse of every sub-command.
+- ``drake_hds.tune``: CMA-ES on named parameters for robustness, over sweeps' draws.
 - ``drake_hds.sweep``, ``drake_hds.bench``: Monte Carlo trials on Dask; the hierarchy against
   its physics floor.
 - ``drake_hds.scenario``: a run, room by room: config -> build -> summary -> figures -> run.

@@ -55,6 +55,7 @@ FLOORS: list[set[str]] = [
     {"prediction"},
     {"scenario"},
     {"bench", "sweep"},
+    {"tune"},
     {"cli"},
 ]
 

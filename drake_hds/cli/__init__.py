@@ -1,9 +1,9 @@
 """The ``drake-hds`` command: the top floor, the argparse of every sub-command.
 
 Each sub-command is a module of this package (``analyse``, ``compile``, ``view``,
-``simulate``, ``sweep``, ``render``, ``bench``) with an ``add_parser(subparsers)`` function
-that declares its arguments and sets ``func`` to the function that runs it; the library's
-packages below hold no argparse. A run function returns the exit code. Bad input raises
+``simulate``, ``sweep``, ``tune``, ``render``, ``bench``) with an ``add_parser(subparsers)``
+function that declares its arguments and sets ``func`` to the function that runs it; the
+library's packages below hold no argparse. A run function returns the exit code. Bad input raises
 :class:`drake_hds.errors.InputError`, printed as one line with exit code 2; a diverged
 simulation exits 3 and Ctrl-C 130 (:data:`EXIT_CODES`, under every ``--help``).
 """
@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from drake_hds.cli import analyse, bench, render, simulate, sweep, view
+from drake_hds.cli import analyse, bench, render, simulate, sweep, tune, view
 from drake_hds.cli import compile as compile_command
 from drake_hds.errors import InputError, SimulationDivergedError
 
@@ -25,7 +25,7 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-#: The exit codes of every command but ``sweep`` (which documents its own).
+#: The exit codes of every command but ``sweep`` and ``tune`` (which document their own).
 EXIT_CODES = (
     "exit codes: 0 done (simulate: and the task achieved); 1 done, not achieved (simulate: no "
     "success; analyse skill: a deadlock, cycle or tie; compile: a relation not realised); 2 "
@@ -39,7 +39,7 @@ def _add_exit_codes(parser: argparse.ArgumentParser) -> None:
     for action in parser._actions:
         if isinstance(action, argparse._SubParsersAction):
             for name, sub in action.choices.items():
-                if name != "sweep":
+                if name not in ("sweep", "tune"):
                     sub.epilog = EXIT_CODES
                 _add_exit_codes(sub)
 
@@ -51,7 +51,7 @@ def make_parser() -> argparse.ArgumentParser:
         epilog=EXIT_CODES,
     )
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for command in (analyse, compile_command, view, simulate, sweep, render, bench):
+    for command in (analyse, compile_command, view, simulate, sweep, tune, render, bench):
         command.add_parser(subparsers)
     _add_exit_codes(parser)
     return parser
