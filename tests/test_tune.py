@@ -297,3 +297,27 @@ def test_a_finished_tune_reruns_nothing_and_refuses_other_parameters(tiny_tune, 
     with pytest.raises(InputError, match="expected a number of draws >= 1"):
         make_tune_plan("undisturbed", params=PARAMS[1::2], vary=[], overrides=[], seed=0,
                        trials_per_candidate=1, budget=6, held_out=0)
+
+
+def test_cma_es_samples_the_first_generation_and_goes_on_from_the_told_scores(tmp_path):
+    from drake_hds.tune.search import box, open_study
+
+    plan = make_tune_plan("undisturbed", params=PARAMS[1::2], vary=[], overrides=[], seed=3,
+                          trials_per_candidate=1, budget=12, held_out=1)
+    study = open_study(plan, tmp_path)  # as run_tune opens it
+    first = [study.ask(fixed_distributions=box(plan)) for _ in range(plan.population)]
+    # CMA-ES, not optuna's independent start-up sampling, drew every first candidate.
+    frozen = study.get_trials(deepcopy=False)
+    assert [t.system_attrs.get("cma:generation") for t in frozen] == [0] * 6
+    for trial in first:  # a made-up score: the nearer w_p is to 5.5, the better
+        study.tell(trial, -abs(trial.params["spec.skills.Frontal.w_p"] - 5.5))
+    second = [study.ask(fixed_distributions=box(plan)) for _ in range(plan.population)]
+    assert [study.get_trials(deepcopy=False)[t.number].system_attrs["cma:generation"]
+            for t in second] == [1] * 6
+    for trial in first + second:
+        assert 1 <= trial.params["spec.skills.Frontal.w_p"] <= 6
+        assert 0.5 <= trial.params["predictor.horizon"] <= 1.5
+    # The told generation moved the mean towards the better w_p.
+    mean = sum(t.params["spec.skills.Frontal.w_p"] for t in second) / 6
+    assert abs(mean - 5.5) < abs(sum(t.params["spec.skills.Frontal.w_p"] for t in first) / 6
+                                 - 5.5)

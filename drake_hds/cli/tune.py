@@ -93,7 +93,7 @@ def run_tune_command(args) -> int:
 
 
 def _run(args) -> int:
-    from drake_hds.tune.plan import make_tune_plan
+    from drake_hds.tune.plan import START, make_tune_plan
 
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers: expected a number of workers >= 1, got {args.workers}")
@@ -102,7 +102,7 @@ def _run(args) -> int:
                           trials_per_candidate=args.trials_per_candidate, budget=args.budget,
                           held_out=args.held_out, stop=not args.no_stop)
     # Every held-out draw is checked before a cluster starts (a candidate's only when asked).
-    plan.held_out_runs("start", None)
+    plan.held_out_runs(START, None)
     from drake_hds.sweep.runner import SweepCancelledError
     from drake_hds.tune.search import TuneInterruptedError, run_tune
 

@@ -85,7 +85,8 @@ def box(plan: TunePlan) -> dict[str, FloatDistribution]:
 def open_study(plan: TunePlan, out_dir: Path) -> optuna.Study:
     """The study in ``out_dir/study.db``, created or loaded."""
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    sampler = BoxCmaEsSampler(box(plan), popsize=plan.population, seed=plan.seed)
+    sampler = BoxCmaEsSampler(box(plan), popsize=plan.population, seed=plan.seed,
+                              n_startup_trials=0)
     storage = optuna.storages.RDBStorage(f"sqlite:///{(out_dir / STUDY_FILE).resolve()}")
     return optuna.create_study(storage=storage, study_name=STUDY_NAME, sampler=sampler,
                                direction="maximize", load_if_exists=True)
@@ -248,8 +249,10 @@ def run_tune(plan: TunePlan, out_dir: Path, *, workers: int | None, scheduler: s
             if new:
                 session.client()
                 out_dir.mkdir(parents=True, exist_ok=True)
-                write_json(out_dir / TUNE_FILE, parameters)
+            # The study before tune.json: an interrupted start leaves no tune.json without it.
             study = open_study(plan, out_dir)
+            if new:
+                write_json(out_dir / TUNE_FILE, parameters)
             search(session, study)
             return _held_out(session, study)
     except KeyboardInterrupt:
