@@ -10,9 +10,9 @@
    :func:`drake_hds.tune.plan.population_size`, its mean starting at the middle of the
    ``--param`` box and its step size a sixth of each range (optuna's defaults; optuna 4.9
    deprecated setting them, so to start from the current values centre the ranges on them).
-   Its search space is the box from the first trial on (:class:`BoxCmaEsSampler`): optuna
-   otherwise samples trials independently until one has completed, and the first generation
-   would be random search.
+   Its search space is the box from the first trial on (:class:`BoxCmaEsSampler`) and it has
+   no start-up trials: optuna otherwise samples trials independently until one has completed,
+   and the first generation, asked at once, would be random search.
 3. A generation: its candidates are asked of the study (each an optuna trial with its
    ``generation`` as a user attribute), all their runs are submitted at once
    (:func:`drake_hds.sweep.runner.run_on_client`), and each candidate's score
