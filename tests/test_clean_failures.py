@@ -81,6 +81,8 @@ def test_every_help_gives_the_exit_codes():
         text = parser.format_help()
         if parser.prog.endswith(" sweep"):
             assert "Exit codes: 0 every run recorded" in text
+        elif parser.prog.endswith(" tune"):
+            assert "Exit codes: 0 the tune done" in text and "130 interrupted" in text
         else:
             assert parser.epilog == EXIT_CODES, parser.prog
             assert "130 interrupted" in " ".join(text.split()), parser.prog
