@@ -201,7 +201,8 @@ def test_best_parameters_as_a_spec_fragment_and_set_lines():
                                  "spec.skills.Top.w_r=3.0", "predictor.horizon=1.125"]
     text = best_yaml({"tune": {"scenario": "x"}, "best": {"number": 3,
                                                          "fragment": fragment(values)}})
-    assert text.startswith("# ") and yaml.safe_load(text) == fragment(values)
+    assert text.startswith("# ") and text.endswith("}\n") and text.count("\n") == 4
+    assert yaml.safe_load(text) == fragment(values)
 
 
 # -- A tiny real tune ------------------------------------------------------------------------

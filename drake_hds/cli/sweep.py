@@ -86,12 +86,6 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress line")
 
 
-def _format_rate(rate: dict) -> str:
-    lo, hi = rate["ci95"]
-    return (f"{rate['successes']}/{rate['runs']} ({100 * rate['rate']:.0f}%, 95% interval "
-            f"{100 * lo:.0f}-{100 * hi:.0f}%)")
-
-
 def run_sweep_command(args) -> int:
     """Runs ``drake-hds sweep``: 0 when every run is recorded and the report written, 130
     after Ctrl-C, 1 if the scheduler cancelled a run."""
@@ -106,7 +100,7 @@ def run_sweep_command(args) -> int:
 
 def _run(args) -> int:
     from drake_hds.sweep.plan import make_plan
-    from drake_hds.sweep.report import write_report
+    from drake_hds.sweep.report import format_rate, write_report
     from drake_hds.sweep.runner import SweepCancelledError, SweepInterruptedError, run_sweep
 
     plan = make_plan(args.scenario, trials=args.trials, vary=args.vary,
@@ -136,7 +130,7 @@ def _run(args) -> int:
     report = write_report(plan, records, out_dir)
     for column in report["columns"]:
         label = "" if plan.compare is None else f" {column['label']}:"
-        print(f"{plan.base.name}:{label} success {_format_rate(column['success'])}; "
+        print(f"{plan.base.name}:{label} success {format_rate(column['success'])}; "
               f"{column['errors']} errors")
     print(f"wrote {out_dir}/report.md")
     return 0

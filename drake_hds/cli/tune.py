@@ -76,12 +76,6 @@ def add_parser(subparsers) -> None:
     parser.set_defaults(func=run_tune_command)
 
 
-def _format_rate(rate: dict) -> str:
-    lo, hi = rate["ci95"]
-    return (f"{rate['successes']}/{rate['runs']} ({100 * rate['rate']:.0f}%, 95% interval "
-            f"{100 * lo:.0f}-{100 * hi:.0f}%)")
-
-
 def run_tune_command(args) -> int:
     """Runs ``drake-hds tune``: 0 once the report is written, 130 after Ctrl-C, 1 if the
     scheduler cancelled a run."""
@@ -103,6 +97,7 @@ def _run(args) -> int:
                           held_out=args.held_out, stop=not args.no_stop)
     # Every held-out draw is checked before a cluster starts (a candidate's only when asked).
     plan.held_out_runs(START, None)
+    from drake_hds.sweep.report import format_rate
     from drake_hds.sweep.runner import SweepCancelledError
     from drake_hds.tune.search import TuneInterruptedError, run_tune
 
@@ -119,8 +114,8 @@ def _run(args) -> int:
         print(f"drake-hds: error: {e}", file=sys.stderr)
         return 1
     held = report["held_out"]
-    print(f"{plan.base.name}: held-out start {_format_rate(held['start'])}; best (candidate "
-          f"{report['best']['number']}) {_format_rate(held['best'])}; intervals "
+    print(f"{plan.base.name}: held-out start {format_rate(held['start'])}; best (candidate "
+          f"{report['best']['number']}) {format_rate(held['best'])}; intervals "
           f"{'apart' if held['apart'] else 'overlap'}")
     print(f"best: {' '.join('--set ' + s for s in report['best']['set'])}")
     print(f"wrote {out_dir}/report.md and {out_dir}/best.yaml")

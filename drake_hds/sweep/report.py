@@ -94,6 +94,13 @@ def success_rate(records: list[dict]) -> dict:
             "ci95": list(interval) if interval else None}
 
 
+def format_rate(rate: dict) -> str:
+    """A :func:`success_rate` as ``k/n (p%, 95% interval lo-hi%)``, as the commands print it."""
+    lo, hi = rate["ci95"]
+    return (f"{rate['successes']}/{rate['runs']} ({100 * rate['rate']:.0f}%, 95% interval "
+            f"{100 * lo:.0f}-{100 * hi:.0f}%)")
+
+
 def _distribution(records: list[dict], key: str) -> dict:
     values = np.array([r["summary"][key] for r in records
                        if r.get("summary") and r["summary"].get(key) is not None])

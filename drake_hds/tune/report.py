@@ -25,7 +25,7 @@ from pydrake.common.yaml import yaml_dump
 from drake_hds._io import write_atomically, write_json
 from drake_hds.sweep.plan import yaml_number
 from drake_hds.sweep.records import succeeded
-from drake_hds.sweep.report import success_rate
+from drake_hds.sweep.report import format_rate, success_rate
 from drake_hds.tune.plan import START, TunePlan
 
 #: The weight of the mean normalised lift time in the score (fact 1).
@@ -129,12 +129,6 @@ def build_report(plan: TunePlan, candidates: list[dict], best: dict,
     }
 
 
-def _rate(rate: dict) -> str:
-    lo, hi = rate["ci95"]
-    return (f"{rate['successes']}/{rate['runs']} ({100 * rate['rate']:.0f}%, 95% interval "
-            f"{100 * lo:.0f}-{100 * hi:.0f}%)")
-
-
 def _value(value: float | None) -> str:
     return "not set" if value is None else f"{value:.6g}"
 
@@ -155,8 +149,8 @@ def format_markdown(report: dict) -> str:
         f"duration {report['score']['duration']:g} s)", "",
         f"## Held-out comparison ({held['draws']} draws, seed {held['seed']})", "",
         "| parameters | success |", "|---|---|",
-        f"| start | {_rate(held['start'])} |",
-        f"| best (candidate {report['best']['number']}) | {_rate(held['best'])} |", "",
+        f"| start | {format_rate(held['start'])} |",
+        f"| best (candidate {report['best']['number']}) | {format_rate(held['best'])} |", "",
         f"The 95% intervals {'are apart' if held['apart'] else 'overlap'}"
         f"{' (best above start)' if held['best_above'] else ''}. Paired on the same draws: "
         f"{held['paired']['best_only']} lifted by the best only, {held['paired']['start_only']} "
@@ -178,7 +172,7 @@ def format_markdown(report: dict) -> str:
     for c in report["candidates"]:
         params = ", ".join(f"{k.rsplit('.', 1)[-1]}={v:.4g}" for k, v in c["params"].items())
         lines.append(f"| {c['number']} | {c['generation']} | {params} | "
-                     f"{_rate(c['success'])} | {c['score']:.4f} |")
+                     f"{format_rate(c['success'])} | {c['score']:.4f} |")
     return "\n".join(lines) + "\n"
 
 
@@ -188,8 +182,8 @@ def best_yaml(report: dict) -> str:
     best = report["best"]
     header = (f"# The best parameters of a tune of {report['tune']['scenario']} (candidate "
               f"{best['number']}); the spec keys as a skill spec fragment.\n")
-    body = yaml_dump(best["fragment"]) if best["fragment"] else "{}\n"
-    return header + body
+    body = yaml_dump(best["fragment"]) if best["fragment"] else "{}"
+    return header + body.rstrip("\n") + "\n"
 
 
 def write_report(report: dict, out_dir: Path) -> None:
