@@ -275,6 +275,8 @@ def test_the_report_best_yaml_and_held_out_draws(tiny_tune):
     markdown = (out / "report.md").read_text()
     assert f"--set spec.skills.Frontal.w_p={w_p!r}" in markdown
     assert "--set predictor.horizon=" in markdown
+    assert "| candidate | generation | spec.skills.Frontal.w_p | predictor.horizon | success |" \
+        in markdown
     # The held-out draws are none of the candidates'.
     records = read_records(out)
     drawn = [(r["parameters"]["disturbances.0.start"], r["parameters"]["random_seed"])

@@ -166,12 +166,13 @@ def format_markdown(report: dict) -> str:
     lines += ["", f"The best (candidate {best['number']}, score {best['score']:.4f} on its "
               f"generation's draws) as --set options:", "", "```"]
     lines += [f"--set {line}" for line in best["set"]]
-    lines += ["```", "", "Its spec parameters are in best.yaml.", "",
-              "## Candidates", "", "| candidate | generation | params | success | score |",
-              "|---|---|---|---|---|"]
+    keys = [p["key"] for p in report["params"]]
+    lines += ["```", "", "Its spec parameters are in best.yaml.", "", "## Candidates", "",
+              f"| candidate | generation | {' | '.join(keys)} | success | score |",
+              "|---|---|" + "---|" * len(keys) + "---|---|"]
     for c in report["candidates"]:
-        params = ", ".join(f"{k.rsplit('.', 1)[-1]}={v:.4g}" for k, v in c["params"].items())
-        lines.append(f"| {c['number']} | {c['generation']} | {params} | "
+        values = " | ".join(f"{c['params'][key]:.4g}" for key in keys)
+        lines.append(f"| {c['number']} | {c['generation']} | {values} | "
                      f"{format_rate(c['success'])} | {c['score']:.4f} |")
     return "\n".join(lines) + "\n"
 
