@@ -49,6 +49,29 @@ def add_parser(subparsers) -> None:
 
 
 
+def add_cluster_arguments(parser: argparse.ArgumentParser, command: str) -> None:
+    """Declares ``--workers``, ``--scheduler`` (one or the other) and ``--out`` of a command
+    that runs trials on Dask (``command``: ``"sweep"`` or ``"tune"``, its directory's suffix)."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="K",
+                       help="worker processes of a local cluster (default: the cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on the Dask scheduler at ADDRESS (e.g. tcp://host:8786)")
+    parser.add_argument("--out", metavar="DIR",
+                        help=f"the {command}'s directory (default out/<name>-{command})")
+
+
+def cluster_workers(args) -> int | None:
+    """The local cluster's worker count of ``args`` (None with ``--scheduler``).
+
+    Raises:
+        InputError: ``--workers`` below 1.
+    """
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers: expected a number of workers >= 1, got {args.workers}")
+    return None if args.scheduler else args.workers or len(os.sched_getaffinity(0))
+
+
 def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
     """Declares the options of ``drake-hds sweep``."""
     parser.add_argument("scenario", metavar="NAME|FILE",
@@ -64,13 +87,7 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
                         "--set duration=8 (repeatable)")
     parser.add_argument("--seed", type=int, default=0, metavar="S",
                         help="the sweep's seed (default 0)")
-    where = parser.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="K",
-                       help="worker processes of a local cluster (default: the cores)")
-    where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run on the Dask scheduler at ADDRESS (e.g. tcp://host:8786)")
-    parser.add_argument("--out", metavar="DIR",
-                        help="the sweep's directory (default out/<name>-sweep)")
+    add_cluster_arguments(parser, "sweep")
     parser.add_argument("--trial", type=int, metavar="K",
                         help="print the simulate command of trial K and exit")
     parser.add_argument("--compare", metavar="KEY=V1,V2,...",
@@ -112,9 +129,7 @@ def _run(args) -> int:
                              f"{plan.trials - 1} (--trials {plan.trials})")
         print("\n".join(plan.simulate_commands(args.trial)))
         return 0
-    if args.workers is not None and args.workers < 1:
-        raise InputError(f"--workers: expected a number of workers >= 1, got {args.workers}")
-    workers = None if args.scheduler else args.workers or len(os.sched_getaffinity(0))
+    workers = cluster_workers(args)
     runs = plan.runs()
     out_dir = Path(args.out) if args.out else Path("out") / f"{plan.base.name}-sweep"
     try:

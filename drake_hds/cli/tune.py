@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
-from drake_hds.errors import InputError
+from drake_hds.cli.sweep import add_cluster_arguments, cluster_workers
 
 DESCRIPTION = """\
 Tunes the --param keys (scenario fields or spec.* keys of the skill spec, each in [LOW, HIGH])
@@ -62,13 +61,7 @@ def add_parser(subparsers) -> None:
                         help="the held-out draws on which the best and the start are compared")
     parser.add_argument("--seed", type=int, default=0, metavar="S",
                         help="the seed of the draws and of CMA-ES (default 0)")
-    where = parser.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="W",
-                       help="worker processes of a local cluster (default: the cores)")
-    where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run on the Dask scheduler at ADDRESS (e.g. tcp://host:8786)")
-    parser.add_argument("--out", metavar="DIR",
-                        help="the tune's directory (default out/<name>-tune)")
+    add_cluster_arguments(parser, "tune")
     parser.add_argument("--no-stop", action="store_true",
                         help="run every trial to its duration (default: as sweep, a trial "
                         "ends once its outcome is decided)")
@@ -89,8 +82,7 @@ def run_tune_command(args) -> int:
 def _run(args) -> int:
     from drake_hds.tune.plan import START, make_tune_plan
 
-    if args.workers is not None and args.workers < 1:
-        raise InputError(f"--workers: expected a number of workers >= 1, got {args.workers}")
+    workers = cluster_workers(args)
     plan = make_tune_plan(args.scenario, params=args.params, vary=args.vary,
                           overrides=args.overrides, seed=args.seed,
                           trials_per_candidate=args.trials_per_candidate, budget=args.budget,
@@ -101,7 +93,6 @@ def _run(args) -> int:
     from drake_hds.sweep.runner import SweepCancelledError
     from drake_hds.tune.search import TuneInterruptedError, run_tune
 
-    workers = None if args.scheduler else args.workers or len(os.sched_getaffinity(0))
     out_dir = Path(args.out) if args.out else Path("out") / f"{plan.base.name}-tune"
     try:
         report = run_tune(plan, out_dir, workers=workers, scheduler=args.scheduler,
