@@ -125,10 +125,14 @@ def test_ctrl_c_during_simulate_is_one_line_exit_130_and_keeps_the_previous_run(
         (stage / "summary.json").write_text('{"previous": true}')
         (stage / "Frontal.png").write_text("previous figure")
     before = {p.name: p.read_text() for p in out.iterdir()}
+    # Ctrl-C as in a terminal: SIGINT's default handler in the child. A test run started in
+    # the background (e.g. `.ci/run &`) passes SIGINT on ignored, Python then keeps it
+    # ignored (as for any background command), and the run would go on to its end.
     process = subprocess.Popen(
         [sys.executable, "-m", "drake_hds.cli", "simulate", "undisturbed", "--out", str(out),
          "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env={**os.environ, "MPLBACKEND": "Agg"})
+        env={**os.environ, "MPLBACKEND": "Agg"},
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while not any(p.name.startswith(".run.new-") for p in tmp_path.iterdir()):
         assert process.poll() is None and time.monotonic() < deadline, process.stderr.read()
