@@ -104,18 +104,10 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_sweep_command(args) -> int:
-    """Runs ``drake-hds sweep``: 0 when every run is recorded and the report written, 130
-    after Ctrl-C, 1 if the scheduler cancelled a run."""
-    try:
-        return _run(args)
-    except KeyboardInterrupt:
-        # While the trials are checked or the report written (each file is whole or absent);
-        # during the runs, run_sweep says how many are recorded.
-        print("drake-hds: interrupted", file=sys.stderr)
-        return 130
-
-
-def _run(args) -> int:
+    """Runs ``drake-hds sweep``: 0 when every run is recorded and the report written, 1 if
+    the scheduler cancelled a run. Ctrl-C while the trials are checked or the report written
+    (each file is whole or absent) is exit 130 from :func:`drake_hds.cli.main`; during the
+    runs, run_sweep says how many are recorded."""
     from drake_hds.sweep.plan import make_plan
     from drake_hds.sweep.report import format_rate, write_report
     from drake_hds.sweep.runner import SweepCancelledError, SweepInterruptedError, run_sweep

@@ -70,16 +70,8 @@ def add_parser(subparsers) -> None:
 
 
 def run_tune_command(args) -> int:
-    """Runs ``drake-hds tune``: 0 once the report is written, 130 after Ctrl-C, 1 if the
-    scheduler cancelled a run."""
-    try:
-        return _run(args)
-    except KeyboardInterrupt:
-        print("drake-hds: interrupted", file=sys.stderr)
-        return 130
-
-
-def _run(args) -> int:
+    """Runs ``drake-hds tune``: 0 once the report is written, 1 if the scheduler cancelled a
+    run (Ctrl-C: 130, from :func:`drake_hds.cli.main`)."""
     from drake_hds.tune.plan import START, make_tune_plan
 
     workers = cluster_workers(args)
